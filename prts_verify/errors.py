@@ -1,0 +1,85 @@
+"""Exception hierarchy of prts_verify.
+
+Every error a user can trigger with bad input is one of these classes. Classes also
+subclass the matching builtin (``ValueError``, ``RuntimeError``, ``ImportError``) so
+that generic handlers keep working. Messages say what was expected and what was got.
+
+Expected outcomes -- an infeasible LP, an UNCERTAIN edge, a stuck mission -- are return
+values, never exceptions.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "PrtsError",
+    "DimensionError",
+    "NonFiniteError",
+    "EmptyPolytopeError",
+    "UnboundedError",
+    "DegeneratePolytopeError",
+    "PartitionError",
+    "ProblemFileError",
+    "SolverError",
+    "IdentificationError",
+    "SimulationDivergedError",
+    "CertificateError",
+    "MissingDependencyError",
+]
+
+
+class PrtsError(Exception):
+    """Root of every exception raised on purpose by prts_verify."""
+
+
+class DimensionError(PrtsError, ValueError):
+    """Arrays, points or models whose shapes do not fit together."""
+
+
+class NonFiniteError(PrtsError, ValueError):
+    """NaN or infinite entries where finite numbers are required."""
+
+
+class EmptyPolytopeError(PrtsError, ValueError):
+    """A polytope (or a representation of one) that contains no point."""
+
+
+class UnboundedError(PrtsError, ValueError):
+    """A representation that describes an unbounded set where a polytope is required."""
+
+
+class DegeneratePolytopeError(PrtsError, ValueError):
+    """A polytope that is not full-dimensional (empty interior)."""
+
+
+class PartitionError(PrtsError, ValueError):
+    """Cells that do not tile the domain: overlaps, gaps, T-junctions, bad grids."""
+
+
+class ProblemFileError(PrtsError, ValueError):
+    """A problem file that is malformed; the message names the key and what was expected."""
+
+
+class SolverError(PrtsError, RuntimeError):
+    """An LP or ODE solver failed in a way that is not an expected outcome."""
+
+
+class IdentificationError(PrtsError, RuntimeError):
+    """System identification data that cannot determine the affine model (Algorithm 2)."""
+
+
+class SimulationDivergedError(PrtsError, RuntimeError):
+    """A world whose simulation produced non-finite or exploding states."""
+
+
+class CertificateError(PrtsError, ValueError):
+    """A certificate that is malformed (wrong shape, wrong kind) -- not one that fails."""
+
+
+class MissingDependencyError(PrtsError, ImportError):
+    """An optional dependency that is not installed; the message gives the install hint."""
+
+    def __init__(self, package: str, extra: str | None = None, purpose: str = "") -> None:
+        hint = f"pip install 'prts_verify[{extra}]'" if extra else f"pip install {package}"
+        why = f" (needed for {purpose})" if purpose else ""
+        super().__init__(f"the package '{package}' is not installed{why}; install it with: {hint}")
+        self.package = package
