@@ -23,6 +23,7 @@ __all__ = [
     "IdentificationError",
     "SimulationDivergedError",
     "CertificateError",
+    "InexactInputError",
     "MissingDependencyError",
 ]
 
@@ -73,6 +74,10 @@ class SimulationDivergedError(PrtsError, RuntimeError):
 
 class CertificateError(PrtsError, ValueError):
     """A certificate that is malformed (wrong shape, wrong kind) -- not one that fails."""
+
+
+class InexactInputError(PrtsError, TypeError):
+    """Float data given where exact data is required; use the explicit ``from_float_*`` entry."""
 
 
 class MissingDependencyError(PrtsError, ImportError):

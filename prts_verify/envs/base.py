@@ -1,0 +1,108 @@
+"""The Environment protocol every world implements (ODE world, MuJoCo world).
+
+The planner sees a world only through this protocol: state, velocity and time. A world
+never exposes its model (``f, g``, MJCF, terrain) to the planner.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+__all__ = ["Observation", "StepResult", "Rollout", "Environment", "Policy"]
+
+Policy = Callable[[np.ndarray], np.ndarray]
+"""A state feedback ``u = policy(x)``; ``x`` has shape (n,), the result (m,)."""
+
+
+@dataclass(frozen=True, eq=False)
+class Observation:
+    """What a world reports at one instant: time, state ``x`` and velocity ``xdot``."""
+
+    t: float
+    x: np.ndarray
+    xdot: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class StepResult:
+    """Immutable result of applying the constant control ``u`` for one step.
+
+    ``x`` and ``xdot`` are the state and velocity at the *end* of the step, the velocity
+    measured under the applied ``u`` -- the (state, velocity, control) triple Algorithm 2
+    regresses on.
+    """
+
+    t: float
+    x: np.ndarray
+    xdot: np.ndarray
+    u: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class Rollout:
+    """A closed-loop run of a feedback policy until the state leaves a region or time ends.
+
+    ``t`` (k,), ``x`` (k, n), ``u`` (k, m) are the recorded samples (the first is the start);
+    ``exited`` tells whether the state left the region, ``reason`` why the run ended:
+    ``"exited"``, ``"time"``, ``"diverged"``, ``"left_domain"``, ``"fell"``, ``"stuck"``.
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    u: np.ndarray
+    exited: bool
+    reason: str
+
+    @property
+    def final_state(self) -> np.ndarray:
+        return self.x[-1]
+
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1] - self.t[0])
+
+
+@runtime_checkable
+class Environment(Protocol):
+    """A world the planner can act in.
+
+    Implementations: :class:`prts_verify.envs.ode_world.ODEWorld`,
+    :class:`prts_verify.envs.mujoco_world.MuJoCoWorld`.
+    """
+
+    @property
+    def state_dim(self) -> int: ...
+
+    @property
+    def control_dim(self) -> int: ...
+
+    @property
+    def time(self) -> float: ...
+
+    @property
+    def state(self) -> np.ndarray: ...
+
+    def reset(self, x0: np.ndarray, *, seed: int | None = None) -> Observation:
+        """Place the system at ``x0`` (time 0); ``seed`` fixes every random choice of the world."""
+        ...
+
+    def step(self, u: np.ndarray, dt: float) -> StepResult:
+        """Apply the constant control ``u`` for ``dt`` seconds."""
+        ...
+
+    def run_feedback(
+        self,
+        policy: Policy,
+        *,
+        t_max: float,
+        region: tuple[np.ndarray, np.ndarray],
+        record_dt: float = 0.05,
+    ) -> Rollout:
+        """Run ``u = policy(x)`` until the state leaves ``region = (H, h)`` (``H x <= h``) or
+        ``t_max`` seconds pass. Raises :class:`~prts_verify.errors.SimulationDivergedError`
+        when the simulation blows up."""
+        ...
