@@ -151,3 +151,32 @@ def gamma_bound(k: int) -> float:
     if ku >= 1:
         raise ValueError(f"gamma_bound: k={k} too large for a meaningful bound")
     return ku / (1.0 - ku)
+
+
+# --- rigorous rounding of bound values (dynamics, bounds; appended by the dynamics layer) ---
+
+#: Relative amount by which every returned rigorous float bound (``eps_A, eps_B, eps_c``,
+#: ``delta(v)``, margins, Lipschitz bounds) is rounded up: a bound assembled from ``k <= 16``
+#: correctly rounded operations on non-negative numbers has relative error at most
+#: ``gamma_16 < 16 u (1 + 1e-14)``, so ``(1 + 16 u)`` (then a few ulps) covers it.
+BOUND_ROUND_REL: float = 16 * UNIT_ROUNDOFF
+
+#: Absolute amount added when rounding a bound up; covers underflow of products of tiny
+#: non-negative terms (each loses at most ``2**-1074``), far below any meaningful margin.
+BOUND_ROUND_ABS: float = 2.0**-1000
+
+#: Relative inflation of a matrix 2-norm computed by an SVD (LAPACK: the computed largest
+#: singular value is within ``p(n) u ||A||`` of the true one, ``p(n)`` modest for small n).
+NORM_ROUND_REL: float = 1e-12
+
+
+def round_up(value: float | np.ndarray) -> float | np.ndarray:
+    """Round a non-negative bound (scalar or array) up by :data:`BOUND_ROUND_REL` and
+    :data:`BOUND_ROUND_ABS`, then one more ulp, so that the float returned is no smaller than
+    the exact value of the formula it was computed from."""
+    arr = np.asarray(value, dtype=np.float64)
+    out = np.nextafter(arr * (1.0 + BOUND_ROUND_REL) + BOUND_ROUND_ABS, np.inf)
+    return float(out) if out.ndim == 0 else out
+
+
+__all__ += ["BOUND_ROUND_REL", "BOUND_ROUND_ABS", "NORM_ROUND_REL", "round_up"]
