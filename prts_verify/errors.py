@@ -11,20 +11,21 @@ values, never exceptions.
 from __future__ import annotations
 
 __all__ = [
-    "PrtsError",
-    "DimensionError",
-    "NonFiniteError",
-    "EmptyPolytopeError",
-    "UnboundedError",
-    "DegeneratePolytopeError",
-    "PartitionError",
-    "ProblemFileError",
-    "SolverError",
-    "IdentificationError",
-    "SimulationDivergedError",
     "CertificateError",
+    "DegeneratePolytopeError",
+    "DimensionError",
+    "EmptyPolytopeError",
+    "IdentificationError",
     "InexactInputError",
     "MissingDependencyError",
+    "NonFiniteError",
+    "OutsideDomainError",
+    "PartitionError",
+    "ProblemFileError",
+    "PrtsError",
+    "SimulationDivergedError",
+    "SolverError",
+    "UnboundedError",
 ]
 
 
@@ -54,6 +55,10 @@ class DegeneratePolytopeError(PrtsError, ValueError):
 
 class PartitionError(PrtsError, ValueError):
     """Cells that do not tile the domain: overlaps, gaps, T-junctions, bad grids."""
+
+
+class OutsideDomainError(PrtsError, ValueError):
+    """A point (start, target, query) that lies outside the partitioned state box."""
 
 
 class ProblemFileError(PrtsError, ValueError):

@@ -20,22 +20,22 @@ import numpy as np
 from prts_verify.errors import DimensionError, NonFiniteError
 
 __all__ = [
-    "Rational",
-    "UNIT_ROUNDOFF",
+    "GEOM_TOL",
     "LP_FEAS_TOL",
     "LP_MARGIN_TOL",
     "LP_TIGHTEN",
-    "GEOM_TOL",
-    "SYSID_RANK_TOL",
-    "SIM_RTOL",
     "SIM_ATOL",
-    "to_fraction",
-    "to_fraction_vector",
-    "to_fraction_matrix",
-    "from_float_exact",
+    "SIM_RTOL",
+    "SYSID_RANK_TOL",
+    "UNIT_ROUNDOFF",
+    "Rational",
     "fractions_to_float",
-    "readonly",
+    "from_float_exact",
     "gamma_bound",
+    "readonly",
+    "to_fraction",
+    "to_fraction_matrix",
+    "to_fraction_vector",
 ]
 
 Rational = Fraction
@@ -179,4 +179,4 @@ def round_up(value: float | np.ndarray) -> float | np.ndarray:
     return float(out) if out.ndim == 0 else out
 
 
-__all__ += ["BOUND_ROUND_REL", "BOUND_ROUND_ABS", "NORM_ROUND_REL", "round_up"]
+__all__ += ["BOUND_ROUND_ABS", "BOUND_ROUND_REL", "NORM_ROUND_REL", "round_up"]

@@ -1,0 +1,486 @@
+"""Exact convex polytopes: minimal H-representation, vertices, facets, incidence.
+
+A :class:`Polytope` is immutable and exact: every coordinate is a ``Fraction``. Float
+views (for solvers and plots) are derived once and cached read-only.
+
+Paper: Sec. II-B (Definitions 1-2) and Sec. IV-A (vertices ``v_j``, facets ``F_i`` with
+outward normals ``n_i``, index sets ``V_i`` and ``W_j``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from fractions import Fraction
+from functools import cached_property
+from itertools import product
+
+import numpy as np
+
+from prts_verify.errors import (
+    DegeneratePolytopeError,
+    DimensionError,
+    EmptyPolytopeError,
+    InexactInputError,
+    SolverError,
+    UnboundedError,
+)
+from prts_verify.geometry import _cdd
+from prts_verify.geometry.exact import affine_dim, det, dot
+from prts_verify.numeric import (
+    GEOM_TOL,
+    fractions_to_float,
+    readonly,
+    to_fraction,
+)
+
+__all__ = ["Facet", "Polytope"]
+
+Row = tuple[Fraction, ...]
+
+
+def _exact_scalar(value: object, name: str) -> Fraction:
+    if isinstance(value, (float, np.floating)):
+        raise InexactInputError(
+            f"{name}: got the float {value!r}; exact constructors take int, Fraction or exact strings "
+            "-- use Polytope.from_float_hrep / from_float_vrep for the lossless Fraction(float) conversion"
+        )
+    return to_fraction(value, name=name)
+
+
+def _exact_matrix(rows: object, name: str, *, allow_float: bool) -> list[Row]:
+    if isinstance(rows, np.ndarray):
+        if rows.ndim != 2:
+            raise DimensionError(f"{name}: expected a 2-D array, got shape {rows.shape}")
+        rows = rows.tolist()
+    if isinstance(rows, (str, bytes)) or not isinstance(rows, Sequence):
+        raise DimensionError(f"{name}: expected a sequence of rows, got {type(rows).__name__}")
+    out: list[Row] = []
+    for i, r in enumerate(rows):
+        if isinstance(r, np.ndarray):
+            r = r.tolist()
+        if isinstance(r, (str, bytes)) or not isinstance(r, Sequence):
+            raise DimensionError(f"{name}[{i}]: expected a row of numbers, got {type(r).__name__}")
+        conv = (lambda v, nm: to_fraction(v, name=nm)) if allow_float else _exact_scalar
+        out.append(tuple(conv(v, f"{name}[{i}][{k}]") for k, v in enumerate(r)))
+    if not out:
+        raise DimensionError(f"{name}: expected at least one row, got none")
+    widths = {len(r) for r in out}
+    if len(widths) != 1:
+        raise DimensionError(f"{name}: rows have different lengths {sorted(widths)}")
+    if 0 in widths:
+        raise DimensionError(f"{name}: rows are empty (dimension 0)")
+    return out
+
+
+def _exact_vector(values: object, name: str, *, allow_float: bool) -> list[Fraction]:
+    if isinstance(values, np.ndarray):
+        if values.ndim != 1:
+            raise DimensionError(f"{name}: expected a 1-D array, got shape {values.shape}")
+        values = values.tolist()
+    if isinstance(values, (str, bytes)) or not isinstance(values, Sequence):
+        raise DimensionError(f"{name}: expected a sequence of numbers, got {type(values).__name__}")
+    if allow_float:
+        return [to_fraction(v, name=f"{name}[{k}]") for k, v in enumerate(values)]
+    return [_exact_scalar(v, f"{name}[{k}]") for k, v in enumerate(values)]
+
+
+def _normalize_row(a: Row, b: Fraction) -> tuple[Row, Fraction]:
+    """Scale ``a x <= b`` so that ``max |a_k| = 1`` (a canonical, still exact, form)."""
+    s = max(abs(x) for x in a)
+    return tuple(x / s for x in a), b / s
+
+
+@dataclass(frozen=True)
+class Facet:
+    """A facet ``F_i = {x in P : n_i^T x = b_i}`` with exact outward normal ``n_i``.
+
+    ``vertex_ids`` is the paper's index set ``V_i`` (sorted).
+    """
+
+    index: int
+    normal: Row
+    offset: Fraction
+    vertex_ids: tuple[int, ...]
+
+    @property
+    def normal_float(self) -> np.ndarray:
+        return fractions_to_float(self.normal)
+
+    @property
+    def unit_normal_float(self) -> np.ndarray:
+        v = self.normal_float
+        return readonly(v / np.linalg.norm(v))
+
+
+@dataclass(frozen=True, eq=False)
+class Polytope:
+    """A full-dimensional, bounded, exact convex polytope ``{x : A x <= b}``.
+
+    Build it with :meth:`from_hrep`, :meth:`from_vrep`, :meth:`box` (exact input) or
+    :meth:`from_float_hrep`, :meth:`from_float_vrep` (explicit, lossless conversion of
+    float data). The H-representation is minimal; row ``i`` is facet ``i`` and is scaled
+    so that its normal has max-abs entry 1. Vertices are sorted lexicographically.
+
+    Examples
+    --------
+    >>> P = Polytope.box([0, 0], [1, 2])
+    >>> P.vertices[0], P.volume
+    ((Fraction(0, 1), Fraction(0, 1)), Fraction(2, 1))
+    >>> P.V[1]          # vertices on facet 1 (the +x_1 side)
+    (2, 3)
+    >>> P.contains([Fraction(1, 2), 2]), P.contains([2, 0])
+    (True, False)
+    """
+
+    A: tuple[Row, ...]
+    b: tuple[Fraction, ...]
+    vertices: tuple[Row, ...]
+    _label: str = field(default="", repr=False)
+
+    # ----------------------------------------------------------------- construction
+    @classmethod
+    def _from_checked_hrep(cls, A: list[Row], b: list[Fraction], *, label: str = "") -> Polytope:
+        n = len(A[0])
+        if len(A) < n + 1:
+            # Fewer than n + 1 half-spaces cannot bound a set in R^n; say so before cdd does.
+            if all(any(x != 0 for x in a) for a in A):
+                raise UnboundedError(
+                    f"{len(A)} inequalities in dimension {n} cannot bound a polytope (need at least {n + 1})"
+                )
+        zero_rows = [i for i, a in enumerate(A) if all(x == 0 for x in a)]
+        for i in zero_rows:
+            if b[i] < 0:
+                raise EmptyPolytopeError(f"row {i} reads 0 <= {b[i]}, which no point satisfies")
+        keep = [i for i in range(len(A)) if i not in zero_rows]
+        A = [A[i] for i in keep]
+        b = [b[i] for i in keep]
+        if not A:
+            raise UnboundedError("no non-trivial inequality: the set is all of R^n")
+        t = _cdd.interior_radius(A, b)
+        if t < 0:
+            raise EmptyPolytopeError("the inequalities A x <= b have no common solution (empty polytope)")
+        if t == 0:
+            raise DegeneratePolytopeError(
+                "the inequalities A x <= b describe a lower-dimensional set (empty interior)"
+            )
+        Am, bm, _kept = _cdd.minimal_hrep(A, b)
+        verts = _cdd.vertices_of_hrep(Am, bm)
+        rows = [_normalize_row(a, bi) for a, bi in zip(Am, bm)]
+        return cls(
+            A=tuple(r[0] for r in rows),
+            b=tuple(r[1] for r in rows),
+            vertices=tuple(sorted(set(verts))),
+            _label=label,
+        )
+
+    @classmethod
+    def from_hrep(cls, A: object, b: object) -> Polytope:
+        """Polytope ``{x : A x <= b}`` from exact data (int, Fraction, exact strings).
+
+        Raises
+        ------
+        InexactInputError
+            A float entry (use :meth:`from_float_hrep`).
+        DimensionError, NonFiniteError
+            Ragged or mismatched shapes.
+        EmptyPolytopeError, UnboundedError, DegeneratePolytopeError
+            Not a full-dimensional polytope.
+        """
+        return cls._hrep(A, b, allow_float=False)
+
+    @classmethod
+    def from_float_hrep(cls, A: object, b: object) -> Polytope:
+        """Like :meth:`from_hrep`, converting floats losslessly with ``Fraction(float)``."""
+        return cls._hrep(A, b, allow_float=True)
+
+    @classmethod
+    def _hrep(cls, A: object, b: object, *, allow_float: bool) -> Polytope:
+        Ax = _exact_matrix(A, "A", allow_float=allow_float)
+        bx = _exact_vector(b, "b", allow_float=allow_float)
+        if len(bx) != len(Ax):
+            raise DimensionError(f"A has {len(Ax)} rows but b has {len(bx)} entries")
+        return cls._from_checked_hrep(Ax, bx)
+
+    @classmethod
+    def from_vrep(cls, V: object) -> Polytope:
+        """Convex hull of exact points ``V`` (rows); redundant points are dropped.
+
+        Raises
+        ------
+        InexactInputError, DimensionError, NonFiniteError
+        DegeneratePolytopeError
+            The points span a lower-dimensional set.
+        """
+        return cls._vrep(V, allow_float=False)
+
+    @classmethod
+    def from_float_vrep(cls, V: object) -> Polytope:
+        """Like :meth:`from_vrep`, converting floats losslessly with ``Fraction(float)``."""
+        return cls._vrep(V, allow_float=True)
+
+    @classmethod
+    def _vrep(cls, V: object, *, allow_float: bool) -> Polytope:
+        pts = _exact_matrix(V, "V", allow_float=allow_float)
+        n = len(pts[0])
+        if affine_dim(pts) < n:
+            raise DegeneratePolytopeError(
+                f"the {len(pts)} points span a set of dimension {affine_dim(pts)} < {n}: no interior"
+            )
+        A, b = _cdd.hrep_of_points(pts)
+        return cls._from_checked_hrep(A, b)
+
+    @classmethod
+    def box(cls, lower: object, upper: object) -> Polytope:
+        """The box ``[lower_1, upper_1] x ... x [lower_n, upper_n]`` (exact bounds).
+
+        Facet ``2k`` is the ``-x_k`` side (paper/SPEC name ``-k``), facet ``2k + 1`` the
+        ``+x_k`` side. Built in closed form, without calling cdd, so large grids are cheap.
+        """
+        lo = _exact_vector(lower, "lower", allow_float=False)
+        hi = _exact_vector(upper, "upper", allow_float=False)
+        if len(lo) != len(hi):
+            raise DimensionError(f"lower has {len(lo)} entries but upper has {len(hi)}")
+        if not lo:
+            raise DimensionError("a box needs at least one dimension")
+        for k, (a, c) in enumerate(zip(lo, hi)):
+            if not a < c:
+                raise DegeneratePolytopeError(f"box side {k}: need lower < upper, got {a} >= {c}")
+        return cls._box_exact(tuple(lo), tuple(hi))
+
+    @classmethod
+    def _box_exact(cls, lo: Row, hi: Row) -> Polytope:
+        n = len(lo)
+        A: list[Row] = []
+        b: list[Fraction] = []
+        one, zero = Fraction(1), Fraction(0)
+        for k in range(n):
+            A.append(tuple(-one if i == k else zero for i in range(n)))
+            b.append(-lo[k])
+            A.append(tuple(one if i == k else zero for i in range(n)))
+            b.append(hi[k])
+        verts = tuple(sorted(product(*[(lo[k], hi[k]) for k in range(n)])))
+        return cls(A=tuple(A), b=tuple(b), vertices=verts)
+
+    # ----------------------------------------------------------------- exact structure
+    @property
+    def n(self) -> int:
+        """Ambient dimension."""
+        return len(self.A[0])
+
+    @property
+    def num_facets(self) -> int:
+        return len(self.A)
+
+    @property
+    def num_vertices(self) -> int:
+        return len(self.vertices)
+
+    @cached_property
+    def _incidence(self) -> tuple[tuple[tuple[int, ...], ...], tuple[tuple[int, ...], ...]]:
+        V = [[] for _ in self.A]
+        W = [[] for _ in self.vertices]
+        for j, v in enumerate(self.vertices):
+            for i, (a, bi) in enumerate(zip(self.A, self.b)):
+                if dot(a, v) == bi:
+                    V[i].append(j)
+                    W[j].append(i)
+        return tuple(tuple(x) for x in V), tuple(tuple(x) for x in W)
+
+    @property
+    def V(self) -> tuple[tuple[int, ...], ...]:
+        """``V[i]``: sorted indices of the vertices on facet ``i`` (paper ``V_i``)."""
+        return self._incidence[0]
+
+    @property
+    def W(self) -> tuple[tuple[int, ...], ...]:
+        """``W[j]``: sorted indices of the facets containing vertex ``j`` (paper ``W_j``)."""
+        return self._incidence[1]
+
+    @cached_property
+    def facets(self) -> tuple[Facet, ...]:
+        """The facets, with exact outward normals ``n_i = A[i]`` and ``V_i``."""
+        return tuple(Facet(i, a, bi, self.V[i]) for i, (a, bi) in enumerate(zip(self.A, self.b)))
+
+    @cached_property
+    def centroid(self) -> Row:
+        """Vertex centroid (mean of the vertices), exact."""
+        M = len(self.vertices)
+        return tuple(sum((v[k] for v in self.vertices), Fraction(0)) / M for k in range(self.n))
+
+    def contains(self, x: object, *, strict: bool = False) -> bool:
+        """Exact membership ``A x <= b`` (``< b`` with ``strict``).
+
+        Float coordinates are tested at their exact binary value (``Fraction(float)``).
+        """
+        xs = _exact_vector(x, "x", allow_float=True)
+        if len(xs) != self.n:
+            raise DimensionError(f"contains: x has {len(xs)} coordinates, the polytope lives in R^{self.n}")
+        if strict:
+            return all(dot(a, xs) < bi for a, bi in zip(self.A, self.b))
+        return all(dot(a, xs) <= bi for a, bi in zip(self.A, self.b))
+
+    def slack(self, x: object) -> tuple[Fraction, ...]:
+        """Exact slacks ``b_i - n_i^T x`` (positive inside)."""
+        xs = _exact_vector(x, "x", allow_float=True)
+        if len(xs) != self.n:
+            raise DimensionError(f"slack: x has {len(xs)} coordinates, the polytope lives in R^{self.n}")
+        return tuple(bi - dot(a, xs) for a, bi in zip(self.A, self.b))
+
+    def is_equivalent(self, other: Polytope) -> bool:
+        """Whether both describe the same set (exact). Minimal H-reps of full-dimensional
+        polytopes are unique up to row order and positive scaling, which the canonical
+        row scaling removes."""
+        if not isinstance(other, Polytope):
+            raise DimensionError(f"is_equivalent: expected a Polytope, got {type(other).__name__}")
+        if other.n != self.n:
+            return False
+        return set(zip(self.A, self.b)) == set(zip(other.A, other.b))
+
+    def interiors_intersect(self, other: Polytope) -> bool:
+        """Whether the interiors of ``self`` and ``other`` share a point (exact LP)."""
+        if other.n != self.n:
+            raise DimensionError(f"interiors_intersect: dimensions {self.n} and {other.n} differ")
+        return _cdd.interior_radius(list(self.A) + list(other.A), list(self.b) + list(other.b)) > 0
+
+    def translate(self, offset: object) -> Polytope:
+        """The polytope shifted by an exact vector (structure and facet order kept)."""
+        d = _exact_vector(offset, "offset", allow_float=False)
+        if len(d) != self.n:
+            raise DimensionError(f"translate: offset has {len(d)} entries, expected {self.n}")
+        b = tuple(bi + dot(a, d) for a, bi in zip(self.A, self.b))
+        verts = tuple(tuple(x + y for x, y in zip(v, d)) for v in self.vertices)
+        return Polytope(A=self.A, b=b, vertices=verts)
+
+    # ----------------------------------------------------------------- triangulation, volume
+    def _faces_below(self, face: frozenset[int], dim: int) -> list[frozenset[int]]:
+        """Facets (dimension ``dim - 1``) of the face with vertex set ``face``."""
+        out: set[frozenset[int]] = set()
+        for Vi in self.V:
+            g = face.intersection(Vi)
+            if len(g) >= dim and g != face and affine_dim([self.vertices[j] for j in g]) == dim - 1:
+                out.add(frozenset(g))
+        return sorted(out, key=lambda s: sorted(s))
+
+    def _pull(self, face: frozenset[int], dim: int) -> list[tuple[int, ...]]:
+        if len(face) == dim + 1:
+            return [tuple(sorted(face))]
+        v0 = min(face)
+        simplices: list[tuple[int, ...]] = []
+        for g in self._faces_below(face, dim):
+            if v0 in g:
+                continue
+            simplices.extend((v0, *s) for s in self._pull(g, dim - 1))
+        return simplices
+
+    @cached_property
+    def _triangulation(self) -> tuple[tuple[int, ...], ...]:
+        return tuple(self._pull(frozenset(range(len(self.vertices))), self.n))
+
+    def triangulate(self) -> tuple[tuple[int, ...], ...]:
+        """A triangulation without new vertices: simplices as ``(n+1)``-tuples of vertex ids.
+
+        The *pulling* triangulation: cone the lowest-index vertex over a triangulation of
+        every facet not containing it, recursively. Simplices meet face to face, so a law
+        affine on each simplex and fixed at the vertices is continuous on the polytope
+        (needed for the piecewise-affine feedback of SPEC erratum 8).
+        """
+        return self._triangulation
+
+    def simplex_volume(self, simplex: Sequence[int]) -> Fraction:
+        """Exact volume of the simplex spanned by the given vertex ids."""
+        pts = [self.vertices[j] for j in simplex]
+        p0 = pts[0]
+        M = [[x - y for x, y in zip(p, p0)] for p in pts[1:]]
+        return abs(det(M)) / math.factorial(self.n)
+
+    @cached_property
+    def volume(self) -> Fraction:
+        """Exact volume (sum over the triangulation; never Monte Carlo)."""
+        if self._is_box:
+            out = Fraction(1)
+            for k in range(self.n):
+                out *= self.b[2 * k + 1] + self.b[2 * k]
+            return out
+        return sum((self.simplex_volume(s) for s in self.triangulate()), Fraction(0))
+
+    @cached_property
+    def _is_box(self) -> bool:
+        n = self.n
+        if len(self.A) != 2 * n:
+            return False
+        for k in range(n):
+            lo = tuple(Fraction(-1) if i == k else Fraction(0) for i in range(n))
+            hi = tuple(Fraction(1) if i == k else Fraction(0) for i in range(n))
+            if self.A[2 * k] != lo or self.A[2 * k + 1] != hi:
+                return False
+        return True
+
+    # ----------------------------------------------------------------- float views
+    @cached_property
+    def A_float(self) -> np.ndarray:
+        """Read-only float view of ``A`` (K, n)."""
+        return fractions_to_float(self.A)
+
+    @cached_property
+    def b_float(self) -> np.ndarray:
+        """Read-only float view of ``b`` (K,)."""
+        return fractions_to_float(self.b)
+
+    @cached_property
+    def vertices_float(self) -> np.ndarray:
+        """Read-only float view of the vertices (M, n)."""
+        return fractions_to_float(self.vertices)
+
+    @cached_property
+    def centroid_float(self) -> np.ndarray:
+        return fractions_to_float(self.centroid)
+
+    @cached_property
+    def unit_normals_float(self) -> np.ndarray:
+        """Unit outward normals (K, n), a derived float view."""
+        A = np.array(self.A_float)
+        return readonly(A / np.linalg.norm(A, axis=1, keepdims=True))
+
+    def chebyshev_center(self) -> tuple[np.ndarray, float]:
+        """Centre and radius of the largest inscribed ball (float LP; Euclidean norms are
+        irrational in general, so this is a float view)."""
+        from scipy.optimize import linprog
+
+        A = np.asarray(self.A_float)
+        norms = np.linalg.norm(A, axis=1)
+        c = np.zeros(self.n + 1)
+        c[-1] = -1.0
+        res = linprog(c, A_ub=np.hstack([A, norms[:, None]]), b_ub=np.asarray(self.b_float), bounds=[(None, None)] * (self.n + 1), method="highs")
+        if res.status != 0:
+            # The polytope is full-dimensional by construction, so this is a solver failure.
+            raise SolverError(f"Chebyshev centre LP failed: {res.message}")
+        return readonly(res.x[:-1].copy()), float(res.x[-1])
+
+    def contains_float(self, x: np.ndarray, *, tol: float = GEOM_TOL) -> np.ndarray:
+        """Vectorized float membership ``A x <= b + tol`` for points ``x`` (..., n); for plots
+        and simulation bookkeeping, never for certificates."""
+        x = np.asarray(x, dtype=float)
+        return np.all(x @ self.A_float.T <= self.b_float + tol, axis=-1)
+
+    # ----------------------------------------------------------------- display
+    def __repr__(self) -> str:
+        return f"Polytope(n={self.n}, facets={self.num_facets}, vertices={self.num_vertices})"
+
+    def _repr_html_(self) -> str:
+        def fr(x: Fraction) -> str:
+            return str(x)
+
+        rows = "".join(
+            f"<tr><td>{i}</td><td>({', '.join(fr(x) for x in a)})</td><td>{fr(bi)}</td>"
+            f"<td>{list(self.V[i])}</td></tr>"
+            for i, (a, bi) in enumerate(zip(self.A, self.b))
+        )
+        verts = ", ".join("(" + ", ".join(fr(x) for x in v) + ")" for v in self.vertices)
+        return (
+            f"<b>Polytope</b> in R<sup>{self.n}</sup>: {self.num_facets} facets, "
+            f"{self.num_vertices} vertices, volume {fr(self.volume)}<br>"
+            f"<table><tr><th>i</th><th>n<sub>i</sub></th><th>b<sub>i</sub></th><th>V<sub>i</sub></th></tr>"
+            f"{rows}</table>vertices: {verts}"
+        )
