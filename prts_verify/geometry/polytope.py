@@ -398,7 +398,7 @@ class Polytope:
     @cached_property
     def volume(self) -> Fraction:
         """Exact volume (sum over the triangulation; never Monte Carlo)."""
-        if self._is_box:
+        if self.is_box:
             out = Fraction(1)
             for k in range(self.n):
                 out *= self.b[2 * k + 1] + self.b[2 * k]
@@ -406,7 +406,7 @@ class Polytope:
         return sum((self.simplex_volume(s) for s in self.triangulate()), Fraction(0))
 
     @cached_property
-    def _is_box(self) -> bool:
+    def is_box(self) -> bool:
         n = self.n
         if len(self.A) != 2 * n:
             return False

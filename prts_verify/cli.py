@@ -1,0 +1,97 @@
+"""The ``prts-verify`` command line.
+
+Each subcommand is one small function that parses its arguments, calls the public API
+and prints or writes the result; no method logic lives here. Commands that compute
+results take ``--json PATH`` (SPEC section 4).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from prts_verify.errors import PrtsError
+
+__all__ = ["main", "build_parser"]
+
+Command = Callable[[argparse.Namespace], int]
+
+
+def _write_json(path: str | None, payload: dict) -> None:
+    if path:
+        p = Path(path)
+        p.parent.mkdir(parents=True, exist_ok=True)
+        p.write_text(json.dumps(payload, indent=2, default=_json_default) + "\n", encoding="utf-8")
+        print(f"wrote {p}")
+
+
+def _json_default(obj: object) -> object:
+    import numpy as np
+
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, (np.floating,)):
+        return float(obj)
+    if isinstance(obj, tuple):
+        return list(obj)
+    raise TypeError(f"not JSON serializable: {type(obj).__name__}")
+
+
+# ----------------------------------------------------------------------------- problem
+def _cmd_problem_show(args: argparse.Namespace) -> int:
+    from prts_verify.problems import load_problem
+
+    problem = load_problem(args.file)
+    print(problem.summary())
+    return 0
+
+
+def _add_problem(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("problem", help="inspect problem files (SPEC section 3)")
+    psub = p.add_subparsers(dest="problem_cmd", required=True)
+    show = psub.add_parser("show", help="print a readable summary of a problem file")
+    show.add_argument("file", help="path of a problem TOML file, or the name of a shipped problem (e.g. 'paper')")
+    show.set_defaults(func=_cmd_problem_show)
+
+
+# One entry per subcommand; each adds its own parser.
+_COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
+    _add_problem,
+]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="prts-verify",
+        description=(
+            "Sound motion planning with unknown nonlinear dynamics through predicted reachability: "
+            "exact facet-reachability certificates, Propositions 1-2, online planning (Algorithm 1)."
+        ),
+    )
+    from prts_verify import __version__
+
+    parser.add_argument("--version", action="version", version=f"prts-verify {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for add in _COMMANDS:
+        add(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``prts-verify`` console script; returns the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except PrtsError as e:
+        print(f"prts-verify: error: {type(e).__name__}: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
