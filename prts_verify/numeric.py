@@ -180,3 +180,10 @@ def round_up(value: float | np.ndarray) -> float | np.ndarray:
 
 
 __all__ += ["BOUND_ROUND_ABS", "BOUND_ROUND_REL", "NORM_ROUND_REL", "round_up"]
+
+#: A state the ODE world locates by event detection (the exit point of a closed-loop run)
+#: lies on the crossed facet up to this distance, relative to the row norm: the dense-output
+#: error at SIM_RTOL/SIM_ATOL over states of size ~10, with a wide margin.
+SIM_EVENT_TOL: float = 1e-8
+
+__all__ += ["SIM_EVENT_TOL"]
