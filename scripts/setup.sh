@@ -35,8 +35,10 @@ fi
 
 echo "setup: creating the virtual environment in $VENV and installing prts_verify[test,notebooks]"
 [ -x "$VENV/bin/python" ] || "$PY" -m venv "$VENV"
-"$VENV/bin/python" -m pip install -q --upgrade pip
-"$VENV/bin/python" -m pip install -q -e '.[test,notebooks,distributed]'
+# pip warns once per package about unused local index paths on some machines; keep real errors.
+quiet() { "$@" 2> >(grep -v -E "ignored: it is neither a file nor a directory|BuildBackendWarning" >&2); }
+quiet "$VENV/bin/python" -m pip install -q --upgrade pip
+quiet "$VENV/bin/python" -m pip install -q -e '.[test,notebooks,distributed]'
 "$VENV/bin/python" -m ipykernel install --sys-prefix --name python3 >/dev/null
 echo "$want" > "$STAMP"
 echo "setup: done"

@@ -12,7 +12,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["Observation", "StepResult", "Rollout", "Environment", "Policy"]
+__all__ = ["Environment", "Observation", "Policy", "Rollout", "StepResult"]
 
 Policy = Callable[[np.ndarray], np.ndarray]
 """A state feedback ``u = policy(x)``; ``x`` has shape (n,), the result (m,)."""
@@ -49,6 +49,8 @@ class Rollout:
     ``t`` (k,), ``x`` (k, n), ``u`` (k, m) are the recorded samples (the first is the start);
     ``exited`` tells whether the state left the region, ``reason`` why the run ended:
     ``"exited"``, ``"time"``, ``"diverged"``, ``"left_domain"``, ``"fell"``, ``"stuck"``.
+    ``exit_row`` is the row of the region's ``H x <= h`` that the state crossed (the exit
+    facet), or ``None`` when it did not exit or the world cannot tell.
     """
 
     t: np.ndarray
@@ -56,6 +58,7 @@ class Rollout:
     u: np.ndarray
     exited: bool
     reason: str
+    exit_row: int | None = None
 
     @property
     def final_state(self) -> np.ndarray:
