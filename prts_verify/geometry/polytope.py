@@ -143,12 +143,6 @@ class Polytope:
     @classmethod
     def _from_checked_hrep(cls, A: list[Row], b: list[Fraction], *, label: str = "") -> Polytope:
         n = len(A[0])
-        if len(A) < n + 1:
-            # Fewer than n + 1 half-spaces cannot bound a set in R^n; say so before cdd does.
-            if all(any(x != 0 for x in a) for a in A):
-                raise UnboundedError(
-                    f"{len(A)} inequalities in dimension {n} cannot bound a polytope (need at least {n + 1})"
-                )
         zero_rows = [i for i, a in enumerate(A) if all(x == 0 for x in a)]
         for i in zero_rows:
             if b[i] < 0:
@@ -161,6 +155,12 @@ class Polytope:
         t = _cdd.interior_radius(A, b)
         if t < 0:
             raise EmptyPolytopeError("the inequalities A x <= b have no common solution (empty polytope)")
+        if len(A) < n + 1:
+            # Fewer than n + 1 half-spaces cannot bound a non-empty set in R^n; say so before cdd
+            # does. Tested after emptiness: x_1 <= -1, x_1 >= 1 is empty, not unbounded.
+            raise UnboundedError(
+                f"{len(A)} inequalities in dimension {n} cannot bound a polytope (need at least {n + 1})"
+            )
         if t == 0:
             raise DegeneratePolytopeError(
                 "the inequalities A x <= b describe a lower-dimensional set (empty interior)"
