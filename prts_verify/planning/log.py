@@ -1,0 +1,267 @@
+"""Mission logs: everything needed to replay and plot a mission, saved as JSON + NPZ.
+
+A log directory holds
+
+- ``mission.json`` -- the summary of SPEC section 4 (``status``, ``cells``,
+  ``identifications``, ``unintended_transitions``, ``final_distance``, ``sim_time``,
+  ``wall_time``, ``log``) plus the iterations (planned paths, graph snapshots, timings),
+  the identified models with their diagnostics, flips and conflicts, and the ground truth;
+- ``trajectory.npz`` -- the arrays ``t`` (k,), ``x`` (k, n), ``u`` (k, m);
+- ``problem.toml`` -- a copy of the problem file, so figures can be redrawn from the log
+  alone (``prts-verify figures --log DIR``).
+
+Open formats only (JSON, NPZ, TOML); :func:`load_log` reads one back with one call.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from prts_verify.errors import PrtsError
+
+__all__ = ["MissionLog", "IterationRecord", "IdentificationRecord", "load_log", "cell_key", "parse_cell"]
+
+
+def cell_key(cid: Any) -> Any:
+    """JSON form of a cell id: int tuples become lists (SPEC section 4)."""
+    if isinstance(cid, tuple):
+        return [int(i) for i in cid]
+    return int(cid) if isinstance(cid, (int, np.integer)) else cid
+
+
+def parse_cell(obj: Any) -> Any:
+    """Inverse of :func:`cell_key`."""
+    return tuple(int(i) for i in obj) if isinstance(obj, list) else obj
+
+
+@dataclass(frozen=True)
+class IdentificationRecord:
+    """One run of Algorithm 2 in one cell."""
+
+    cell: Any
+    center: list[float]
+    A: list[list[float]]
+    B: list[list[float]]
+    c: list[float]
+    diagnostics: dict[str, Any]
+    model_error: dict[str, float] | None = None  # vs the true linearization, when the world knows it
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "cell": cell_key(self.cell),
+            "center": self.center,
+            "A": self.A,
+            "B": self.B,
+            "c": self.c,
+            "diagnostics": self.diagnostics,
+            "model_error": self.model_error,
+        }
+
+    @classmethod
+    def from_json(cls, d: dict[str, Any]) -> IdentificationRecord:
+        return cls(parse_cell(d["cell"]), d["center"], d["A"], d["B"], d["c"], d["diagnostics"], d.get("model_error"))
+
+
+@dataclass(frozen=True)
+class IterationRecord:
+    """One pass of Algorithm 1's loop."""
+
+    index: int
+    cell: Any
+    path: list[Any] | None
+    next_cell: Any
+    entered: Any
+    edge_class: str | None
+    certified: bool
+    segment_time: float
+    exit_reason: str
+    counts: dict[str, int]
+    snapshot: dict[str, str]
+    timings: dict[str, float]
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "index": self.index,
+            "cell": cell_key(self.cell),
+            "path": None if self.path is None else [cell_key(c) for c in self.path],
+            "next_cell": cell_key(self.next_cell) if self.next_cell is not None else None,
+            "entered": cell_key(self.entered) if self.entered is not None else None,
+            "edge_class": self.edge_class,
+            "certified": self.certified,
+            "segment_time": self.segment_time,
+            "exit_reason": self.exit_reason,
+            "counts": self.counts,
+            "snapshot": self.snapshot,
+            "timings": self.timings,
+        }
+
+    @classmethod
+    def from_json(cls, d: dict[str, Any]) -> IterationRecord:
+        return cls(
+            d["index"],
+            parse_cell(d["cell"]),
+            None if d["path"] is None else [parse_cell(c) for c in d["path"]],
+            parse_cell(d["next_cell"]) if d["next_cell"] is not None else None,
+            parse_cell(d["entered"]) if d["entered"] is not None else None,
+            d["edge_class"],
+            d["certified"],
+            d["segment_time"],
+            d["exit_reason"],
+            d["counts"],
+            d["snapshot"],
+            d["timings"],
+        )
+
+
+@dataclass(eq=False)
+class MissionLog:
+    """The record of one mission (built by the planner, saved with :meth:`save`)."""
+
+    problem_name: str
+    problem_toml: str
+    env: str
+    config: dict[str, Any]
+    start: list[float]
+    target: list[float]
+    status: str = "running"
+    cells: list[Any] = field(default_factory=list)
+    identifications: list[IdentificationRecord] = field(default_factory=list)
+    iterations: list[IterationRecord] = field(default_factory=list)
+    unintended_transitions: int = 0
+    flips: list[dict[str, Any]] = field(default_factory=list)
+    conflicts: list[dict[str, Any]] = field(default_factory=list)
+    final_distance: float | None = None
+    final_state: list[float] | None = None
+    sim_time: float = 0.0
+    wall_time: float = 0.0
+    ground_truth: list[list[Any]] | None = None  # existing edges [s, t] under the true linearizations
+    notes: list[str] = field(default_factory=list)
+    t: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    x: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    u: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    path_dir: str | None = None
+
+    def summary(self) -> dict[str, Any]:
+        """The keys of SPEC section 4 for ``mission.json``."""
+        return {
+            "problem": self.problem_name,
+            "env": self.env,
+            "status": self.status,
+            "cells": [cell_key(c) for c in self.cells],
+            "identifications": len(self.identifications),
+            "unintended_transitions": self.unintended_transitions,
+            "final_distance": self.final_distance,
+            "sim_time": self.sim_time,
+            "wall_time": self.wall_time,
+            "log": self.path_dir,
+            "flips": len(self.flips),
+            "conflicts": len(self.conflicts),
+        }
+
+    def to_json(self) -> dict[str, Any]:
+        d = self.summary()
+        d.update(
+            {
+                "config": self.config,
+                "start": self.start,
+                "target": self.target,
+                "final_state": self.final_state,
+                "identification_records": [r.to_json() for r in self.identifications],
+                "iterations": [r.to_json() for r in self.iterations],
+                "flip_records": self.flips,
+                "conflict_records": self.conflicts,
+                "ground_truth": self.ground_truth,
+                "notes": self.notes,
+                "trajectory": "trajectory.npz",
+                "problem_file": "problem.toml",
+            }
+        )
+        return d
+
+    def save(self, out_dir: str | Path) -> Path:
+        """Write ``mission.json``, ``trajectory.npz`` and ``problem.toml`` into ``out_dir``."""
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        self.path_dir = str(out)
+        (out / "problem.toml").write_text(self.problem_toml, encoding="utf-8")
+        np.savez_compressed(out / "trajectory.npz", t=self.t, x=self.x, u=self.u)
+        (out / "mission.json").write_text(json.dumps(self.to_json(), indent=1, default=_default) + "\n", encoding="utf-8")
+        return out / "mission.json"
+
+    def problem(self):  # -> Problem
+        """The problem of this mission, reparsed from the saved copy."""
+        import tomllib
+
+        from prts_verify.problems import parse_problem
+
+        return parse_problem(tomllib.loads(self.problem_toml), source=f"{self.path_dir or '.'}/problem.toml")
+
+    def snapshot_at(self, k: int = -1) -> dict[str, str]:
+        """Graph snapshot (edge -> class name) after iteration ``k`` (default: the last)."""
+        if not self.iterations:
+            return {}
+        return self.iterations[k].snapshot
+
+    def __repr__(self) -> str:
+        return (
+            f"MissionLog({self.problem_name!r}, env={self.env!r}, status={self.status!r}, "
+            f"cells={len(self.cells)}, identifications={len(self.identifications)})"
+        )
+
+    def _repr_html_(self) -> str:
+        rows = "".join(f"<tr><td>{k}</td><td>{v}</td></tr>" for k, v in self.summary().items() if k != "cells")
+        return f"<b>MissionLog</b><table>{rows}</table>"
+
+
+def _default(obj: object) -> object:
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, np.floating):
+        return float(obj)
+    if isinstance(obj, tuple):
+        return list(obj)
+    raise TypeError(f"not JSON serializable: {type(obj).__name__}")
+
+
+def load_log(path: str | Path) -> MissionLog:
+    """Read a mission log directory (or its ``mission.json``) back into a :class:`MissionLog`."""
+    p = Path(path)
+    d = p if p.is_dir() else p.parent
+    js = d / "mission.json"
+    if not js.is_file():
+        raise PrtsError(f"no mission log at {str(d)!r} (expected {js.name})")
+    data = json.loads(js.read_text(encoding="utf-8"))
+    arrays = np.load(d / data.get("trajectory", "trajectory.npz"))
+    log = MissionLog(
+        problem_name=data["problem"],
+        problem_toml=(d / data.get("problem_file", "problem.toml")).read_text(encoding="utf-8"),
+        env=data["env"],
+        config=data["config"],
+        start=data["start"],
+        target=data["target"],
+        status=data["status"],
+        cells=[parse_cell(c) for c in data["cells"]],
+        identifications=[IdentificationRecord.from_json(r) for r in data["identification_records"]],
+        iterations=[IterationRecord.from_json(r) for r in data["iterations"]],
+        unintended_transitions=data["unintended_transitions"],
+        flips=data["flip_records"],
+        conflicts=data["conflict_records"],
+        final_distance=data["final_distance"],
+        final_state=data["final_state"],
+        sim_time=data["sim_time"],
+        wall_time=data["wall_time"],
+        ground_truth=data["ground_truth"],
+        notes=data["notes"],
+        t=arrays["t"],
+        x=arrays["x"],
+        u=arrays["u"],
+        path_dir=str(d),
+    )
+    return log
