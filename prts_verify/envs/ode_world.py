@@ -295,7 +295,8 @@ class ODEWorld:
             the region at the same time) or ``"time"``. A start already outside the region
             by more than :data:`~prts_verify.numeric.SIM_EVENT_TOL` ends at once with
             ``"exited"`` (outside the domain: ``"left_domain"``). The world's state and time
-            advance to the end point. Use :func:`exit_row` for the facet crossed.
+            advance to the end point. ``exit_row`` is the region row whose event stopped the
+            run (at a corner: the first located), else the row of largest signed distance.
 
         Raises
         ------
@@ -335,14 +336,15 @@ class ODEWorld:
         dist0 = (G @ x0 - b) / norms
         n_region = H.shape[0]
         if np.any(dist0 > SIM_EVENT_TOL):
-            in_domain = not np.any(dist0[n_region:] > SIM_EVENT_TOL)
+            exited, reason, row = self._classify_end(dist0, n_region, None)
             u0 = control(x0)
             return Rollout(
                 t=self._frozen(np.array([t0])),
                 x=self._frozen(x0[None, :]),
                 u=self._frozen(u0[None, :]),
-                exited=bool(np.any(dist0[:n_region] > SIM_EVENT_TOL)),
-                reason="exited" if in_domain else "left_domain",
+                exited=exited,
+                reason=reason,
+                exit_row=row,
             )
         b_eff = b + np.maximum(dist0, 0.0) * norms
         events = [self._event(G[i], b_eff[i]) for i in range(G.shape[0])]
@@ -356,24 +358,30 @@ class ODEWorld:
         fired = [i for i, te in enumerate(sol.t_events) if len(te)]
         if sol.status == 1:  # a terminal event: append the located crossing
             t_hit = min(float(sol.t_events[i][0]) for i in fired)
-            x_hit = next(sol.y_events[i][0] for i in fired if float(sol.t_events[i][0]) == t_hit)
+            i_hit = next(i for i in fired if float(sol.t_events[i][0]) == t_hit)
+            x_hit = np.asarray(sol.y_events[i_hit][0])
             if not ts or t_hit > ts[-1]:
                 ts.append(t_hit)
-                xs.append(np.asarray(x_hit))
-            region_hit = any(i < n_region and float(sol.t_events[i][0]) == t_hit for i in fired)
-            domain_hit = any(i >= n_region and float(sol.t_events[i][0]) == t_hit for i in fired)
-            exited, reason = region_hit, ("left_domain" if domain_hit else "exited")
+                xs.append(x_hit)
+            exited, reason, row = self._classify_end((G @ x_hit - b) / norms, n_region, i_hit)
         else:
             if not ts or ts[-1] < t_max_f:
                 ts.append(t_max_f)
                 xs.append(sol.sol(t_max_f) if sol.sol is not None else sol.y[:, -1])
-            exited, reason = False, "time"
+            exited, reason, row = False, "time", None
         X = np.array([self._checked_state(x) for x in xs])
         U = np.array([control(x) for x in X])
         T = t0 + np.array(ts)
         self._x = X[-1].copy()
         self._t = float(T[-1])
-        return Rollout(t=self._frozen(T), x=self._frozen(X), u=self._frozen(U), exited=exited, reason=reason)
+        return Rollout(
+            t=self._frozen(T),
+            x=self._frozen(X),
+            u=self._frozen(U),
+            exited=exited,
+            reason=reason,
+            exit_row=row,
+        )
 
     def __repr__(self) -> str:
         return (
@@ -396,6 +404,24 @@ class ODEWorld:
         event.terminal = True  # type: ignore[attr-defined]
         event.direction = 1.0  # type: ignore[attr-defined]
         return event
+
+    @staticmethod
+    def _classify_end(dist: np.ndarray, n_region: int, fired: int | None) -> tuple[bool, str, int | None]:
+        """(exited, reason, exit_row) of an end point from its signed facet distances.
+
+        ``dist`` lists the region rows, then the domain rows. Decided geometrically, with the
+        fired event as a tie-breaker, because the event roots of two facets crossed at once
+        (a region facet on the domain boundary, a corner) differ by rounding.
+        """
+        on = dist >= -SIM_EVENT_TOL
+        exited = (fired is not None and fired < n_region) or bool(np.any(on[:n_region]))
+        left_domain = (fired is not None and fired >= n_region) or bool(np.any(on[n_region:]))
+        row: int | None = None
+        if fired is not None and fired < n_region:
+            row = int(fired)
+        elif exited:
+            row = int(np.argmax(dist[:n_region]))
+        return exited, ("left_domain" if left_domain else "exited"), row
 
     def _require_reset(self) -> None:
         if not self._ready:

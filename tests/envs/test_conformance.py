@@ -202,6 +202,9 @@ def test_run_feedback_stops_on_the_region_boundary(case):
     dist = (roll.x @ H.T - h) / np.linalg.norm(H, axis=1)
     assert np.max(dist[-1]) == pytest.approx(0.0, abs=case.boundary_tol)  # on the boundary
     assert np.all(dist[:-1] <= case.boundary_tol)  # inside before that
+    # exit_row names a crossed facet (None only for a world that cannot tell)
+    if roll.exit_row is not None:
+        assert dist[-1, roll.exit_row] == pytest.approx(0.0, abs=case.boundary_tol)
     assert 0 < roll.duration < case.t_max
     assert env.time == pytest.approx(roll.t[-1]) and np.array_equal(env.state, roll.final_state)
     for x, u in zip(roll.x, roll.u):
@@ -212,7 +215,7 @@ def test_run_feedback_stops_at_the_time_limit(case):
     env = case.make(0.0)
     env.reset(case.x0, seed=0)
     roll = env.run_feedback(case.policy, t_max=case.t_short, region=case.region)
-    assert not roll.exited and roll.reason == "time"
+    assert not roll.exited and roll.reason == "time" and roll.exit_row is None
     assert roll.duration == pytest.approx(case.t_short, rel=1e-12)
 
 
