@@ -59,9 +59,64 @@ def _add_problem(sub: argparse._SubParsersAction) -> None:
     show.set_defaults(func=_cmd_problem_show)
 
 
+# ----------------------------------------------------------------------------- lipschitz
+def _domain_box(problem) -> tuple[list[float], list[float]]:
+    V = problem.partition.domain.vertices_float
+    return V.min(axis=0).tolist(), V.max(axis=0).tolist()
+
+
+def _cmd_lipschitz(args: argparse.Namespace) -> int:
+    from prts_verify.problems import load_problem
+
+    problem = load_problem(args.file)
+    lo, hi = _domain_box(problem)
+    if args.env == "mujoco":
+        from prts_verify.planning.mujoco import mujoco_lipschitz_report
+
+        report = mujoco_lipschitz_report(problem, seed=args.seed)
+        print(report.format())
+        _write_json(args.json, report.to_json())
+        return 0
+    from prts_verify.dynamics.lipschitz import check_lipschitz
+
+    report = check_lipschitz(problem.system(), lo, hi, problem.L_df, problem.L_g, samples=args.samples, seed=args.seed)
+    print(f"problem {problem.name!r}: f, g known symbolically (the ODE world's truth)")
+    print(report.format())
+    _write_json(
+        args.json,
+        {
+            "problem": problem.name,
+            "env": "ode",
+            "stated": {"L_df": report.stated_L_df, "L_g": report.stated_L_g},
+            "sampled": {"L_df": report.sampled_L_df, "L_g": report.sampled_L_g},
+            "rigorous": {"L_df": report.rigorous_L_df, "L_g": report.rigorous_L_g},
+            "ok": report.ok,
+            "proven": report.proven,
+            "warnings": list(report.warnings),
+        },
+    )
+    return 0 if report.ok else 1
+
+
+def _add_lipschitz(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "lipschitz",
+        help="check the stated Lipschitz constants L_df, L_g (sampled lower and rigorous upper bounds)",
+        description="Exit code 1 when a stated constant is below a sampled lower estimate: then every "
+        "guarantee built on it is void.",
+    )
+    p.add_argument("file", help="problem file or shipped problem name")
+    p.add_argument("--env", choices=["ode", "mujoco"], default="ode", help="ode: the problem's own f, g; mujoco: estimate by probing the MuJoCo world")
+    p.add_argument("--samples", type=int, default=4000, help="sampled pairs for the lower estimate")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--json", metavar="PATH", help="also write the report as JSON")
+    p.set_defaults(func=_cmd_lipschitz)
+
+
 # One entry per subcommand; each adds its own parser.
 _COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
     _add_problem,
+    _add_lipschitz,
 ]
 
 
