@@ -241,7 +241,7 @@ class PredictiveGraph:
     then gets the cap ``gamma * w_bar_e / delta``, so paths minimise the hop count. Algorithm 1
     explores the start cell before the first update, so this case does not arise in a mission.
 
-    *Combining.* The own-model verdict of an explored source always wins over predictions. A
+    *Combining.* The own-model verdict of an explored source always wins over predictions. An
     own-model verdict that reverses a CERTAIN/ABSENT class (either way) is recorded in
     :attr:`flips`: possible with identified models, whose identification error the sound
     verdicts do not cover. Two predictions proving CERTAIN and ABSENT for one edge (in either
@@ -250,6 +250,15 @@ class PredictiveGraph:
     Under ``combine="all"`` a CERTAIN edge proved by several references keeps the verdict
     with the smallest ``t0`` (any certificate serves, the fastest is the best weight), ties
     to the earliest.
+
+    Examples
+    --------
+    >>> g = PredictiveGraph([(0, 1), (1, 2), (0, 2)], {0: [0.0], 1: [1.0], 2: [2.0]}, cell_width=1.0)
+    >>> g.update_own(0, {1: EdgeClass.CERTAIN, 2: EdgeClass.ABSENT})
+    >>> g.shortest_path(0, 2)
+    [0, 1, 2]
+    >>> g.counts()
+    {'CERTAIN': 1, 'UNCERTAIN': 1, 'ABSENT': 1}
     """
 
     def __init__(
