@@ -187,3 +187,9 @@ __all__ += ["BOUND_ROUND_ABS", "BOUND_ROUND_REL", "NORM_ROUND_REL", "round_up"]
 SIM_EVENT_TOL: float = 1e-8
 
 __all__ += ["SIM_EVENT_TOL"]
+
+#: Relative slack when comparing a stated Lipschitz constant with a sampled lower estimate
+#: (the estimate is a float ratio of float differences, accurate to far better than this).
+LIPSCHITZ_SAMPLE_RTOL: float = 1e-9
+
+__all__ += ["LIPSCHITZ_SAMPLE_RTOL"]
