@@ -1,0 +1,291 @@
+"""Certificates of CERTAIN and ABSENT verdicts and their verification (exact and rigorous float).
+
+**CERTAIN** (vertex controls). The certificate is one control :math:`u_j` per vertex. It is
+valid when, for every vertex ``j``, the narrowed strict row is :math:`> 0`, every narrowed
+non-strict row is :math:`\\le 0` (both evaluated with the exact :math:`|u_j|`, so the
+:math:`t \\ge |u|` relaxation of Prop. 1 plays no role in the check) and :math:`u_j \\in P_u`.
+By Prop. 1 (SPEC erratum 5) the true source system then satisfies (1a)-(2b) with the same
+controls.
+
+**ABSENT** (robust Lagrangian / Farkas form). For one vertex ``j`` and every closed orthant
+piece :math:`D_\\sigma` of :math:`P_u` (or :math:`P_u` itself when :math:`\\varepsilon_B = 0`),
+multipliers :math:`y \\ge 0` on the expanded non-strict rows :math:`g_i^\\top u + r_i \\le 0`
+give, for every feasible :math:`u \\in D_\\sigma`,
+
+.. math::  a^\\top u + r \\le \\max_{w \\in \\mathrm{vert}(D_\\sigma)}
+           \\Bigl(a - \\textstyle\\sum_i y_i g_i\\Bigr)^\\top w - \\sum_i y_i r_i + r .
+
+If the right-hand side is :math:`\\le 0` the expanded strict row cannot hold on
+:math:`D_\\sigma`; if it holds on no piece, the expanded system is infeasible at ``v_j``, hence
+(Prop. 2) so is the true one, and no vertex-control certificate exists. No equality is needed,
+so inexact float multipliers are fine: the check is exact.
+
+**Float path.** Every row is a sum of products of exact float factors; the float path
+accepts only if the computed value clears zero by the rigorous bound of
+:func:`prts_verify.reach.rigorous.rigorous_sum`. The tests show it never accepts what the
+exact check rejects.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+from fractions import Fraction
+
+import numpy as np
+
+from prts_verify.errors import CertificateError
+from prts_verify.reach.conditions import ControlSet, EdgeProblem, Side
+from prts_verify.reach.rigorous import is_float_exact, rigorous_sum
+from prts_verify.reach.rows import VertexRows, flatten, row_terms
+
+__all__ = [
+    "Certificate",
+    "CertificateKind",
+    "check_controls_float",
+    "check_farkas_float",
+    "farkas_piece_exact",
+    "vertex_control_exact",
+    "verify_controls_exact",
+    "verify_farkas_exact",
+]
+
+
+class CertificateKind(enum.Enum):
+    VERTEX_CONTROLS = "vertex controls"
+    FARKAS = "farkas"
+
+
+# ----------------------------------------------------------------------------- float path
+def check_controls_float(rows: VertexRows, u: np.ndarray, P_u: ControlSet) -> tuple[np.ndarray, np.ndarray]:
+    """Rigorously check narrowed rows and ``u in P_u`` for every vertex system in ``rows``.
+
+    Returns
+    -------
+    ok : (Q,) bool
+        True only where the exact check would pass too.
+    lower : (Q,) float
+        A rigorous lower bound of the narrowed strict-row value (the vertex slack).
+    """
+    u = np.asarray(u, dtype=np.float64)
+    finite = np.all(np.isfinite(u), axis=-1)
+    u = np.where(finite[:, None], u, 0.0)
+    au = np.abs(u)
+    extras = [rows.delta, rows.rho]
+    t = row_terms(rows.ne, rows.nbe, -1.0, rows.v, rows.A, rows.B, rows.c, u, au, rows.eps, extras)
+    val, err = rigorous_sum(t, 3)
+    lower = np.nextafter(val - err, -np.inf)
+    ok = (val - err > 0) & finite & rows.exact
+    if rows.R:
+        tn = row_terms(
+            rows.ns, rows.nbs, 1.0, rows.v[:, None], rows.A[:, None], rows.B[:, None], rows.c[:, None],
+            u[:, None], au[:, None], rows.eps[:, None], [rows.delta[:, None], rows.rho[:, None]],
+        )
+        vn, en = rigorous_sum(tn, 3)
+        ok &= np.all(vn + en <= 0, axis=1)
+    if not P_u.float_exact:
+        ok &= False
+    else:
+        H, h = P_u.H_float, P_u.h_float
+        tp = np.concatenate([H[None] * u[:, None, :], np.broadcast_to(-h, (u.shape[0], h.shape[0]))[..., None]], axis=-1)
+        vp, ep = rigorous_sum(tp, 2)
+        ok &= np.all(vp + ep <= 0, axis=1)
+    return ok, lower
+
+
+def check_farkas_float(
+    rows: VertexRows, sigma: tuple[int, ...] | None, W: np.ndarray, y: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Rigorously check the ABSENT bound of every vertex system on one piece.
+
+    Parameters
+    ----------
+    rows : VertexRows
+    sigma : sign tuple or None
+        The orthant (None: all of ``P_u``, allowed only where ``eps == 0``).
+    W : (Nw, m) float array
+        Exact (float-representable) vertices of the piece.
+    y : (Q, R) float array
+        Multipliers.
+
+    Returns
+    -------
+    ok : (Q,) bool
+    upper : (Q,) float
+        A rigorous upper bound of the strict expanded row over the piece (``<= 0`` when ok).
+    """
+    Q, R = rows.Q, rows.R
+    y = np.asarray(y, dtype=np.float64).reshape(Q, R)
+    good = np.all(np.isfinite(y), axis=1) & np.all(y >= 0, axis=1) & rows.exact
+    y = np.where(np.isfinite(y), y, 0.0)
+    if sigma is None:
+        good &= rows.eps == 0
+        wt = np.zeros_like(W)
+    else:
+        wt = W * np.asarray(sigma, dtype=np.float64)
+    Wq = W[None]  # (1, Nw, m)
+    ts = row_terms(
+        rows.ne[:, None], rows.nbe[:, None], 1.0, rows.v[:, None], rows.A[:, None], rows.B[:, None],
+        rows.c[:, None], Wq, wt[None], rows.eps[:, None], [rows.delta[:, None]],
+    )  # (Q, Nw, T)
+    parts = [ts]
+    if R:
+        tn = row_terms(
+            rows.ns[:, None], rows.nbs[:, None], -1.0, rows.v[:, None, None], rows.A[:, None, None],
+            rows.B[:, None, None], rows.c[:, None, None], W[None, :, None], wt[None, :, None],
+            rows.eps[:, None, None], [rows.delta[:, None, None]],
+        )  # (Q, Nw, R, T)
+        tn = -(y[:, None, :, None] * tn)
+        parts.append(tn.reshape(Q, W.shape[0], -1))
+    t = np.concatenate(parts, axis=-1)
+    val, err = rigorous_sum(t, 4)
+    upper = np.nextafter(val + err, np.inf).max(axis=1)
+    ok = good & np.all(val + err <= 0, axis=1)
+    return ok, upper
+
+
+# ----------------------------------------------------------------------------- exact path
+def _frac_vec(x: np.ndarray) -> tuple[Fraction, ...]:
+    return tuple(Fraction(float(a)) for a in np.asarray(x, dtype=np.float64).reshape(-1))
+
+
+def verify_controls_exact(problem: EdgeProblem, controls: np.ndarray) -> bool:
+    """Exact check of the CERTAIN certificate (see module docstring)."""
+    U = np.asarray(controls, dtype=np.float64)
+    if U.shape != (problem.cell.M, problem.model.m) or not np.all(np.isfinite(U)):
+        return False
+    return all(vertex_control_exact(problem, j, U[j]) is not None for j in range(problem.cell.M))
+
+
+def verify_farkas_exact(problem: EdgeProblem, vertex: int, pieces: tuple) -> bool:
+    """Exact check of the ABSENT certificate at ``vertex`` (see module docstring)."""
+    if not _covers(problem, pieces):
+        return False
+    return all(farkas_piece_exact(problem, vertex, sigma, y) for sigma, y in pieces)
+
+
+def farkas_piece_exact(problem: EdgeProblem, vertex: int, sigma: tuple[int, ...] | None, y: object) -> bool:
+    """Exact check that multipliers ``y`` refute the expanded strict row on one piece."""
+    W = problem.P_u.piece_vertices(sigma)
+    if W is None:
+        return True  # an empty / lower-dimensional piece needs no multiplier
+    if sigma is None and problem.eps_B > 0:
+        return False
+    ns = problem.nonstrict_facets(vertex)
+    ya = np.asarray(y, dtype=np.float64).reshape(-1)
+    if ya.shape != (len(ns),) or not np.all(np.isfinite(ya)) or np.any(ya < 0):
+        return False
+    yq = _frac_vec(ya)
+    a, r = problem.row_affine_exact(vertex, problem.exit_facet, Side.EXPANDED, sigma)
+    rows = [problem.row_affine_exact(vertex, i, Side.EXPANDED, sigma) for i in ns]
+    coef = list(a)
+    const = r
+    for yi, (g, ri) in zip(yq, rows):
+        coef = [ck - yi * gk for ck, gk in zip(coef, g)]
+        const -= yi * ri
+    return all(sum((ck * wk for ck, wk in zip(coef, w)), Fraction(0)) + const <= 0 for w in W)
+
+
+def vertex_control_exact(problem: EdgeProblem, j: int, u: object) -> Fraction | None:
+    """Exact check of one vertex control: the exact strict-row value if all rows hold, else None."""
+    ua = np.asarray(u, dtype=np.float64).reshape(-1)
+    if ua.shape != (problem.model.m,) or not np.all(np.isfinite(ua)):
+        return None
+    uq = _frac_vec(ua)
+    if not problem.P_u.contains_exact(uq):
+        return None
+    val = problem.row_value_exact(j, problem.exit_facet, uq)
+    if not val > 0:
+        return None
+    if any(not problem.row_value_exact(j, i, uq) <= 0 for i in problem.nonstrict_facets(j)):
+        return None
+    return val
+
+
+def _covers(problem: EdgeProblem, pieces: tuple) -> bool:
+    sigmas = [s for s, _ in pieces]
+    if problem.eps_B > 0:
+        need = {s for s in problem.P_u.signs if problem.P_u.piece_vertices(s) is not None}
+        return None not in sigmas and need <= set(sigmas)
+    return sigmas == [None] or (None not in sigmas and {
+        s for s in problem.P_u.signs if problem.P_u.piece_vertices(s) is not None} <= set(sigmas))
+
+
+# ----------------------------------------------------------------------------- certificate
+@dataclass(frozen=True, eq=False)
+class Certificate:
+    """A witness that re-verifies a verdict from scratch.
+
+    Attributes
+    ----------
+    kind : CertificateKind
+    problem : EdgeProblem
+        The conditions the witness refers to.
+    controls : (M, m) array or None
+        Vertex controls (``VERTEX_CONTROLS``).
+    vertex : int or None
+        The vertex at which the expanded system is infeasible (``FARKAS``).
+    pieces : tuple of (sigma, y)
+        Multipliers per orthant piece (``sigma=None``: all of ``P_u``) (``FARKAS``).
+    """
+
+    kind: CertificateKind
+    problem: EdgeProblem
+    controls: np.ndarray | None = None
+    vertex: int | None = None
+    pieces: tuple = ()
+
+    def __post_init__(self) -> None:
+        if self.kind is CertificateKind.VERTEX_CONTROLS:
+            if self.controls is None:
+                raise CertificateError("a vertex-controls certificate needs controls")
+            U = np.array(self.controls, dtype=np.float64)
+            if U.shape != (self.problem.cell.M, self.problem.model.m):
+                raise CertificateError(
+                    f"controls: expected shape ({self.problem.cell.M}, {self.problem.model.m}), got {U.shape}"
+                )
+            U.setflags(write=False)
+            object.__setattr__(self, "controls", U)
+        elif self.kind is CertificateKind.FARKAS:
+            if self.vertex is None or not 0 <= self.vertex < self.problem.cell.M:
+                raise CertificateError(f"a Farkas certificate needs a vertex in 0..{self.problem.cell.M - 1}")
+        else:
+            raise CertificateError(f"unknown certificate kind {self.kind!r}")
+
+    def verify(self, *, exact: bool = True) -> bool:
+        """Re-verify from the certificate alone: exactly in rationals (``exact=True``) or
+        through the rigorous float path (which may only be more conservative)."""
+        if exact:
+            if self.kind is CertificateKind.VERTEX_CONTROLS:
+                return verify_controls_exact(self.problem, self.controls)
+            return verify_farkas_exact(self.problem, self.vertex, self.pieces)
+        blocks = flatten([self.problem])
+        if self.kind is CertificateKind.VERTEX_CONTROLS:
+            for rows in blocks.values():
+                ok, _ = check_controls_float(rows, self.controls[rows.j], self.problem.P_u)
+                if not ok.all():
+                    return False
+            return True
+        if not _covers(self.problem, self.pieces):
+            return False
+        for rows in blocks.values():
+            sel = rows.j == self.vertex
+            if not sel.any():
+                continue
+            sub = _select(rows, sel)
+            for sigma, y in self.pieces:
+                W = self.problem.P_u.piece_vertices(sigma)
+                if W is None:
+                    continue
+                if not is_float_exact(W):
+                    return verify_farkas_exact(self.problem, self.vertex, self.pieces)
+                Wf = np.array([[float(x) for x in w] for w in W])
+                ok, _ = check_farkas_float(sub, sigma, Wf, np.asarray(y, dtype=float).reshape(1, -1))
+                if not ok.all():
+                    return False
+            return True
+        return False
+
+
+def _select(rows: VertexRows, sel: np.ndarray) -> VertexRows:
+    return VertexRows(**{k: getattr(rows, k)[sel] for k in rows.__dataclass_fields__})

@@ -1,0 +1,429 @@
+"""The vertex conditions (1a)-(2b) and Propositions 1-2 as data.
+
+An :class:`EdgeProblem` holds everything needed to state -- and re-check from scratch --
+the conditions for the exit of one cell through one of its facets under one affine model:
+the cell (exact vertices ``v_j``, exact outward normals ``n_i``, incidence ``W_j``), the exit
+facet ``e``, the model ``(A, B, c)``, the control set ``P_u`` and the perturbation numbers of
+Propositions 1-2 (``eps_B``, ``delta_j``) and of the ``nonlinear`` soundness level (``rho``).
+
+For vertex ``j`` every row reads, with :math:`w(u)` a non-negative weight of ``u``,
+
+.. math::  \\ell_i(u) = n_i^\\top (A v_j + c) + n_i^\\top B u
+           + s_i\\, \\|n_i\\| \\bigl(\\varepsilon_B \\textstyle\\sum_k w_k(u) + \\delta_j + \\rho\\bigr)
+
+* **narrowed** (CERTAIN side, Prop. 1, eq. (narrow ineq)): :math:`w = |u|`; the strict row
+  (:math:`i = e`) has :math:`s_e = -1` and must be :math:`> 0`, the non-strict rows
+  (:math:`i \\in W_j \\setminus \\{e\\}`) have :math:`s_i = +1` and must be :math:`\\le 0`.
+* **expanded** (ABSENT side, Prop. 2, eq. (expand ineq)), on the closed sign orthant
+  :math:`\\sigma`: :math:`w = \\sigma \\circ u`, :math:`s_e = +1`, :math:`s_i = -1`,
+  :math:`\\rho = 0`.
+
+With :math:`\\varepsilon_B = \\delta = \\rho = 0` both reduce to the conditions themselves (the
+own-model decision). Norms :math:`\\|n_i\\|` enter as rigorous rational upper bounds, exact for
+axis-aligned normals.
+"""
+
+from __future__ import annotations
+
+import enum
+import itertools
+from dataclasses import dataclass
+from fractions import Fraction
+from functools import cached_property
+
+import numpy as np
+
+from prts_verify.dynamics.affine import AffineModel
+from prts_verify.errors import (
+    DegeneratePolytopeError,
+    DimensionError,
+    EmptyPolytopeError,
+    NonFiniteError,
+    PartitionError,
+    UnboundedError,
+)
+from prts_verify.geometry import Polytope
+from prts_verify.numeric import readonly
+from prts_verify.reach.rigorous import float_up, is_float_exact, norm_upper, sqrt_upper
+
+__all__ = [
+    "CellGeometry",
+    "ControlSet",
+    "EdgeProblem",
+    "Side",
+    "Soundness",
+    "edge_problem",
+    "nonlinear_rho",
+]
+
+Row = tuple[Fraction, ...]
+
+
+class Soundness(enum.Enum):
+    """What a CERTAIN verdict is relative to (SPEC section 1, "Soundness levels")."""
+
+    PWA = "pwa"
+    NONLINEAR = "nonlinear"
+
+    @classmethod
+    def parse(cls, value: object) -> Soundness:
+        if isinstance(value, cls):
+            return value
+        try:
+            return cls(value)
+        except ValueError as e:
+            raise DimensionError(f"soundness must be 'pwa' or 'nonlinear', got {value!r}") from e
+
+
+class Side(enum.Enum):
+    """Which perturbed system a row set states: Prop. 1 (narrowed) or Prop. 2 (expanded)."""
+
+    NARROWED = "narrowed"
+    EXPANDED = "expanded"
+
+
+# ----------------------------------------------------------------------------- control set
+@dataclass(frozen=True, eq=False)
+class ControlSet:
+    """The control polytope :math:`P_u` with exact H-representation and exact vertices.
+
+    Build it with :meth:`box` or :meth:`from_polytope`. ``pieces(sigma)`` gives the closed
+    sign-orthant pieces :math:`P_u \\cap \\{\\sigma_k u_k \\ge 0\\}` used by Prop. 1-2.
+    """
+
+    polytope: Polytope
+    lo: Row | None = None  # set exactly when P_u is an axis-aligned box
+    hi: Row | None = None
+
+    @classmethod
+    def box(cls, lower: object, upper: object) -> ControlSet:
+        """The box ``[lower, upper]`` (exact bounds; floats are converted losslessly).
+
+        Raises
+        ------
+        EmptyPolytopeError
+            Some ``lower_k > upper_k``.
+        UnboundedError
+            An infinite bound.
+        DegeneratePolytopeError
+            Some ``lower_k == upper_k`` (no interior).
+        """
+        lo_f = np.asarray(lower, dtype=object).reshape(-1)
+        hi_f = np.asarray(upper, dtype=object).reshape(-1)
+        if lo_f.shape != hi_f.shape or lo_f.size == 0:
+            raise DimensionError(f"P_u box: lower and upper need the same positive length, got {lo_f.shape}, {hi_f.shape}")
+        lo, hi = [], []
+        for k, (a, b) in enumerate(zip(lo_f.tolist(), hi_f.tolist())):
+            for name, x in (("lower", a), ("upper", b)):
+                if isinstance(x, float) and np.isinf(x):
+                    raise UnboundedError(f"P_u box: {name}[{k}] is infinite; P_u must be bounded")
+                if isinstance(x, float) and np.isnan(x):
+                    raise NonFiniteError(f"P_u box: {name}[{k}] is NaN")
+            fa, fb = Fraction(a), Fraction(b)
+            if fa > fb:
+                raise EmptyPolytopeError(f"P_u box: lower[{k}] = {fa} > upper[{k}] = {fb}: P_u is empty")
+            lo.append(fa)
+            hi.append(fb)
+        return cls(Polytope.box(lo, hi), tuple(lo), tuple(hi))
+
+    @classmethod
+    def from_polytope(cls, P: Polytope) -> ControlSet:
+        """Wrap a full-dimensional polytope (a box is recognized and gets the fast path)."""
+        if not isinstance(P, Polytope):
+            raise DimensionError(f"P_u: expected a Polytope or ControlSet, got {type(P).__name__}")
+        if P.is_box:
+            lo = tuple(-P.b[2 * k] for k in range(P.n))
+            hi = tuple(P.b[2 * k + 1] for k in range(P.n))
+            return cls(P, lo, hi)
+        return cls(P)
+
+    @classmethod
+    def parse(cls, value: object) -> ControlSet:
+        """Accept a ControlSet, a Polytope, or a ``(lower, upper)`` pair."""
+        if isinstance(value, ControlSet):
+            return value
+        if isinstance(value, Polytope):
+            return cls.from_polytope(value)
+        if isinstance(value, tuple) and len(value) == 2:
+            return cls.box(*value)
+        raise DimensionError(f"P_u: expected a ControlSet, Polytope or (lower, upper), got {type(value).__name__}")
+
+    @property
+    def m(self) -> int:
+        return self.polytope.n
+
+    @property
+    def is_box(self) -> bool:
+        return self.lo is not None
+
+    @cached_property
+    def H_float(self) -> np.ndarray:
+        return self.polytope.A_float
+
+    @cached_property
+    def h_float(self) -> np.ndarray:
+        return self.polytope.b_float
+
+    @cached_property
+    def float_exact(self) -> bool:
+        return is_float_exact(self.polytope.A) and is_float_exact(self.polytope.b)
+
+    @cached_property
+    def norm_max_upper(self) -> float:
+        """Rigorous upper bound of :math:`\\max_{u \\in P_u} \\|u\\|` (attained at a vertex)."""
+        best = max(sum((x * x for x in w), Fraction(0)) for w in self.polytope.vertices)
+        return float_up(sqrt_upper(best))
+
+    @cached_property
+    def signs(self) -> tuple[tuple[int, ...], ...]:
+        """All ``2^m`` sign vectors, in a fixed order."""
+        return tuple(itertools.product((1, -1), repeat=self.m))
+
+    def piece_vertices(self, sigma: tuple[int, ...] | None) -> tuple[Row, ...] | None:
+        """Exact vertices of the closed orthant piece (``None`` = all of ``P_u``); ``None`` when
+        the piece is empty or lower-dimensional (such a piece is covered by its full-dimensional
+        neighbours, so dropping it keeps every union exact)."""
+        return self._pieces.get(sigma, None) if sigma is not None else self.polytope.vertices
+
+    def piece_box(self, sigma: tuple[int, ...]) -> tuple[Row, Row] | None:
+        """Box bounds of an orthant piece of a box ``P_u`` (``None`` if empty)."""
+        assert self.lo is not None and self.hi is not None
+        lo, hi = [], []
+        for s, a, b in zip(sigma, self.lo, self.hi):
+            a2, b2 = (max(a, Fraction(0)), b) if s > 0 else (a, min(b, Fraction(0)))
+            if a2 > b2:
+                return None
+            lo.append(a2)
+            hi.append(b2)
+        return tuple(lo), tuple(hi)
+
+    @cached_property
+    def _pieces(self) -> dict[tuple[int, ...], tuple[Row, ...]]:
+        out: dict[tuple[int, ...], tuple[Row, ...]] = {}
+        for sigma in self.signs:
+            if self.is_box:
+                bx = self.piece_box(sigma)
+                if bx is None:
+                    continue
+                if any(a == b for a, b in zip(*bx)):
+                    continue
+                out[sigma] = tuple(itertools.product(*[(a, b) for a, b in zip(*bx)]))
+                continue
+            A = [*self.polytope.A, *[tuple(Fraction(-s) if i == k else Fraction(0) for i in range(self.m))
+                                    for k, s in enumerate(sigma)]]
+            b = [*self.polytope.b, *[Fraction(0)] * self.m]
+            try:
+                out[sigma] = Polytope.from_hrep(A, b).vertices
+            except (EmptyPolytopeError, DegeneratePolytopeError):
+                continue
+        return out
+
+    def contains_exact(self, u: Row) -> bool:
+        return all(sum((a * x for a, x in zip(row, u)), Fraction(0)) <= bi
+                   for row, bi in zip(self.polytope.A, self.polytope.b))
+
+
+# ----------------------------------------------------------------------------- cells
+@dataclass(frozen=True, eq=False)
+class CellGeometry:
+    """Exact vertices, normals and incidence of one cell, with float views and rigorous
+    upper bounds of the normal norms (the data the vertex conditions need)."""
+
+    polytope: Polytope
+
+    @cached_property
+    def n(self) -> int:
+        return self.polytope.n
+
+    @cached_property
+    def M(self) -> int:
+        return len(self.polytope.vertices)
+
+    @cached_property
+    def K(self) -> int:
+        return len(self.polytope.A)
+
+    @property
+    def vertices(self) -> tuple[Row, ...]:
+        return self.polytope.vertices
+
+    @property
+    def normals(self) -> tuple[Row, ...]:
+        return self.polytope.A
+
+    @property
+    def W(self) -> tuple[tuple[int, ...], ...]:
+        return self.polytope.W
+
+    @property
+    def V(self) -> tuple[tuple[int, ...], ...]:
+        return self.polytope.V
+
+    @cached_property
+    def vertices_float(self) -> np.ndarray:
+        return self.polytope.vertices_float
+
+    @cached_property
+    def normals_float(self) -> np.ndarray:
+        return self.polytope.A_float
+
+    @cached_property
+    def norm_ub(self) -> np.ndarray:
+        """Rigorous float upper bounds of :math:`\\|n_i\\|` (K,)."""
+        return readonly(np.array([norm_upper(a) for a in self.polytope.A]))
+
+    @cached_property
+    def float_exact(self) -> bool:
+        """Whether the float views equal the exact data (then the fast float path is rigorous)."""
+        return is_float_exact(self.polytope.vertices) and is_float_exact(self.polytope.A)
+
+    @cached_property
+    def structure(self) -> tuple:
+        """A hashable key: cells with equal keys share ``W`` and the normals (e.g. grid cells)."""
+        return (self.M, self.K, self.W, self.polytope.A)
+
+
+def nonlinear_rho(cell: CellGeometry, x_e: np.ndarray, P_u: ControlSet, L_df: float, L_g: float) -> float:
+    """Rigorous :math:`\\rho = L_{df} R^2/2 + L_g R \\max_{P_u}\\|u\\|` for one cell (SPEC section 1).
+
+    ``R`` is the largest distance from the centre ``x_e`` to the cell's vertices, bounded above
+    exactly in rationals before :func:`prts_verify.bounds.nonlinear_margin` rounds the formula up.
+    """
+    from prts_verify.bounds import nonlinear_margin
+
+    xe = [Fraction(float(x)) for x in np.asarray(x_e, dtype=float).reshape(-1)]
+    R2 = max(sum(((a - b) ** 2 for a, b in zip(v, xe)), Fraction(0)) for v in cell.vertices)
+    R = float_up(sqrt_upper(R2))
+    return nonlinear_margin(R, L_df, L_g, P_u.norm_max_upper)
+
+
+# ----------------------------------------------------------------------------- edge problem
+@dataclass(frozen=True, eq=False)
+class EdgeProblem:
+    """The vertex conditions of one exit ``cell --facet e-->`` under one model (see module doc).
+
+    Build validated instances with :func:`edge_problem`; the batch engine constructs them
+    directly from already-validated arrays.
+
+    Attributes
+    ----------
+    cell : CellGeometry
+        The source cell (for Prop. 1-2: the *unexplored* cell ``s``, SPEC erratum 6).
+    exit_facet : int
+        Index ``e`` of the exit facet in ``cell``.
+    model : AffineModel
+        Own model, or the reference's model ``(A_r, B_r, c_r)`` for Prop. 1-2.
+    P_u : ControlSet
+    eps_B : float
+        Bound on :math:`\\|B_s - B_r\\|` (0 for own-model decisions).
+    delta : (M,) float array
+        Bounds :math:`\\delta_j \\ge \\|(A_s v_j + c_s) - (A_r v_j + c_r)\\|` (zeros for own models).
+    rho : float
+        Nonlinear margin (0 at ``soundness="pwa"``); applied on the narrowed side only.
+    """
+
+    cell: CellGeometry
+    exit_facet: int
+    model: AffineModel
+    P_u: ControlSet
+    eps_B: float
+    delta: np.ndarray
+    rho: float
+
+    @property
+    def perturbed(self) -> bool:
+        """Whether the sign orthants matter (``eps_B > 0``)."""
+        return self.eps_B > 0
+
+    def nonstrict_facets(self, j: int) -> tuple[int, ...]:
+        """:math:`W_j \\setminus \\{e\\}`."""
+        return tuple(i for i in self.cell.W[j] if i != self.exit_facet)
+
+    # exact row data ---------------------------------------------------------------------
+    @cached_property
+    def _exact_model(self) -> tuple[list[list[Fraction]], list[list[Fraction]], list[Fraction]]:
+        A = [[Fraction(x) for x in row] for row in self.model.A.tolist()]
+        B = [[Fraction(x) for x in row] for row in self.model.B.tolist()]
+        c = [Fraction(x) for x in self.model.c.tolist()]
+        return A, B, c
+
+    def row_affine_exact(self, j: int, i: int, side: Side, sigma: tuple[int, ...] | None) -> tuple[list[Fraction], Fraction]:
+        """Exact ``(g, r)`` of row ``i`` at vertex ``j`` on orthant ``sigma``: ``l_i(u) = g^T u + r``.
+
+        For ``side=NARROWED`` this is the row restricted to orthant ``sigma`` (where
+        :math:`|u| = \\sigma \\circ u`); ``sigma=None`` requires ``eps_B == 0``.
+        """
+        A, B, c = self._exact_model
+        nrm = self.cell.normals[i]
+        v = self.cell.vertices[j]
+        n, m = self.cell.n, self.model.m
+        sgn = self._sign(i, side)
+        nb = Fraction(float(self.cell.norm_ub[i]))
+        eps = Fraction(self.eps_B)
+        extra = Fraction(float(self.delta[j])) + (Fraction(self.rho) if side is Side.NARROWED else 0)
+        r = sum((nrm[k] * A[k][l] * v[l] for k in range(n) for l in range(n)), Fraction(0))
+        r += sum((nrm[k] * c[k] for k in range(n)), Fraction(0))
+        r += sgn * nb * extra
+        g = []
+        for l in range(m):
+            gl = sum((nrm[k] * B[k][l] for k in range(n)), Fraction(0))
+            if eps != 0:
+                if sigma is None:
+                    raise DimensionError("row_affine_exact: eps_B > 0 needs a sign orthant")
+                gl += sgn * nb * eps * sigma[l]
+            g.append(gl)
+        return g, r
+
+    def row_value_exact(self, j: int, i: int, u: Row) -> Fraction:
+        """Exact value of the narrowed row ``i`` at vertex ``j`` for the control ``u`` (|u| exact)."""
+        sigma = tuple(1 if x >= 0 else -1 for x in u)
+        g, r = self.row_affine_exact(j, i, Side.NARROWED, sigma if self.eps_B > 0 else None)
+        return sum((a * x for a, x in zip(g, u)), Fraction(0)) + r
+
+    def _sign(self, i: int, side: Side) -> int:
+        strict = i == self.exit_facet
+        if side is Side.NARROWED:
+            return -1 if strict else 1
+        return 1 if strict else -1
+
+
+def edge_problem(
+    cell: Polytope | CellGeometry,
+    exit_facet: int,
+    model: AffineModel,
+    P_u: object,
+    *,
+    eps_B: float = 0.0,
+    delta: object = None,
+    rho: float = 0.0,
+) -> EdgeProblem:
+    """Build a validated :class:`EdgeProblem` (the per-edge entry for notebooks and tests).
+
+    Raises
+    ------
+    PartitionError
+        ``exit_facet`` out of range.
+    DimensionError
+        A model or ``P_u`` of the wrong dimension, a ``delta`` of the wrong length.
+    NonFiniteError
+        Negative or non-finite ``eps_B``, ``delta`` or ``rho``.
+    """
+    geom = cell if isinstance(cell, CellGeometry) else CellGeometry(cell)
+    if not isinstance(geom.polytope, Polytope):
+        raise DimensionError(f"cell: expected a Polytope, got {type(geom.polytope).__name__}")
+    if isinstance(exit_facet, bool) or not isinstance(exit_facet, (int, np.integer)) or not 0 <= exit_facet < geom.K:
+        raise PartitionError(f"exit facet {exit_facet!r} out of range: the cell has {geom.K} facets")
+    if not isinstance(model, AffineModel):
+        raise DimensionError(f"model: expected an AffineModel, got {type(model).__name__}")
+    if model.n != geom.n:
+        raise DimensionError(f"model has state dimension {model.n}, the cell lives in R^{geom.n}")
+    U = ControlSet.parse(P_u)
+    if U.m != model.m:
+        raise DimensionError(f"P_u lives in R^{U.m}, the model has {model.m} inputs")
+    d = np.zeros(geom.M) if delta is None else np.asarray(delta, dtype=np.float64).reshape(-1)
+    if d.shape != (geom.M,):
+        raise DimensionError(f"delta: expected one bound per vertex ({geom.M}), got shape {d.shape}")
+    for name, val in (("eps_B", np.asarray(eps_B, dtype=float)), ("delta", d), ("rho", np.asarray(rho, dtype=float))):
+        if not np.all(np.isfinite(val)) or np.any(val < 0):
+            raise NonFiniteError(f"{name} must be finite and non-negative, got {val}")
+    return EdgeProblem(geom, int(exit_facet), model, U, float(eps_B), readonly(d.copy()), float(rho))

@@ -1,0 +1,240 @@
+"""Own-model decisions: the vertex conditions (1a)-(2b) under a cell's own affine model.
+
+Used for explored cells (identified model) and for the ground truth (true centre
+linearizations, SPEC section 1). At ``soundness="nonlinear"`` the CERTAIN side is tightened by
+``||n_i|| rho`` so that the certificate holds for the true ``f(x) + g(x) u`` in the cell;
+ABSENT always refers to the model itself (SPEC erratum 2: "no vertex-control certificate of
+this form exists"), so it is not tightened.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from prts_verify.dynamics.affine import AffineModel
+from prts_verify.errors import DimensionError, PartitionError
+from prts_verify.geometry import Polytope
+from prts_verify.graph import CellId, EdgeClass
+from prts_verify.numeric import readonly
+from prts_verify.reach.conditions import (
+    CellGeometry,
+    ControlSet,
+    EdgeProblem,
+    Soundness,
+    edge_problem,
+    nonlinear_rho,
+)
+from prts_verify.reach.engine import Decision, decide
+from prts_verify.reach.verdict import EdgeVerdict
+
+__all__ = ["GroundTruth", "classify_edge", "classify_edges", "ground_truth"]
+
+
+def _rho(soundness: Soundness, geom: CellGeometry, x_e: np.ndarray, U: ControlSet,
+         L_df: float | None, L_g: float | None) -> float:
+    if soundness is Soundness.PWA:
+        return 0.0
+    if L_df is None or L_g is None:
+        raise DimensionError("soundness='nonlinear' needs the Lipschitz constants L_df and L_g")
+    return nonlinear_rho(geom, x_e, U, L_df, L_g)
+
+
+def _verdict(dec: Decision, s: CellId, t: CellId, facet: int, reason: str, reference: CellId | None = None
+             ) -> EdgeVerdict:
+    return EdgeVerdict(s, t, facet, dec.edge_class, dec.certificate, dec.margin,
+                       f"{reason}: {dec.reason}", reference, dec.slack_lower)
+
+
+def classify_edge(
+    cell: Polytope,
+    exit_facet: int,
+    model: AffineModel,
+    P_u: object,
+    *,
+    soundness: str | Soundness = "pwa",
+    L_df: float | None = None,
+    L_g: float | None = None,
+    backend: object = "enumeration",
+) -> EdgeVerdict:
+    """Classify the exit of one polytope through ``exit_facet`` under its own model.
+
+    .. math::  n_e^\\top (A v_j + B u_j + c) > 0,\\quad
+               n_i^\\top (A v_j + B u_j + c) \\le 0\\ (i \\in W_j \\setminus \\{e\\}),\\quad u_j \\in P_u
+
+    Parameters
+    ----------
+    cell : Polytope
+    exit_facet : int
+    model : AffineModel
+        Its ``x_e`` (else the vertex centroid) is the centre for ``rho``.
+    P_u : ControlSet, Polytope or (lower, upper)
+    soundness : {"pwa", "nonlinear"}
+    L_df, L_g : float
+        Needed for ``"nonlinear"``.
+    backend : LP backend name or object
+
+    Returns
+    -------
+    EdgeVerdict
+        ``source`` and ``target`` are None.
+
+    Raises
+    ------
+    PartitionError, DimensionError, NonFiniteError, EmptyPolytopeError, UnboundedError
+
+    Notes
+    -----
+    Paper: conditions (1a)-(2b) with SPEC erratum 2.
+    """
+    sound = Soundness.parse(soundness)
+    U = ControlSet.parse(P_u)
+    geom = CellGeometry(cell) if isinstance(cell, Polytope) else cell
+    prob = edge_problem(geom, exit_facet, model, U)
+    x_e = model.x_e if model.x_e is not None else geom.polytope.centroid_float
+    rho = _rho(sound, geom, x_e, U, L_df, L_g)
+    if rho:
+        prob = edge_problem(geom, exit_facet, model, U, rho=rho)
+    dec = decide([prob], backend=backend)[0]
+    return _verdict(dec, None, None, int(exit_facet), "own model")
+
+
+def classify_edges(
+    partition: Any,
+    models: Mapping[CellId, AffineModel],
+    P_u: object,
+    *,
+    soundness: str | Soundness = "pwa",
+    L_df: float | None = None,
+    L_g: float | None = None,
+    edges: Iterable[tuple[CellId, CellId]] | None = None,
+    backend: object = "enumeration",
+    formulation: str = "orthant",
+) -> dict[tuple[CellId, CellId], EdgeVerdict]:
+    """Classify many candidate edges ``s -> t`` under the models of their sources, in one batch.
+
+    Parameters
+    ----------
+    partition : GridPartition or PolytopePartition
+    models : mapping cell id -> AffineModel
+        The model of every source cell to classify (edges out of cells without a model are
+        skipped).
+    P_u : ControlSet, Polytope or (lower, upper)
+    soundness : {"pwa", "nonlinear"}
+    L_df, L_g : float, optional
+        Needed for ``"nonlinear"``.
+    edges : iterable of (s, t), optional
+        Default: every candidate edge whose source has a model.
+    backend, formulation
+        See :func:`prts_verify.reach.engine.decide`.
+
+    Returns
+    -------
+    dict (s, t) -> EdgeVerdict
+
+    Raises
+    ------
+    PartitionError
+        An edge between non-adjacent cells, an unknown cell.
+    DimensionError
+        A model of the wrong dimension.
+    """
+    sound = Soundness.parse(soundness)
+    U = ControlSet.parse(P_u)
+    if edges is None:
+        todo = [(s, t, i) for s, t, i in partition.candidate_edges() if s in models]
+    else:
+        todo = []
+        for s, t in edges:
+            if s not in models:
+                raise PartitionError(f"no model given for the source cell {s!r}")
+            todo.append((s, t, partition.shared_facet(s, t)[0]))
+    geoms: dict[CellId, CellGeometry] = {}
+    rhos: dict[CellId, float] = {}
+    zeros: dict[int, np.ndarray] = {}
+    problems: list[EdgeProblem] = []
+    for s, _t, i in todo:
+        g = geoms.get(s)
+        if g is None:
+            g = geoms[s] = CellGeometry(partition.cell(s))
+            mdl = models[s]
+            if not isinstance(mdl, AffineModel) or mdl.n != g.n or mdl.m != U.m:
+                raise DimensionError(
+                    f"model of cell {s!r}: expected an AffineModel with n={g.n}, m={U.m}, got {mdl!r}"
+                )
+            x_e = mdl.x_e if mdl.x_e is not None else partition.center_float(s)
+            rhos[s] = _rho(sound, g, x_e, U, L_df, L_g)
+        z = zeros.get(g.M)
+        if z is None:
+            z = zeros[g.M] = readonly(np.zeros(g.M))
+        problems.append(EdgeProblem(g, int(i), models[s], U, 0.0, z, rhos[s]))
+    decs = decide(problems, backend=backend, formulation=formulation)
+    return {(s, t): _verdict(d, s, t, i, "own model") for (s, t, i), d in zip(todo, decs)}
+
+
+@dataclass(frozen=True, eq=False)
+class GroundTruth:
+    """Ground-truth edge set (SPEC section 1) with its verdicts; ``to_json`` gives SPEC section 4."""
+
+    problem: str
+    verdicts: dict[tuple[CellId, CellId], EdgeVerdict]
+    cells: int
+    models: dict[CellId, AffineModel] = field(repr=False)
+
+    @property
+    def existing(self) -> list[tuple[CellId, CellId]]:
+        return [k for k, v in self.verdicts.items() if v.edge_class is EdgeClass.CERTAIN]
+
+    def counts(self) -> dict[str, int]:
+        out = {c.value: 0 for c in EdgeClass}
+        for v in self.verdicts.values():
+            out[v.edge_class.value] += 1
+        return out
+
+    def to_json(self) -> dict[str, Any]:
+        c = self.counts()
+        return {
+            "problem": self.problem,
+            "cells": self.cells,
+            "candidate_edges": len(self.verdicts),
+            "existing_edges": c["certain"],
+            "absent_edges": c["absent"],
+            "undecided_edges": c["uncertain"],
+            "edges": [[list(s) if isinstance(s, tuple) else s, list(t) if isinstance(t, tuple) else t]
+                      for s, t in self.existing],
+        }
+
+    def dumps(self) -> str:
+        return json.dumps(self.to_json())
+
+
+def ground_truth(partition: Any, system: Any, P_u: object, *, name: str = "", backend: object = "enumeration",
+                 ) -> GroundTruth:
+    """Decide every candidate edge under the true centre linearization of its source cell.
+
+    Parameters
+    ----------
+    partition : Partition
+    system : ControlAffineSystem
+        Anything with ``linearize(x_e) -> AffineModel``.
+    P_u : ControlSet, Polytope or (lower, upper)
+    name : str
+        Problem name for the JSON output.
+
+    Returns
+    -------
+    GroundTruth
+        ``existing`` = CERTAIN edges. Any UNCERTAIN edge here is a numerically degenerate tie
+        that neither certificate could settle; it is reported, never rounded to a class.
+
+    Notes
+    -----
+    Paper: Fig. 1 (left); eq. (piecewise affine) at every cell centre (SPEC section 1).
+    """
+    models = {cid: system.linearize(partition.center_float(cid)) for cid in partition.cells}
+    verdicts = classify_edges(partition, models, P_u, backend=backend)
+    return GroundTruth(name, verdicts, len(partition.cells), models)

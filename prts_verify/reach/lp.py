@@ -1,0 +1,300 @@
+"""LP backends behind one small adapter (the only importer of cvxpy and clarabel).
+
+Every LP here is a *proposal*: ``maximize c^T x subject to G x <= h``. Its answer becomes a
+CERTAIN or ABSENT verdict only after a certificate built from it has been verified
+(:mod:`prts_verify.reach.certificates`). Solver statuses map into :class:`LPStatus`, which
+keeps "inaccurate" apart from "optimal"; only OPTIMAL answers are used.
+
+Backends
+--------
+:class:`EnumerationBackend`
+    Vectorized vertex enumeration: every ``p``-subset of the rows of each tiny LP is solved
+    at once with numpy, infeasible points are dropped, the best remaining one is returned.
+    Exact in exact arithmetic for a *pointed* feasible set with a bounded objective (the
+    optimum is attained at a vertex) -- true for every LP the reach layer builds (the
+    controls live in the bounded ``P_u``). It cannot detect unboundedness. Cost grows like
+    ``C(R, p)``, so it is meant for the small ``m`` of this toolbox.
+:class:`ClarabelBackend`
+    One direct Clarabel call per LP (the honest naive baseline).
+:class:`CvxpyBackend`
+    One cvxpy model per LP, solved by Clarabel (the reference oracle of the tests).
+"""
+
+from __future__ import annotations
+
+import enum
+import itertools
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from prts_verify.errors import DimensionError, MissingDependencyError, NonFiniteError
+from prts_verify.numeric import LP_FEAS_TOL
+
+__all__ = [
+    "ClarabelBackend",
+    "CvxpyBackend",
+    "EnumerationBackend",
+    "LPBackend",
+    "LPBatch",
+    "LPResult",
+    "LPStatus",
+    "get_backend",
+]
+
+# Largest number of row subsets x LPs handled in one numpy chunk (memory ~ 8 bytes * R * p).
+_CHUNK_ELEMS = 2_000_000
+
+
+class LPStatus(enum.IntEnum):
+    """Outcome of one LP solve; only OPTIMAL proposals are ever used."""
+
+    OPTIMAL = 0
+    INFEASIBLE = 1
+    UNBOUNDED = 2
+    INACCURATE = 3
+    ERROR = 4
+
+
+@dataclass(frozen=True, eq=False)
+class LPBatch:
+    """``L`` independent LPs of equal shape: maximize ``c[l] @ x`` s.t. ``G[l] @ x <= h[l]``.
+
+    Shapes: ``c`` (L, p), ``G`` (L, R, p), ``h`` (L, R).
+    """
+
+    c: np.ndarray
+    G: np.ndarray
+    h: np.ndarray
+
+    def __post_init__(self) -> None:
+        c, G, h = (np.asarray(a, dtype=np.float64) for a in (self.c, self.G, self.h))
+        if c.ndim != 2 or G.ndim != 3 or h.ndim != 2 or G.shape[0] != c.shape[0] or G.shape[2] != c.shape[1] \
+                or h.shape != G.shape[:2]:
+            raise DimensionError(f"LPBatch: need c (L,p), G (L,R,p), h (L,R); got {c.shape}, {G.shape}, {h.shape}")
+        if not (np.all(np.isfinite(c)) and np.all(np.isfinite(G)) and np.all(np.isfinite(h))):
+            raise NonFiniteError("LPBatch: non-finite data")
+        object.__setattr__(self, "c", c)
+        object.__setattr__(self, "G", G)
+        object.__setattr__(self, "h", h)
+
+    @property
+    def L(self) -> int:
+        return self.c.shape[0]
+
+    @property
+    def p(self) -> int:
+        return self.c.shape[1]
+
+    @property
+    def R(self) -> int:
+        return self.G.shape[1]
+
+
+@dataclass(frozen=True, eq=False)
+class LPResult:
+    """Answers of an :class:`LPBatch`: ``status`` (L,) int codes of :class:`LPStatus`,
+    ``x`` (L, p) and ``value`` (L,) (NaN unless OPTIMAL)."""
+
+    status: np.ndarray
+    x: np.ndarray
+    value: np.ndarray
+
+    def status_of(self, l: int) -> LPStatus:
+        return LPStatus(int(self.status[l]))
+
+
+class LPBackend(Protocol):
+    """A solver of LP batches (proposals only)."""
+
+    name: str
+
+    def solve(self, batch: LPBatch) -> LPResult: ...
+
+
+# ----------------------------------------------------------------------------- enumeration
+def _solve_small(M: np.ndarray, r: np.ndarray, *, tol: float) -> tuple[np.ndarray, np.ndarray]:
+    """Solve batched ``M x = r`` for tiny square ``M`` (..., p, p); return ``(x, ok)`` with
+    ``ok`` False where ``M`` is (numerically) singular."""
+    p = M.shape[-1]
+    scale = np.prod(np.maximum(np.abs(M).max(axis=-1), 1e-300), axis=-1)
+    if p == 1:
+        det = M[..., 0, 0]
+        ok = np.abs(det) > tol * scale
+        x = (r / np.where(ok, det, 1.0)[..., None])
+        return x, ok
+    if p == 2:
+        a, b, c, d = M[..., 0, 0], M[..., 0, 1], M[..., 1, 0], M[..., 1, 1]
+        det = a * d - b * c
+        ok = np.abs(det) > tol * scale
+        dd = np.where(ok, det, 1.0)
+        x0 = (d * r[..., 0] - b * r[..., 1]) / dd
+        x1 = (a * r[..., 1] - c * r[..., 0]) / dd
+        return np.stack([x0, x1], axis=-1), ok
+    det = np.linalg.det(M)
+    ok = np.abs(det) > tol * scale
+    Ms = np.where(ok[..., None, None], M, np.eye(p))
+    x = np.linalg.solve(Ms, r[..., None])[..., 0]
+    return x, ok
+
+
+class EnumerationBackend:
+    """Vectorized vertex-enumeration LP solver for many tiny LPs (see module docstring).
+
+    Parameters
+    ----------
+    feas_tol : float
+        Relative feasibility tolerance of a candidate vertex (a proposal tolerance only).
+    """
+
+    name = "enumeration"
+
+    def __init__(self, *, feas_tol: float = LP_FEAS_TOL) -> None:
+        self.feas_tol = feas_tol
+        self._combos: dict[tuple[int, int], np.ndarray] = {}
+
+    def _subsets(self, R: int, p: int) -> np.ndarray:
+        key = (R, p)
+        if key not in self._combos:
+            self._combos[key] = np.array(list(itertools.combinations(range(R), p)), dtype=np.intp).reshape(-1, p)
+        return self._combos[key]
+
+    def solve(self, batch: LPBatch) -> LPResult:
+        L, R, p = batch.L, batch.R, batch.p
+        status = np.full(L, int(LPStatus.INFEASIBLE), dtype=np.int8)
+        x_out = np.full((L, p), np.nan)
+        v_out = np.full(L, np.nan)
+        if L == 0:
+            return LPResult(status, x_out, v_out)
+        if R < p:
+            status[:] = int(LPStatus.UNBOUNDED)
+            return LPResult(status, x_out, v_out)
+        S = self._subsets(R, p)
+        C = S.shape[0]
+        step = max(1, _CHUNK_ELEMS // max(1, C * R))
+        for s0 in range(0, L, step):
+            sl = slice(s0, min(L, s0 + step))
+            G, h, c = batch.G[sl], batch.h[sl], batch.c[sl]
+            M = G[:, S, :]  # (l, C, p, p)
+            r = h[:, S]  # (l, C, p)
+            x, ok = _solve_small(M, r, tol=1e-13)
+            lhs = np.einsum("lrp,lcp->lcr", G, x)
+            slack_tol = self.feas_tol * (1.0 + np.abs(h))[:, None, :]
+            feas = ok & np.all(lhs <= h[:, None, :] + slack_tol, axis=-1) & np.all(np.isfinite(x), axis=-1)
+            obj = np.einsum("lp,lcp->lc", c, x)
+            obj = np.where(feas, obj, -np.inf)
+            best = np.argmax(obj, axis=1)
+            any_feas = feas.any(axis=1)
+            idx = np.arange(best.shape[0])
+            xb = x[idx, best]
+            status[sl] = np.where(any_feas, int(LPStatus.OPTIMAL), int(LPStatus.INFEASIBLE))
+            x_out[sl] = np.where(any_feas[:, None], xb, np.nan)
+            v_out[sl] = np.where(any_feas, obj[idx, best], np.nan)
+        return LPResult(status, x_out, v_out)
+
+
+# ----------------------------------------------------------------------------- clarabel
+class ClarabelBackend:
+    """One direct Clarabel solve per LP (naive baseline)."""
+
+    name = "clarabel"
+
+    def __init__(self) -> None:
+        try:
+            import clarabel
+            from scipy import sparse
+        except ImportError as e:  # pragma: no cover - clarabel is a core dependency
+            raise MissingDependencyError("clarabel", purpose="the Clarabel LP backend") from e
+        self._clarabel = clarabel
+        self._sparse = sparse
+        st = clarabel.DefaultSettings()
+        st.verbose = False
+        self._settings = st
+        S = clarabel.SolverStatus
+        self._map = {
+            S.Solved: LPStatus.OPTIMAL,
+            S.PrimalInfeasible: LPStatus.INFEASIBLE,
+            S.DualInfeasible: LPStatus.UNBOUNDED,
+            S.AlmostSolved: LPStatus.INACCURATE,
+            S.AlmostPrimalInfeasible: LPStatus.INACCURATE,
+            S.AlmostDualInfeasible: LPStatus.INACCURATE,
+        }
+
+    def solve(self, batch: LPBatch) -> LPResult:
+        cl, sp = self._clarabel, self._sparse
+        L, p = batch.L, batch.p
+        status = np.full(L, int(LPStatus.ERROR), dtype=np.int8)
+        x_out = np.full((L, p), np.nan)
+        v_out = np.full(L, np.nan)
+        P = sp.csc_matrix((p, p))
+        for l in range(L):
+            try:
+                solver = cl.DefaultSolver(P, -batch.c[l], sp.csc_matrix(batch.G[l]), batch.h[l],
+                                          [cl.NonnegativeConeT(batch.R)], self._settings)
+                sol = solver.solve()
+            except Exception:  # noqa: BLE001 - any solver failure is an ERROR status, never a verdict
+                continue
+            st = self._map.get(sol.status, LPStatus.ERROR)
+            status[l] = int(st)
+            if st is LPStatus.OPTIMAL:
+                x_out[l] = np.asarray(sol.x)
+                v_out[l] = float(batch.c[l] @ x_out[l])
+        return LPResult(status, x_out, v_out)
+
+
+# ----------------------------------------------------------------------------- cvxpy
+class CvxpyBackend:
+    """One cvxpy problem per LP, solved by Clarabel (the reference oracle)."""
+
+    name = "cvxpy"
+
+    def __init__(self, solver: str = "CLARABEL") -> None:
+        try:
+            import cvxpy
+        except ImportError as e:  # pragma: no cover
+            raise MissingDependencyError("cvxpy", purpose="the cvxpy LP backend") from e
+        self._cp = cvxpy
+        self.solver = solver
+
+    def solve(self, batch: LPBatch) -> LPResult:
+        cp = self._cp
+        L, p = batch.L, batch.p
+        status = np.full(L, int(LPStatus.ERROR), dtype=np.int8)
+        x_out = np.full((L, p), np.nan)
+        v_out = np.full(L, np.nan)
+        smap = {
+            cp.OPTIMAL: LPStatus.OPTIMAL,
+            cp.INFEASIBLE: LPStatus.INFEASIBLE,
+            cp.UNBOUNDED: LPStatus.UNBOUNDED,
+            cp.OPTIMAL_INACCURATE: LPStatus.INACCURATE,
+            cp.INFEASIBLE_INACCURATE: LPStatus.INACCURATE,
+            cp.UNBOUNDED_INACCURATE: LPStatus.INACCURATE,
+        }
+        for l in range(L):
+            x = cp.Variable(p)
+            prob = cp.Problem(cp.Maximize(batch.c[l] @ x), [batch.G[l] @ x <= batch.h[l]])
+            try:
+                prob.solve(solver=self.solver)
+            except cp.error.SolverError:
+                continue
+            st = smap.get(prob.status, LPStatus.ERROR)
+            status[l] = int(st)
+            if st is LPStatus.OPTIMAL and x.value is not None:
+                x_out[l] = np.asarray(x.value, dtype=float)
+                v_out[l] = float(batch.c[l] @ x_out[l])
+            elif st is LPStatus.OPTIMAL:
+                status[l] = int(LPStatus.ERROR)
+        return LPResult(status, x_out, v_out)
+
+
+def get_backend(backend: object) -> LPBackend:
+    """Resolve ``"enumeration" | "clarabel" | "cvxpy"`` or pass a backend object through."""
+    if isinstance(backend, str):
+        table = {"enumeration": EnumerationBackend, "clarabel": ClarabelBackend, "cvxpy": CvxpyBackend}
+        if backend not in table:
+            raise DimensionError(f"unknown LP backend {backend!r}; expected one of {sorted(table)}")
+        return table[backend]()
+    if not hasattr(backend, "solve"):
+        raise DimensionError(f"LP backend must have a solve(batch) method, got {type(backend).__name__}")
+    return backend  # type: ignore[return-value]

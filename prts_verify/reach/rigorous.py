@@ -1,0 +1,94 @@
+"""Rigorous arithmetic helpers of the reach layer: rational upper bounds of norms, upward
+rounding of Fractions to floats, and Higham-style error bounds of float sums of products.
+
+The float path of the certificate checks (:mod:`prts_verify.reach.certificates`) evaluates
+every row as a sum of ``T`` products of at most ``F`` float factors, each factor exactly the
+number the exact check sees (``Fraction(float)`` is lossless). With ``u`` the unit roundoff
+the computed sum :math:`\\hat s` satisfies (Higham, *Accuracy and Stability*, eqs. (3.4),
+(3.5)):
+
+.. math::  |\\hat s - s| \\le \\gamma_{T + F - 2} \\sum_t |p_t|
+
+We use :math:`2\\,\\gamma_{T+F}` times the *computed* absolute sum, plus an absolute term for
+underflow, which covers the rounding of the bound itself with room to spare.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from fractions import Fraction
+
+import numpy as np
+
+from prts_verify.numeric import gamma_bound
+
+__all__ = [
+    "float_up",
+    "is_float_exact",
+    "norm_upper",
+    "rigorous_sum",
+    "sqrt_upper",
+]
+
+# Each product of floats can lose at most one subnormal ulp (2**-1074) per multiplication
+# to underflow; 2**-1060 per term covers F <= 16 factors with room to spare.
+_UNDERFLOW_PER_TERM = 2.0**-1060
+
+
+def sqrt_upper(q: Fraction) -> Fraction:
+    """Return a rational ``r >= sqrt(q)`` within a few ulps of it (exact when ``q`` is a
+    perfect square of a float). ``q`` must be non-negative."""
+    if q < 0:
+        raise ValueError(f"sqrt_upper: negative argument {q}")
+    if q == 0:
+        return Fraction(0)
+    r = Fraction(math.sqrt(float(q)))
+    # float(q) and sqrt are each correctly rounded: a handful of ulps above suffices.
+    while r * r < q:
+        r = Fraction(math.nextafter(float(r), math.inf))
+    return r
+
+
+def float_up(q: Fraction) -> float:
+    """Return the smallest float ``>= q`` (``q`` a Fraction of moderate size)."""
+    f = float(q)
+    if Fraction(f) < q:
+        f = math.nextafter(f, math.inf)
+    return f
+
+
+def norm_upper(vec: Sequence[Fraction]) -> float:
+    """Return a float that is a rigorous upper bound of the Euclidean norm of an exact vector
+    (exact for axis-aligned vectors, e.g. grid facet normals)."""
+    s = sum((x * x for x in vec), Fraction(0))
+    return float_up(sqrt_upper(s))
+
+
+def is_float_exact(values: object) -> bool:
+    """Whether every Fraction in a nested sequence is exactly a float (so the float path
+    sees the very numbers of the exact check)."""
+    if isinstance(values, Fraction):
+        return Fraction(float(values)) == values
+    return all(is_float_exact(v) for v in values)  # type: ignore[union-attr]
+
+
+def rigorous_sum(terms: np.ndarray, factors: int) -> tuple[np.ndarray, np.ndarray]:
+    """Sum ``terms`` over the last axis and bound the error against the exact sum.
+
+    Parameters
+    ----------
+    terms : (..., T) float array
+        Computed products, each of at most ``factors`` exact float factors.
+    factors : int
+        Largest number of factors in one product.
+
+    Returns
+    -------
+    value, err : (...) float arrays
+        ``|value - exact| <= err`` where ``exact`` is the sum of the exact products.
+    """
+    T = terms.shape[-1]
+    value = terms.sum(axis=-1)
+    err = 2.0 * gamma_bound(T + factors) * np.abs(terms).sum(axis=-1) + T * _UNDERFLOW_PER_TERM
+    return value, err

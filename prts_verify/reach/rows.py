@@ -1,0 +1,162 @@
+"""Flat, vectorized vertex rows of many :class:`EdgeProblem` s at once.
+
+Vertices share no variables (SPEC erratum 5), so every (edge, vertex) pair is an independent
+tiny system in ``u``. :func:`flatten` stacks them into :class:`VertexRows` blocks, one per
+number ``R`` of non-strict rows (``|W_j \\ {e}|``), so that one numpy call handles thousands.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from prts_verify.reach.conditions import EdgeProblem, Side
+
+__all__ = ["VertexRows", "flatten", "row_terms"]
+
+
+@dataclass(frozen=True, eq=False)
+class VertexRows:
+    """Rows of ``Q`` vertex systems that all have ``R`` non-strict rows.
+
+    ``job`` (Q,) indexes the problem list given to :func:`flatten`, ``j`` (Q,) the vertex.
+    Geometry: ``v`` (Q,n), strict normal ``ne`` (Q,n) with norm bound ``nbe`` (Q,), non-strict
+    normals ``ns`` (Q,R,n) with bounds ``nbs`` (Q,R). Model ``A`` (Q,n,n), ``B`` (Q,n,m),
+    ``c`` (Q,n). Perturbations ``eps`` (Q,), ``delta`` (Q,), ``rho`` (Q,). ``exact`` (Q,) says
+    whether the float data equal the exact geometry (else only the exact check is rigorous).
+    """
+
+    job: np.ndarray
+    j: np.ndarray
+    v: np.ndarray
+    ne: np.ndarray
+    nbe: np.ndarray
+    ns: np.ndarray
+    nbs: np.ndarray
+    A: np.ndarray
+    B: np.ndarray
+    c: np.ndarray
+    eps: np.ndarray
+    delta: np.ndarray
+    rho: np.ndarray
+    exact: np.ndarray
+
+    @property
+    def Q(self) -> int:
+        return self.job.shape[0]
+
+    @property
+    def R(self) -> int:
+        return self.ns.shape[1]
+
+    # float coefficients (proposals only) ----------------------------------------------
+    def coefficients(self, side: Side, sigma: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Float ``(a, r, g, rg)`` with strict row ``a^T u + r`` and non-strict rows
+        ``g_i^T u + rg_i`` on the orthant ``sigma`` (m,) (``None``: no B-perturbation term)."""
+        Avc = np.einsum("qkl,ql->qk", self.A, self.v) + self.c
+        base_e = np.einsum("qk,qk->q", self.ne, Avc)
+        base_s = np.einsum("qrk,qk->qr", self.ns, Avc)
+        Bn_e = np.einsum("qk,qkl->ql", self.ne, self.B)
+        Bn_s = np.einsum("qrk,qkl->qrl", self.ns, self.B)
+        if side is Side.NARROWED:
+            extra = self.delta + self.rho
+            r = base_e - self.nbe * extra
+            rg = base_s + self.nbs * extra[:, None]
+            if sigma is not None:
+                Bn_e = Bn_e - (self.nbe * self.eps)[:, None] * sigma
+                Bn_s = Bn_s + (self.nbs * self.eps[:, None])[..., None] * sigma
+        else:
+            r = base_e + self.nbe * self.delta
+            rg = base_s - self.nbs * self.delta[:, None]
+            if sigma is not None:
+                Bn_e = Bn_e + (self.nbe * self.eps)[:, None] * sigma
+                Bn_s = Bn_s - (self.nbs * self.eps[:, None])[..., None] * sigma
+        return Bn_e, r, Bn_s, rg
+
+
+def flatten(problems: Sequence[EdgeProblem]) -> dict[int, VertexRows]:
+    """Stack the vertex systems of ``problems`` into blocks keyed by ``R``."""
+    groups: dict[tuple, list[int]] = defaultdict(list)
+    for q, p in enumerate(problems):
+        groups[(p.cell.structure, p.exit_facet)].append(q)
+    parts: dict[int, list[dict[str, np.ndarray]]] = defaultdict(list)
+    for (_struct, e), idx in groups.items():
+        first = problems[idx[0]]
+        cell0 = first.cell
+        ids = np.asarray(idx, dtype=np.intp)
+        Vg = np.stack([problems[q].cell.vertices_float for q in idx])  # (G, M, n)
+        Ag = np.stack([problems[q].model.A for q in idx])
+        Bg = np.stack([problems[q].model.B for q in idx])
+        cg = np.stack([problems[q].model.c for q in idx])
+        Dg = np.stack([problems[q].delta for q in idx])
+        epsg = np.array([problems[q].eps_B for q in idx])
+        rhog = np.array([problems[q].rho for q in idx])
+        exg = np.array([problems[q].cell.float_exact for q in idx])
+        N = cell0.normals_float
+        nb = cell0.norm_ub
+        G = len(idx)
+        for j in range(cell0.M):
+            rows = [i for i in cell0.W[j] if i != e]
+            parts[len(rows)].append(
+                {
+                    "job": ids,
+                    "j": np.full(G, j, dtype=np.intp),
+                    "v": Vg[:, j],
+                    "ne": np.broadcast_to(N[e], (G, cell0.n)),
+                    "nbe": np.full(G, nb[e]),
+                    "ns": np.broadcast_to(N[rows], (G, len(rows), cell0.n)),
+                    "nbs": np.broadcast_to(nb[rows], (G, len(rows))),
+                    "A": Ag,
+                    "B": Bg,
+                    "c": cg,
+                    "eps": epsg,
+                    "delta": Dg[:, j],
+                    "rho": rhog,
+                    "exact": exg,
+                }
+            )
+    out = {}
+    for R, blocks in parts.items():
+        cat = {k: np.concatenate([b[k] for b in blocks], axis=0) for k in blocks[0]}
+        out[R] = VertexRows(**cat)
+    return out
+
+
+def row_terms(
+    nrm: np.ndarray,
+    nb: np.ndarray,
+    sgn: float,
+    v: np.ndarray,
+    A: np.ndarray,
+    B: np.ndarray,
+    c: np.ndarray,
+    u: np.ndarray,
+    wt: np.ndarray,
+    eps: np.ndarray,
+    extras: Sequence[np.ndarray],
+) -> np.ndarray:
+    """Products whose sum is the row value
+    :math:`n^\\top A v + n^\\top c + n^\\top B u + s\\,(\\|n\\|\\varepsilon_B \\sum_k wt_k + \\sum \\|n\\| \\cdot extra)`.
+
+    Leading axes broadcast; returns (..., T) with ``T = n^2 + n + n m + m + len(extras)``,
+    every product of at most 3 exact float factors (the sign is exact).
+    """
+    n = nrm.shape[-1]
+    m = u.shape[-1]
+    t1 = (nrm[..., :, None] * A) * v[..., None, :]
+    t2 = nrm * c
+    t3 = (nrm[..., :, None] * B) * u[..., None, :]
+    t4 = sgn * ((nb * eps)[..., None] * wt)
+    lead = np.broadcast_shapes(t1.shape[:-2], t2.shape[:-1], t3.shape[:-2], t4.shape[:-1])
+    pieces = [
+        np.broadcast_to(t1, (*lead, n, n)).reshape(*lead, n * n),
+        np.broadcast_to(t2, (*lead, n)),
+        np.broadcast_to(t3, (*lead, n, m)).reshape(*lead, n * m),
+        np.broadcast_to(t4, (*lead, m)),
+    ]
+    for x in extras:
+        pieces.append(np.broadcast_to((sgn * (nb * x))[..., None], (*lead, 1)))
+    return np.concatenate(pieces, axis=-1)
