@@ -19,6 +19,16 @@ _EXPORTS: dict[str, str] = {
     "GridPartition": "prts_verify.partition",
     "PolytopePartition": "prts_verify.partition",
     "AffineModel": "prts_verify.dynamics.affine",
+    "ControlAffineSystem": "prts_verify.dynamics.system",
+    "EdgeClass": "prts_verify.graph",
+    "PredictiveGraph": "prts_verify.graph",
+    "ODEWorld": "prts_verify.envs.ode_world",
+    "Problem": "prts_verify.problems",
+    "load_problem": "prts_verify.problems",
+    "builtin_problem": "prts_verify.problems",
+    "PlannerConfig": "prts_verify.planning",
+    "run_mission": "prts_verify.planning",
+    "load_log": "prts_verify.planning",
 }
 
 __all__ = sorted(_EXPORTS)
