@@ -351,7 +351,8 @@ class MuJoCoWorld:
                 )
         kv = self._servo_rate * self._mass
         r = self._radius
-        span = float(T.extent[1] - T.extent[0] + T.extent[3] - T.extent[2])
+        span = float(max(T.extent[1] - T.extent[0], T.extent[3] - T.extent[2]))
+        cx, cy = 0.5 * (T.extent[0] + T.extent[1]), 0.5 * (T.extent[2] + T.extent[3])
         return f"""<mujoco model="prts_terrain">
   <compiler angle="radian"/>
   <option timestep="{_fmt(self._dt)}" integrator="{_INTEGRATORS[integrator]}" cone="elliptic" gravity="0 0 {-GRAVITY}"/>
@@ -361,7 +362,7 @@ class MuJoCoWorld:
   </asset>
   <worldbody>
     <light name="sun" pos="0 0 {_fmt(span)}" dir="0 0 -1" directional="true"/>
-    <camera name="overview" pos="0 {_fmt(-0.9 * span)} {_fmt(0.9 * span)}" xyaxes="1 0 0 0 0.7 0.7"/>
+    <camera name="overview" pos="{_fmt(cx)} {_fmt(cy - 0.75 * span)} {_fmt(0.75 * span)}" xyaxes="1 0 0 0 0.7071 0.7071"/>
     {chr(10).join("    " + g for g in geoms).strip()}
     <body name="robot" pos="0 0 0">
       <joint name="jx" type="slide" axis="1 0 0"/>
