@@ -1,0 +1,285 @@
+"""Predicted reachability of unexplored cells: Propositions 1 and 2 (SPEC errata 5, 6).
+
+For an unexplored source cell ``s`` and an explored reference ``r``, the rows are formed with
+the vertices and facets of ``s`` and the model ``(A_r, B_r, c_r)`` of ``r``, perturbed by the
+Appendix A bounds of the pair: :math:`\\varepsilon_B \\ge \\|B_s - B_r\\|` and
+:math:`\\delta_j \\ge \\|(A_s v_j + c_s) - (A_r v_j + c_r)\\|` (``bounds="paper"``:
+:math:`\\varepsilon_A\\|v_j\\| + \\varepsilon_c`; ``"tight"``: SPEC erratum 4).
+
+* Prop. 1 (narrowed set feasible at every vertex) => CERTAIN for the true centre model of ``s``;
+  solved as one LP per vertex in ``(u, t)``, ``t >= |u|``, or as the union of its ``2^m``
+  orthant pieces (the same set), and re-verified with the exact ``|u_j|``.
+* Prop. 2 (at *some* vertex, *every* closed orthant piece of the expanded set infeasible) =>
+  ABSENT. The orthant is chosen per vertex: a single orthant shared by all vertices is unsound
+  for Prop. 2 (see ``tests/canonical/test_reach_canonical.py``).
+
+Every verdict of every reference is sound, so they combine: CERTAIN if any reference proves
+it, ABSENT if any proves absence; both at once is a bug, reported as a conflict.
+"""
+
+from __future__ import annotations
+
+import json
+from collections import defaultdict
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from prts_verify.bounds import difference_bound
+from prts_verify.dynamics.affine import AffineModel
+from prts_verify.errors import DimensionError
+from prts_verify.graph import CellId, EdgeClass
+from prts_verify.numeric import readonly
+from prts_verify.reach.conditions import CellGeometry, ControlSet, EdgeProblem, Soundness, edge_problem
+from prts_verify.reach.decide import _rho, _verdict, ground_truth
+from prts_verify.reach.engine import decide
+from prts_verify.reach.verdict import EdgeVerdict
+
+__all__ = ["PredictionReport", "combine_verdicts", "predict_all", "predict_edge", "predict_edges"]
+
+BoundFn = Callable[[CellId, CellId], Any]
+
+
+def predict_edge(
+    cell_s: Any,
+    exit_facet: int,
+    model_r: AffineModel,
+    bound: Any,
+    P_u: object,
+    *,
+    rho: float = 0.0,
+    backend: object = "enumeration",
+    formulation: str = "orthant",
+) -> EdgeVerdict:
+    """Classify one exit of an unexplored cell from a reference model and a difference bound.
+
+    Parameters
+    ----------
+    cell_s : Polytope or CellGeometry
+        The unexplored source cell.
+    exit_facet : int
+    model_r : AffineModel
+        The reference's model.
+    bound : object with ``eps_B`` and ``delta(v)``
+        E.g. :class:`prts_verify.bounds.DifferenceBound` for the pair (r, s); only these two
+        are used, so the engine does not depend on how they were computed.
+    P_u : ControlSet, Polytope or (lower, upper)
+    rho : float
+        Nonlinear margin of ``s`` (0 at ``pwa``).
+
+    Returns
+    -------
+    EdgeVerdict
+
+    Notes
+    -----
+    Paper: Prop. 1 eq. (narrow ineq), Prop. 2 eq. (expand ineq); SPEC errata 5, 6.
+    """
+    geom = cell_s if isinstance(cell_s, CellGeometry) else CellGeometry(cell_s)
+    delta = np.asarray(bound.delta(geom.vertices_float), dtype=float)
+    prob = edge_problem(geom, exit_facet, model_r, P_u, eps_B=float(bound.eps_B), delta=delta, rho=rho)
+    dec = decide([prob], backend=backend, formulation=formulation)[0]
+    return _verdict(dec, None, None, int(exit_facet), "Prop. 1-2")
+
+
+def predict_edges(
+    partition: Any,
+    pairs: Iterable[tuple[CellId, CellId]],
+    models_r: Mapping[CellId, AffineModel],
+    P_u: object,
+    *,
+    L_df: float,
+    L_g: float,
+    bounds: str | BoundFn = "tight",
+    soundness: str | Soundness = "pwa",
+    backend: object = "enumeration",
+    formulation: str = "orthant",
+) -> dict[tuple[CellId, CellId, CellId], EdgeVerdict]:
+    """Classify every edge out of ``s`` for every pair ``(r, s)`` in one batch.
+
+    Parameters
+    ----------
+    partition : Partition
+    pairs : iterable of (r, s)
+        Reference (explored) and source (unexplored) cells.
+    models_r : mapping r -> AffineModel
+        The reference models (``x_e`` is the reference centre; else the cell centre).
+    P_u : ControlSet, Polytope or (lower, upper)
+    L_df, L_g : float
+        Lipschitz constants (Assumption 2).
+    bounds : {"paper", "tight"} or callable (r, s) -> bound
+        How ``eps_B`` and ``delta`` are computed (:func:`prts_verify.bounds.difference_bound`).
+    soundness : {"pwa", "nonlinear"}
+    backend, formulation : see :func:`prts_verify.reach.engine.decide`
+
+    Returns
+    -------
+    dict (r, s, t) -> EdgeVerdict
+
+    Notes
+    -----
+    The bounds relate the *true centre linearizations* of ``r`` and ``s``; with an identified
+    reference model the identification error is not covered (SPEC erratum 10).
+    """
+    sound = Soundness.parse(soundness)
+    U = ControlSet.parse(P_u)
+    geoms: dict[CellId, CellGeometry] = {}
+    rhos: dict[CellId, float] = {}
+
+    def geom(c: CellId) -> CellGeometry:
+        g = geoms.get(c)
+        if g is None:
+            g = geoms[c] = CellGeometry(partition.cell(c))
+        return g
+
+    keys: list[tuple[CellId, CellId, CellId, int]] = []
+    problems: list[EdgeProblem] = []
+    for r, s in pairs:
+        if r not in models_r:
+            raise DimensionError(f"no model given for the reference cell {r!r}")
+        mdl = models_r[r]
+        gs = geom(s)
+        if not isinstance(mdl, AffineModel) or mdl.n != gs.n or mdl.m != U.m:
+            raise DimensionError(f"model of reference {r!r}: expected n={gs.n}, m={U.m}, got {mdl!r}")
+        x_s = partition.center_float(s)
+        if callable(bounds):
+            bd = bounds(r, s)
+        else:
+            x_r = mdl.x_e if mdl.x_e is not None else partition.center_float(r)
+            bd = difference_bound(x_r, x_s, mdl.A, L_df, L_g, bounds=bounds)
+        if s not in rhos:
+            rhos[s] = _rho(sound, gs, x_s, U, L_df, L_g)
+        delta = np.asarray(bd.delta(gs.vertices_float), dtype=float).reshape(-1)
+        eps_B = float(bd.eps_B)
+        if delta.shape != (gs.M,) or not np.all(np.isfinite(delta)) or np.any(delta < 0) or not eps_B >= 0:
+            raise DimensionError(f"bound for ({r!r}, {s!r}): need eps_B >= 0 and one delta >= 0 per vertex")
+        delta = readonly(delta)
+        for i, t in sorted(partition.neighbors(s).items()):
+            keys.append((r, s, t, i))
+            problems.append(EdgeProblem(gs, int(i), mdl, U, eps_B, delta, rhos[s]))
+    decs = decide(problems, backend=backend, formulation=formulation)
+    return {(r, s, t): _verdict(d, s, t, i, f"Prop. 1-2 from {r}", r) for (r, s, t, i), d in zip(keys, decs)}
+
+
+def combine_verdicts(
+    verdicts: Mapping[tuple[CellId, CellId, CellId], EdgeVerdict],
+) -> tuple[dict[tuple[CellId, CellId], EdgeClass], list[tuple[CellId, CellId]]]:
+    """Combine the verdicts of all references per edge (SPEC "Edge classes").
+
+    Returns ``(classes, conflicts)``: CERTAIN if any reference proves it, ABSENT if any proves
+    absence; edges where both happen are listed in ``conflicts`` (a bug to report) and kept
+    UNCERTAIN in ``classes``.
+    """
+    seen: dict[tuple[CellId, CellId], set[EdgeClass]] = defaultdict(set)
+    for (_r, s, t), v in verdicts.items():
+        seen[(s, t)].add(v.edge_class)
+    classes: dict[tuple[CellId, CellId], EdgeClass] = {}
+    conflicts = []
+    for k, cls in seen.items():
+        if EdgeClass.CERTAIN in cls and EdgeClass.ABSENT in cls:
+            conflicts.append(k)
+            classes[k] = EdgeClass.UNCERTAIN
+        elif EdgeClass.CERTAIN in cls:
+            classes[k] = EdgeClass.CERTAIN
+        elif EdgeClass.ABSENT in cls:
+            classes[k] = EdgeClass.ABSENT
+        else:
+            classes[k] = EdgeClass.UNCERTAIN
+    return classes, conflicts
+
+
+def _counts(classes: Iterable[EdgeClass]) -> dict[str, int]:
+    out = {c.value: 0 for c in EdgeClass}
+    for c in classes:
+        out[c.value] += 1
+    return out
+
+
+def _unsound(cls: EdgeClass, truth: EdgeClass) -> bool:
+    return (cls is EdgeClass.CERTAIN and truth is EdgeClass.ABSENT) or (
+        cls is EdgeClass.ABSENT and truth is EdgeClass.CERTAIN)
+
+
+@dataclass(frozen=True, eq=False)
+class PredictionReport:
+    """What ``prts-verify predict`` prints (SPEC section 4)."""
+
+    bounds: str
+    soundness: str
+    verdicts: dict[tuple[CellId, CellId, CellId], EdgeVerdict] = field(repr=False)
+    truth: dict[tuple[CellId, CellId], EdgeClass] = field(repr=False)
+    combined: dict[tuple[CellId, CellId], EdgeClass] = field(repr=False)
+    conflicts: list[tuple[CellId, CellId]]
+
+    @property
+    def unsound(self) -> list[tuple[CellId, CellId, CellId]]:
+        return [k for k, v in self.verdicts.items() if _unsound(v.edge_class, self.truth[(k[1], k[2])])]
+
+    def to_json(self) -> dict[str, Any]:
+        c = _counts(v.edge_class for v in self.verdicts.values())
+        cc = _counts(self.combined.values())
+        cu = sum(_unsound(v, self.truth[k]) for k, v in self.combined.items())
+        n = max(1, len(self.combined))
+        return {
+            "bounds": self.bounds,
+            "soundness": self.soundness,
+            "classifications": len(self.verdicts),
+            "certain": c["certain"],
+            "absent": c["absent"],
+            "uncertain": c["uncertain"],
+            "unsound": len(self.unsound),
+            "combined": {
+                "edges": len(self.combined),
+                "certain": cc["certain"],
+                "absent": cc["absent"],
+                "uncertain": cc["uncertain"],
+                "unsound": cu,
+                "conflicts": len(self.conflicts),
+                "decided_fraction": (cc["certain"] + cc["absent"]) / n,
+            },
+        }
+
+    def dumps(self) -> str:
+        return json.dumps(self.to_json())
+
+
+def predict_all(
+    partition: Any,
+    system: Any,
+    P_u: object,
+    L_df: float,
+    L_g: float,
+    *,
+    bounds: str = "tight",
+    soundness: str | Soundness = "pwa",
+    truth: Any = None,
+    backend: object = "enumeration",
+) -> PredictionReport:
+    """For every ordered pair (reference ``r``, adjacent source ``s``), with ``r`` modelled by its
+    true centre linearization, classify every edge out of ``s``; compare with the ground truth.
+
+    Parameters
+    ----------
+    partition, system, P_u, L_df, L_g
+        As for :func:`ground_truth` and :func:`predict_edges`.
+    bounds : {"paper", "tight"}
+    soundness : {"pwa", "nonlinear"}
+    truth : GroundTruth, optional
+        Reused if given (else computed).
+
+    Returns
+    -------
+    PredictionReport
+        ``to_json()`` has the SPEC section 4 keys.
+    """
+    sound = Soundness.parse(soundness)
+    gt = truth if truth is not None else ground_truth(partition, system, P_u, backend=backend)
+    models = gt.models
+    pairs = [(r, s) for r in partition.cells for _i, s in sorted(partition.neighbors(r).items())]
+    verdicts = predict_edges(partition, pairs, models, P_u, L_df=L_df, L_g=L_g, bounds=bounds,
+                             soundness=sound, backend=backend)
+    combined, conflicts = combine_verdicts(verdicts)
+    truth_cls = {k: v.edge_class for k, v in gt.verdicts.items()}
+    return PredictionReport(str(bounds), sound.value, verdicts, truth_cls, combined, conflicts)
