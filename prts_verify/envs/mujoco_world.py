@@ -81,6 +81,9 @@ _log = logging.getLogger(__name__)
 if mujoco.get_mju_user_warning() is None:
     mujoco.set_mju_user_warning(lambda msg: _log.warning("MuJoCo: %s", msg))
 
+# Everything mj_step reads: replaying from it reproduces the steps bitwise.
+_SNAPSHOT = int(mujoco.mjtState.mjSTATE_INTEGRATION)
+
 #: Relative tolerance for deciding that a duration is a whole number of physics steps
 #: (``0.1 / 0.002`` is 50.000000000000004 in binary floating point).
 STEP_RTOL: float = 1e-9
@@ -545,6 +548,7 @@ class MuJoCoWorld:
         reason = "time"
         x = self.state
         u = self._call_policy(policy, x)
+        snapshot = np.empty(mujoco.mj_stateSize(self._model, _SNAPSHOT))
         while True:
             x = self.state
             inside_region = bool(np.all(H @ x <= h))
@@ -573,23 +577,43 @@ class MuJoCoWorld:
                 next_rec += record_dt * max(1, math.ceil((self.time - next_rec) / record_dt * (1 + STEP_RTOL)))
             target = self._apply(u)
             k = min(self._control_steps, steps_total - done)
+            mujoco.mj_getState(self._model, self._data, snapshot, _SNAPSHOT)
             mujoco.mj_step(self._model, self._data, nstep=k)
             self._check_divergence("run_feedback")
+            if not self._inside(H, h, lo, hi):
+                # Replay the period one physics step at a time (bitwise the same physics:
+                # nstep is a plain loop and the snapshot holds the warm start), so the run
+                # stops within one physics step of the boundary, not one control period.
+                mujoco.mj_setState(self._model, self._data, snapshot, _SNAPSHOT)
+                for j in range(1, k + 1):
+                    mujoco.mj_step(self._model, self._data)
+                    if not self._inside(H, h, lo, hi):
+                        k = j
+                        break
+                self._check_divergence("run_feedback")
             done += k
             hist_x.append(x)
             hist_cmd.append(float(np.linalg.norm(target)))
         if not ts or ts[-1] < self.time:
+            if ts:
+                u = self._call_policy(policy, x)  # samples pair each state with policy(state)
             ts.append(self.time)
             xs.append(x)
             us.append(u)
-        exited = not bool(np.all(H @ x <= h))
+        viol = (H @ x - h) / np.maximum(np.linalg.norm(H, axis=1), np.finfo(float).tiny)
+        exited = bool(np.any(viol > 0))
         return Rollout(
             t=readonly(np.array(ts)),
             x=readonly(np.array(xs)),
             u=readonly(np.array(us)),
             exited=exited,
             reason=reason,
+            exit_row=int(np.argmax(viol)) if exited else None,
         )
+
+    def _inside(self, H: np.ndarray, h: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> bool:
+        x = self._data.qpos[:2]
+        return bool(np.all(H @ x <= h) and np.all(x >= lo) and np.all(x <= hi))
 
     # ------------------------------------------------------------------ terrain, rendering
     def terrain_info(self) -> TerrainInfo:

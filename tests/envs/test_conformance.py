@@ -113,6 +113,7 @@ WORLD_CASES = [
     ),
     # The MuJoCo world's author adds one line here, e.g.
     # pytest.param(WorldCase(name="mujoco-rover", ...), marks=pytest.mark.mujoco),
+    pytest.param(WorldCase(name="mujoco-terrain", **__import__("tests.envs.test_mujoco_world", fromlist=["CONFORMANCE"]).CONFORMANCE), marks=pytest.mark.mujoco),
 ]
 
 

@@ -26,6 +26,29 @@ def box_region(lo, hi):
     return np.vstack([np.eye(2), -np.eye(2)]), np.concatenate([np.asarray(hi, float), -np.asarray(lo, float)])
 
 
+def _diverge():
+    w = MuJoCoWorld(LO, HI, servo_rate=1e7, bump_height=0.0)
+    w.reset(np.zeros(2))
+    w.step(np.array([1.0, 0.0]), 0.1)
+
+
+#: The MuJoCo world's case in tests/envs/test_conformance.py (WorldCase keyword arguments):
+#: the paper's current with a command that nets about +0.5 m/s along x1 and x2, as for the
+#: ODE world; the run stops within one physics step (<= 5 m/s * 2 ms) of the boundary.
+CONFORMANCE = dict(
+    make=lambda noise: MuJoCoWorld(LO, HI, seed=0, drift="paper", velocity_noise=noise),
+    x0=np.array([0.5, 0.5]),
+    u=np.array([1.0, -2.0]),
+    dt=0.1,
+    region=box_region((0.0, 0.0), (1.0, 1.0)),
+    policy=lambda x: np.array([5.0, 5.0 - 0.5 * x[0]]),
+    t_max=10.0,
+    t_short=0.2,
+    boundary_tol=0.02,
+    diverge=_diverge,
+)
+
+
 @pytest.fixture(scope="module")
 def world():
     return MuJoCoWorld(LO, HI, seed=0)
@@ -190,9 +213,11 @@ def test_proportional_policy_reaches_nearby_point(world):
 
 def test_leaving_region_is_reported(world):
     world.reset(np.array([0.5, 0.5]))
-    ro = world.run_feedback(lambda x: np.array([2.0, 0.0]), t_max=5.0, region=box_region((0, 0), (1, 1)))
-    assert ro.reason == "exited" and ro.exited
-    assert ro.final_state[0] > 1.0 and ro.duration < 0.5
+    H, h = box_region((0, 0), (1, 1))
+    ro = world.run_feedback(lambda x: np.array([2.0, 0.0]), t_max=5.0, region=(H, h))
+    assert ro.reason == "exited" and ro.exited and ro.exit_row == 0  # row 0 is +x1
+    # stopped within one physics step (2 m/s * 2 ms) past the facet
+    assert 1.0 < ro.final_state[0] < 1.0 + 2.0 * 0.002 * 1.05 and ro.duration < 0.5
 
 
 def test_driving_off_the_edge_is_left_domain(world):
@@ -230,10 +255,8 @@ def test_nan_command_is_a_typed_error(world):
 
 
 def test_absurd_actuator_gain_diverges():
-    w = MuJoCoWorld(LO, HI, servo_rate=1e7, bump_height=0.0)
-    w.reset(np.zeros(2))
     with pytest.raises(SimulationDivergedError):
-        w.step(np.array([1.0, 0.0]), 0.1)
+        _diverge()
 
 
 def test_explosive_euler_diverges_via_mujoco_warning_or_speed():
