@@ -278,9 +278,15 @@ class CellGeometry:
         return is_float_exact(self.polytope.vertices) and is_float_exact(self.polytope.A)
 
     @cached_property
-    def structure(self) -> tuple:
-        """A hashable key: cells with equal keys share ``W`` and the normals (e.g. grid cells)."""
-        return (self.M, self.K, self.W, self.polytope.A)
+    def structure(self) -> int:
+        """A small int: cells with equal keys share ``W`` and the normals (e.g. grid cells)."""
+        key = (self.M, self.K, self.W, self.polytope.A)
+        return _STRUCTURES.setdefault(key, len(_STRUCTURES))
+
+
+# Interning table of cell structures (M, K, W, normals) -> small int, so that grouping
+# thousands of problems hashes an int rather than nested tuples of Fractions.
+_STRUCTURES: dict[tuple, int] = {}
 
 
 def nonlinear_rho(cell: CellGeometry, x_e: np.ndarray, P_u: ControlSet, L_df: float, L_g: float) -> float:

@@ -30,7 +30,7 @@ import numpy as np
 
 from prts_verify.errors import DimensionError
 from prts_verify.graph import EdgeClass
-from prts_verify.numeric import LP_TIGHTEN
+from prts_verify.numeric import LP_MARGIN_TOL, LP_TIGHTEN
 from prts_verify.reach.certificates import (
     Certificate,
     CertificateKind,
@@ -156,6 +156,25 @@ def _propose_narrowed(rows: VertexRows, P_u: ControlSet, backend: LPBackend, for
     return best_u, best, bad
 
 
+def _expanded_may_be_infeasible(rows: VertexRows, sigma: tuple[int, ...] | None, P_u: ControlSet,
+                                backend: LPBackend, tol: float) -> np.ndarray:
+    """Cheap primal screen: False where the expanded system on this piece is clearly feasible
+    (float margin above ``tol``), so no Farkas certificate can exist and the dual LP is skipped.
+    Only a filter for speed -- it never creates a verdict."""
+    sarr = None if sigma is None else np.asarray(sigma, dtype=float)
+    dom = _domain_rows(P_u, sigma, 0.0)
+    if dom is None:
+        return np.zeros(rows.Q, dtype=bool)
+    D, d = dom
+    a, r, g, rg = rows.coefficients(Side.EXPANDED, sarr)
+    Q = rows.Q
+    G = np.concatenate([g, np.broadcast_to(D, (Q, *D.shape))], axis=1)
+    h = np.concatenate([-rg, np.broadcast_to(d, (Q, d.shape[0]))], axis=1)
+    res = backend.solve(LPBatch(a, G, h))
+    clear = (res.status == int(LPStatus.OPTIMAL)) & (res.value + r > tol * (1.0 + np.abs(r)))
+    return ~clear
+
+
 def _propose_farkas(rows: VertexRows, sigma: tuple[int, ...] | None, W: np.ndarray,
                     backend: LPBackend) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Dual-LP multipliers per vertex system on one piece: ``(y, claimed_bound, bad_status)``."""
@@ -227,7 +246,6 @@ def decide(
     if any(p.P_u is not P_u for p in problems):
         raise DimensionError("decide: all problems of one batch must share the same P_u object")
     be = get_backend(backend)
-    E = len(problems)
     Ms = np.array([p.cell.M for p in problems])
     off = np.concatenate([[0], np.cumsum(Ms)])
     Ntot = int(off[-1])
@@ -255,7 +273,7 @@ def decide(
         lower[pos] = np.where(ok, lo, -np.inf)
         vok[pos] = ok
         vbad[pos] = bad
-    certain = np.array([bool(vok[off[k]:off[k + 1]].all()) for k in range(E)])
+    certain = np.logical_and.reduceat(vok, off[:-1])
 
     # ABSENT side --------------------------------------------------------------------------
     refuted = np.zeros(Ntot, dtype=bool)
@@ -273,13 +291,18 @@ def decide(
                 if not s2.any():
                     continue
                 sub = VertexRows(**{k: getattr(rows, k)[s2] for k in rows.__dataclass_fields__})
+                sigmas = [s for s in (P_u.signs if pert else [None]) if P_u.piece_vertices(s) is not None]
+                cand = np.ones(sub.Q, dtype=bool)
+                for sigma in sigmas:
+                    cand &= _expanded_may_be_infeasible(sub, sigma, P_u, be, LP_MARGIN_TOL)
+                sub = VertexRows(**{k: getattr(sub, k)[cand] for k in sub.__dataclass_fields__})
                 pos = off[sub.job] + sub.j
                 all_ok = np.ones(sub.Q, dtype=bool)
                 worst = np.full(sub.Q, -np.inf)
-                for sigma in (P_u.signs if pert else [None]):
+                if sub.Q == 0:
+                    continue
+                for sigma in sigmas:
                     Wx = P_u.piece_vertices(sigma)
-                    if Wx is None:
-                        continue
                     Wf = np.array([[float(x) for x in w] for w in Wx])
                     y, claimed, bad = _propose_farkas(sub, sigma, Wf, be)
                     ok, up = check_farkas_float(sub, sigma, Wf, y)

@@ -132,6 +132,16 @@ def _solve_small(M: np.ndarray, r: np.ndarray, *, tol: float) -> tuple[np.ndarra
         x0 = (d * r[..., 0] - b * r[..., 1]) / dd
         x1 = (a * r[..., 1] - c * r[..., 0]) / dd
         return np.stack([x0, x1], axis=-1), ok
+    if p == 3:
+        # Cramer's rule: much faster than LAPACK for millions of 3x3 systems.
+        c0 = np.cross(M[..., 1, :], M[..., 2, :])
+        c1 = np.cross(M[..., 2, :], M[..., 0, :])
+        c2 = np.cross(M[..., 0, :], M[..., 1, :])
+        det = np.einsum("...k,...k->...", M[..., 0, :], c0)
+        ok = np.abs(det) > tol * scale
+        dd = np.where(ok, det, 1.0)
+        x = (r[..., 0, None] * c0 + r[..., 1, None] * c1 + r[..., 2, None] * c2) / dd[..., None]
+        return x, ok
     det = np.linalg.det(M)
     ok = np.abs(det) > tol * scale
     Ms = np.where(ok[..., None, None], M, np.eye(p))

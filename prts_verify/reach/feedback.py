@@ -1,0 +1,116 @@
+"""Feedback synthesis from certified vertex controls (paper eq. (controller), SPEC erratum 8).
+
+One affine law fitted to ``n + 1`` vertices of a non-simplex cell can leave ``P_u`` or break the
+conditions at the other vertices (erratum 8). The sound construction used here is the
+continuous piecewise-affine law on a triangulation without new vertices
+(:meth:`Polytope.triangulate`): on every simplex, ``u(x) = F x + g`` interpolates the certified
+vertex controls (eq. (controller)). Then
+
+* ``u(x)`` is a convex combination of vertex controls, so ``u(x) in P_u`` (convexity of ``P_u``);
+* the closed-loop velocity is affine on each simplex, so ``n_e^T xdot >= min_j`` (vertex slack)
+  on the whole cell, and on a facet ``i != e`` it is a convex combination of the values at the
+  simplex vertices *on that facet*, all ``<= 0`` -- the conditions hold on the whole cell;
+* for a Prop. 1 certificate the same holds for the true source model, and at
+  ``soundness="nonlinear"`` for the true nonlinear system (the ``rho`` tightening).
+
+Evaluation is in floating point; the result is clipped to a box ``P_u`` only as a float-safety
+measure (interpolation round-off of a few ulps), never to repair a law.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from prts_verify.errors import CertificateError, DimensionError
+from prts_verify.reach.certificates import Certificate, CertificateKind
+from prts_verify.reach.conditions import ControlSet
+
+__all__ = ["FeedbackLaw", "synthesize_feedback"]
+
+
+@dataclass(frozen=True, eq=False)
+class FeedbackLaw:
+    """Continuous piecewise-affine feedback on a triangulated cell.
+
+    Attributes
+    ----------
+    vertices : (M, n) array
+    controls : (M, m) array
+        Certified vertex controls ``u_j``.
+    simplices : (S, n+1) int array
+    F : (S, m, n) array, g : (S, m) array
+        ``u = F[s] x + g[s]`` on simplex ``s`` (eq. (controller)).
+    P_u : ControlSet
+    """
+
+    vertices: np.ndarray
+    controls: np.ndarray
+    simplices: np.ndarray
+    F: np.ndarray
+    g: np.ndarray
+    P_u: ControlSet
+    _Tinv: np.ndarray
+    _base: np.ndarray
+
+    @property
+    def n(self) -> int:
+        return self.vertices.shape[1]
+
+    @property
+    def m(self) -> int:
+        return self.controls.shape[1]
+
+    def barycentric(self, x: np.ndarray) -> np.ndarray:
+        """Barycentric coordinates of points (..., n) in every simplex: (..., S, n+1)."""
+        lam = np.einsum("sij,...sj->...si", self._Tinv, x[..., None, :] - self._base)
+        lam0 = 1.0 - lam.sum(axis=-1, keepdims=True)
+        return np.concatenate([lam0, lam], axis=-1)
+
+    def __call__(self, x: object) -> np.ndarray:
+        """Evaluate ``u(x)`` for points (..., n) (vectorized)."""
+        xa = np.asarray(x, dtype=np.float64)
+        if xa.ndim == 0 or xa.shape[-1] != self.n:
+            raise DimensionError(f"FeedbackLaw: x must have shape (..., {self.n}), got {xa.shape}")
+        lam = self.barycentric(xa)
+        s = np.argmax(lam.min(axis=-1), axis=-1)  # the simplex that contains x (most robustly)
+        F = self.F[s]
+        u = np.einsum("...ij,...j->...i", F, xa) + self.g[s]
+        if self.P_u.is_box:
+            lo = np.array([float(v) for v in self.P_u.lo])
+            hi = np.array([float(v) for v in self.P_u.hi])
+            u = np.clip(u, lo, hi)
+        return u
+
+
+def synthesize_feedback(certificate: Certificate) -> FeedbackLaw:
+    """Build the piecewise-affine law of a CERTAIN (vertex-controls) certificate.
+
+    Raises
+    ------
+    CertificateError
+        Not a vertex-controls certificate.
+
+    Notes
+    -----
+    Paper: eq. (controller), per simplex of the triangulation (SPEC erratum 8).
+    """
+    if not isinstance(certificate, Certificate) or certificate.kind is not CertificateKind.VERTEX_CONTROLS:
+        raise CertificateError("synthesize_feedback needs a vertex-controls (CERTAIN) certificate")
+    prob = certificate.problem
+    P = prob.cell.polytope
+    V = prob.cell.vertices_float
+    U = np.asarray(certificate.controls, dtype=float)
+    simp = np.array(P.triangulate(), dtype=np.intp)
+    n = P.n
+    base = V[simp[:, 0]]  # (S, n)
+    T = np.transpose(V[simp[:, 1:]] - base[:, None, :], (0, 2, 1))  # (S, n, n), columns v_k - v_0
+    Tinv = np.linalg.inv(T)
+    # [F | g] [v; 1] = u on the simplex vertices
+    Vh = np.concatenate([V[simp], np.ones((*simp.shape, 1))], axis=-1)  # (S, n+1, n+1)
+    Us = U[simp]  # (S, n+1, m)
+    Fg = np.linalg.solve(Vh, Us)  # (S, n+1, m): rows are coefficients of [x; 1]
+    F = np.transpose(Fg[:, :n, :], (0, 2, 1))
+    g = Fg[:, n, :]
+    return FeedbackLaw(V, U, simp, F, g, prob.P_u, Tinv, base)
