@@ -32,6 +32,11 @@ CellId = Hashable
 Edge = tuple[CellId, CellId, int]
 
 
+def _is_index(v: object) -> bool:
+    """An integer usable as a cell or facet index (bools are ints to Python, not to us)."""
+    return isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_))
+
+
 def direction_name(facet: int, n: int) -> str:
     """Grid facet name of SPEC section 1: ``+k``/``-k`` (``E``/``W``/``N``/``S`` in 2-D)."""
     k, side = divmod(facet, 2)
@@ -100,7 +105,11 @@ class Partition:
         return [(s, t, i) for s in self.cells for i, t in sorted(self.neighbors(s).items())]
 
     def _check_cell(self, cid: CellId) -> None:
-        if cid not in self._cell_set:
+        try:
+            known = cid in self._cell_set
+        except TypeError:  # unhashable (a list): certainly not a cell id
+            known = False
+        if not known:
             raise PartitionError(f"{cid!r} is not a cell of this partition")
 
     @cached_property
@@ -109,7 +118,7 @@ class Partition:
 
     def _check_facet(self, cid: CellId, facet: int) -> None:
         K = self.cell(cid).num_facets
-        if not isinstance(facet, (int, np.integer)) or not 0 <= facet < K:
+        if not _is_index(facet) or not 0 <= facet < K:
             raise PartitionError(f"facet index {facet!r} out of range for cell {cid!r} (it has {K} facets)")
 
     def _point(self, x: object) -> tuple[Fraction, ...]:
@@ -179,15 +188,16 @@ class GridPartition(Partition):
         if not (
             isinstance(cid, tuple)
             and len(cid) == self.n
-            and all(isinstance(i, (int, np.integer)) and 0 <= i < s for i, s in zip(cid, self.shape))
+            and all(_is_index(i) and 0 <= i < s for i, s in zip(cid, self.shape))
         ):
             raise PartitionError(f"{cid!r} is not a cell of the {'x'.join(map(str, self.shape))} grid")
 
     def cell(self, cid: CellId) -> Polytope:
         """The cell's polytope (built in closed form and cached)."""
+        # Check first: an unhashable id (a list) must be a PartitionError, not a TypeError.
+        self._check_cell(cid)
         P = self._cache.get(cid)
         if P is None:
-            self._check_cell(cid)
             lo = tuple(a + i * h for a, i, h in zip(self.lower, cid, self.h))
             hi = tuple(a + (i + 1) * h for a, i, h in zip(self.lower, cid, self.h))
             P = Polytope.box(lo, hi)
@@ -203,10 +213,10 @@ class GridPartition(Partition):
 
     def neighbor(self, cid: CellId, facet: int) -> CellId | None:
         self._check_cell(cid)
-        if not isinstance(facet, (int, np.integer)) or not 0 <= facet < 2 * self.n:
+        if not _is_index(facet) or not 0 <= facet < 2 * self.n:
             raise PartitionError(f"facet index {facet!r} out of range for a grid cell (it has {2 * self.n} facets)")
         k, side = divmod(int(facet), 2)
-        j = cid[k] + (1 if side else -1)
+        j = int(cid[k]) + (1 if side else -1)
         if not 0 <= j < self.shape[k]:
             return None
         return (*(int(c) for c in cid[:k]), j, *(int(c) for c in cid[k + 1 :]))
@@ -345,14 +355,19 @@ class PolytopePartition(Partition):
     def cells(self) -> tuple[int, ...]:
         return tuple(range(len(self._polys)))
 
+    def _check_cell(self, cid: CellId) -> None:
+        # Ids are exactly the ints 0..N-1: 1.0 and True hash like 1 but are not ids.
+        if not (_is_index(cid) and 0 <= cid < len(self._polys)):
+            raise PartitionError(f"{cid!r} is not a cell of this partition (ids are 0..{len(self._polys) - 1})")
+
     def cell(self, cid: CellId) -> Polytope:
         self._check_cell(cid)
-        return self._polys[cid]
+        return self._polys[int(cid)]
 
     def neighbor(self, cid: CellId, facet: int) -> CellId | None:
         self._check_cell(cid)
         self._check_facet(cid, facet)
-        return self._nbr[(cid, int(facet))]
+        return self._nbr[(int(cid), int(facet))]
 
     def locate(self, x: object) -> int:
         """The lowest-numbered cell containing ``x`` (exact)."""
