@@ -316,8 +316,10 @@ class PolytopePartition(Partition):
         lo = np.array([C.vertices_float.min(axis=0) for C in P])
         hi = np.array([C.vertices_float.max(axis=0) for C in P])
         for i in range(len(P)):
-            # Bounding boxes prune most pairs; the exact LP decides the rest.
-            cand = np.nonzero(np.all((lo[i + 1 :] < hi[i]) & (lo[i] < hi[i + 1 :]), axis=1))[0] + i + 1
+            # Bounding boxes prune most pairs; the exact LP decides the rest. The float
+            # boxes are compared with <=: rounding is monotone, so exact lo < hi gives
+            # float lo <= hi, while a strict < would drop overlaps thinner than an ulp.
+            cand = np.nonzero(np.all((lo[i + 1 :] <= hi[i]) & (lo[i] <= hi[i + 1 :]), axis=1))[0] + i + 1
             for j in cand:
                 if P[i].interiors_intersect(P[int(j)]):
                     raise PartitionError(f"cells {i} and {int(j)} overlap (their interiors intersect)")
