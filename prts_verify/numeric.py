@@ -193,3 +193,15 @@ __all__ += ["SIM_EVENT_TOL"]
 LIPSCHITZ_SAMPLE_RTOL: float = 1e-9
 
 __all__ += ["LIPSCHITZ_SAMPLE_RTOL"]
+
+#: Relative slack of randomized checks (``proofs_check``, property tests) for the float
+#: evaluation of the *exact* side of a bound (differences of float Jacobians cancel).
+CHECK_EVAL_RTOL: float = 1e-9
+
+__all__ += ["CHECK_EVAL_RTOL"]
+
+#: Absolute slack of randomized checks, relative to the magnitude of the terms whose float
+#: difference forms the exact side (a few ulps of cancellation error per operation).
+CHECK_CANCEL_TOL: float = 64 * UNIT_ROUNDOFF
+
+__all__ += ["CHECK_CANCEL_TOL"]
