@@ -34,6 +34,7 @@ import os
 import subprocess
 import sys
 import tempfile
+from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -540,8 +541,12 @@ class MuJoCoWorld:
         win = max(1, round(self._stuck_window / (self._control_steps * self._dt)))
         lo, hi = self._terrain.lower, self._terrain.upper
         ts, xs, us = [], [], []
-        hist_x: list[np.ndarray] = []
-        hist_cmd: list[float] = []
+        # Sliding window of the last `win` control instants: positions and the distance the
+        # servo targets asked for, with a running sum so each check is O(1).
+        hist_x: deque[np.ndarray] = deque(maxlen=win + 1)
+        hist_cmd: deque[float] = deque(maxlen=win)
+        asked = 0.0
+        period = self._control_steps * self._dt
         t0 = self.time
         next_rec = t0
         done = 0
@@ -551,8 +556,8 @@ class MuJoCoWorld:
         snapshot = np.empty(mujoco.mj_stateSize(self._model, _SNAPSHOT))
         while True:
             x = self.state
-            inside_region = bool(np.all(H @ x <= h))
-            if np.any(x < lo) or np.any(x > hi):
+            inside_region = bool((H @ x <= h).all())
+            if not (lo[0] <= x[0] <= hi[0] and lo[1] <= x[1] <= hi[1]):
                 reason = "left_domain"
                 break
             if not inside_region:
@@ -562,8 +567,7 @@ class MuJoCoWorld:
                 reason = "fell"
                 break
             if len(hist_x) > win:
-                moved = float(np.linalg.norm(x - hist_x[-win - 1]))
-                asked = sum(hist_cmd[-win:]) * self._control_steps * self._dt
+                moved = float(np.linalg.norm(x - hist_x[0]))
                 if moved < self._stuck_distance and asked > 5 * self._stuck_distance:
                     reason = "stuck"
                     break
@@ -593,7 +597,11 @@ class MuJoCoWorld:
                 self._check_divergence("run_feedback")
             done += k
             hist_x.append(x)
-            hist_cmd.append(float(np.linalg.norm(target)))
+            step_ask = float(np.hypot(target[0], target[1])) * period
+            if len(hist_cmd) == win:
+                asked -= hist_cmd[0]
+            hist_cmd.append(step_ask)
+            asked += step_ask
         if not ts or ts[-1] < self.time:
             if ts:
                 u = self._call_policy(policy, x)  # samples pair each state with policy(state)
@@ -613,7 +621,8 @@ class MuJoCoWorld:
 
     def _inside(self, H: np.ndarray, h: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> bool:
         x = self._data.qpos[:2]
-        return bool(np.all(H @ x <= h) and np.all(x >= lo) and np.all(x <= hi))
+        x0, x1 = float(x[0]), float(x[1])
+        return bool(lo[0] <= x0 <= hi[0] and lo[1] <= x1 <= hi[1] and (H @ x <= h).all())
 
     # ------------------------------------------------------------------ terrain, rendering
     def terrain_info(self) -> TerrainInfo:
@@ -688,7 +697,7 @@ class MuJoCoWorld:
             if dx.shape != (2,):
                 raise DimensionError(f"MuJoCoWorld: drift(x) must have shape (2,), got {dx.shape}")
             target = target + dx
-        if not np.all(np.isfinite(target)):
+        if not np.isfinite(target).all():
             raise NonFiniteError(f"MuJoCoWorld: servo target is not finite at x={x.tolist()} (u={u.tolist()})")
         self._data.ctrl[:] = target
         self._last_u = u
@@ -698,21 +707,23 @@ class MuJoCoWorld:
         u = np.asarray(policy(x.copy()), dtype=np.float64)
         if u.shape != (2,):
             raise DimensionError(f"run_feedback: policy(x) must return shape (2,), got {u.shape}")
-        if not np.all(np.isfinite(u)):
+        if not np.isfinite(u).all():
             raise NonFiniteError(f"run_feedback: policy returned a non-finite command {u.tolist()} at x={x.tolist()}")
         return u
 
     def _check_divergence(self, where: str) -> None:
         d = self._data
+        counts = d.warning.number  # one vector read: this runs every control period
         for w in _DIVERGENCE_WARNINGS:
-            if d.warning[w].number > 0:
+            if counts[w] > 0:
                 raise SimulationDivergedError(
                     f"MuJoCoWorld.{where}: MuJoCo reported {mujoco.mjtWarning(w).name} at t={d.time:.4f} "
                     f"(MuJoCo reset the state; the trajectory is lost)"
                 )
-        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+        # A sum is non-finite exactly when some entry is (or it overflowed: diverged anyway).
+        if not (math.isfinite(float(d.qpos.sum())) and math.isfinite(float(d.qvel @ d.qvel))):
             raise SimulationDivergedError(f"MuJoCoWorld.{where}: non-finite position or velocity at t={d.time:.4f}")
-        speed = float(np.linalg.norm(d.qvel))
+        speed = math.sqrt(float(d.qvel @ d.qvel))
         if speed > self._max_speed:
             raise SimulationDivergedError(
                 f"MuJoCoWorld.{where}: speed {speed:.3g} m/s exceeds max_speed={self._max_speed} at t={d.time:.4f}"

@@ -1,0 +1,96 @@
+"""Physics steps per second and real-time factor of the MuJoCo terrain world.
+
+Measured in one run, on the same terrain and the same simulated seconds:
+
+- ``batched``: ``run_feedback`` with ``control_dt = 10 ms`` -- Python (policy, drift, end
+  checks) once per control period, ``mj_step(nstep=5)`` in between;
+- ``per-step`` (the naive baseline): the same ``run_feedback`` with ``control_dt =
+  dt_physics``, i.e. Python around every single ``mj_step``; the ratio is printed;
+- ``raw``: a bare Python loop of ``mj_step`` with the policy and no end checks at all, the
+  ceiling a per-step Python design could reach.
+
+    PYTHONPATH=. python benchmarks/bench_mujoco.py [--seconds 20] [--repeat 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from prts_verify.envs.mujoco_world import MuJoCoWorld, paper_drift, paper_input_map
+
+LO, HI = np.array([-10.0, -10.0]), np.array([10.0, 10.0])
+EVERYWHERE = (np.vstack([np.eye(2), -np.eye(2)]), np.full(4, 1e3))
+
+
+def _circle(x: np.ndarray) -> np.ndarray:
+    # A slow circle about the origin: keeps the robot on the terrain for any duration.
+    return np.array([-x[1], x[0]]) * 0.3 + np.array([1.0, 0.0])
+
+
+def _against_current(x: np.ndarray) -> np.ndarray:
+    # The same circle in the paper's current: cancel the (known, for benchmarking only) drift.
+    return np.linalg.solve(paper_input_map(x), _circle(x) - paper_drift(x))
+
+
+def bench_world(world: MuJoCoWorld, policy, seconds: float) -> float:
+    """Wall time of ``run_feedback`` over ``seconds`` of simulated time."""
+    world.reset(np.array([3.0, 0.0]))
+    t0 = time.perf_counter()
+    ro = world.run_feedback(policy, t_max=seconds, region=EVERYWHERE, record_dt=0.1)
+    wall = time.perf_counter() - t0
+    if ro.reason not in ("time", "stuck"):
+        raise RuntimeError(f"benchmark run ended early: {ro.reason} at t={ro.t[-1]}")
+    return wall
+
+
+def bench_naive(world: MuJoCoWorld, policy, seconds: float) -> float:
+    """Wall time of a per-physics-step Python loop on the same model (the naive baseline)."""
+    import mujoco
+
+    world.reset(np.array([3.0, 0.0]))
+    m, d = world._model, world._data
+    steps = round(seconds / world.dt_physics)
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        x = np.array(d.qpos[:2])
+        world._apply(policy(x))
+        mujoco.mj_step(m, d)
+    return time.perf_counter() - t0
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=20.0)
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args()
+    worlds = {
+        "no drift": (dict(), _circle),
+        "paper drift + g": (dict(drift="paper", input_map="paper"), _against_current),
+    }
+    t0 = time.perf_counter()
+    w0 = MuJoCoWorld(LO, HI, seed=0)
+    print(f"model build (MJCF generation + compile): {(time.perf_counter() - t0) * 1e3:.1f} ms")
+    print(
+        f"model: {w0._model.ngeom} geoms ({w0._model.nhfield} hfield tiles), dt_physics={w0.dt_physics} s, "
+        f"control_dt={w0.control_dt} s, simulated {args.seconds} s per run, best of {args.repeat}"
+    )
+    for name, (kw, policy) in worlds.items():
+        steps = round(args.seconds / w0.dt_physics)
+        batched = MuJoCoWorld(LO, HI, seed=0, **kw)
+        per_step = MuJoCoWorld(LO, HI, seed=0, control_dt=w0.dt_physics, **kw)
+        fast = min(bench_world(batched, policy, args.seconds) for _ in range(args.repeat))
+        slow = min(bench_world(per_step, policy, args.seconds) for _ in range(args.repeat))
+        raw = min(bench_naive(batched, policy, args.seconds) for _ in range(args.repeat))
+        print(
+            f"{name:>16}: batched {steps / fast:8.0f} steps/s (RTF {args.seconds / fast:6.1f}x) | "
+            f"per-step {steps / slow:8.0f} steps/s (RTF {args.seconds / slow:6.1f}x) | "
+            f"raw {steps / raw:8.0f} steps/s (RTF {args.seconds / raw:6.1f}x) | "
+            f"batched / per-step {slow / fast:.2f}x"
+        )
+
+
+if __name__ == "__main__":
+    main()
