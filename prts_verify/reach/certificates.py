@@ -254,11 +254,15 @@ class Certificate:
 
     def verify(self, *, exact: bool = True) -> bool:
         """Re-verify from the certificate alone: exactly in rationals (``exact=True``) or
-        through the rigorous float path (which may only be more conservative)."""
+        through the rigorous float path (which may only be more conservative; it defers to the
+        exact check when the geometry is not exactly representable in floats)."""
         if exact:
             if self.kind is CertificateKind.VERTEX_CONTROLS:
                 return verify_controls_exact(self.problem, self.controls)
             return verify_farkas_exact(self.problem, self.vertex, self.pieces)
+        if not (self.problem.cell.float_exact and self.problem.P_u.float_exact):
+            # The float views differ from the exact data: only the exact check is rigorous.
+            return self.verify(exact=True)
         blocks = flatten([self.problem])
         if self.kind is CertificateKind.VERTEX_CONTROLS:
             for rows in blocks.values():
