@@ -71,11 +71,29 @@ def _cmd_lipschitz(args: argparse.Namespace) -> int:
     problem = load_problem(args.file)
     lo, hi = _domain_box(problem)
     if args.env == "mujoco":
-        from prts_verify.planning.mujoco import mujoco_lipschitz_report
+        from prts_verify.envs.mujoco_world import MuJoCoWorld, estimate_lipschitz
 
-        report = mujoco_lipschitz_report(problem, seed=args.seed)
-        print(report.format())
-        _write_json(args.json, report.to_json())
+        world = MuJoCoWorld(lo, hi, seed=args.seed, drift="paper", input_map="paper")
+        est = estimate_lipschitz(world, lo, hi, grid=(args.grid, args.grid), seed=args.seed)
+        safe_df, safe_g = est.with_safety(args.safety)
+        print(f"problem {problem.name!r} in the MuJoCo world (terrain seed {args.seed}): no analytic f, g;")
+        print("constants ESTIMATED by probing (local affine fits on a grid, differences of neighbours)")
+        print(f"  L_df  estimate {est.L_df:.4g}  x safety {args.safety:g} = {safe_df:.4g}   (stated for the ODE problem: {problem.L_df:g})")
+        print(f"  L_g   estimate {est.L_g:.4g}  x safety {args.safety:g} = {safe_g:.4g}   (stated: {problem.L_g:g})")
+        print(f"  largest local-fit residual {est.max_residual:.3g} m/s over {len(est.fits)} probe points")
+        print("  These are assumptions, not bounds: every MuJoCo guarantee is relative to them.")
+        _write_json(
+            args.json,
+            {
+                "problem": problem.name,
+                "env": "mujoco",
+                "estimate": {"L_df": est.L_df, "L_g": est.L_g},
+                "safety_factor": args.safety,
+                "assumed": {"L_df": safe_df, "L_g": safe_g},
+                "max_residual": est.max_residual,
+                "probe_points": len(est.fits),
+            },
+        )
         return 0
     from prts_verify.dynamics.lipschitz import check_lipschitz
 
@@ -108,6 +126,8 @@ def _add_lipschitz(sub: argparse._SubParsersAction) -> None:
     p.add_argument("file", help="problem file or shipped problem name")
     p.add_argument("--env", choices=["ode", "mujoco"], default="ode", help="ode: the problem's own f, g; mujoco: estimate by probing the MuJoCo world")
     p.add_argument("--samples", type=int, default=4000, help="sampled pairs for the lower estimate")
+    p.add_argument("--grid", type=int, default=5, help="mujoco: probe points per axis")
+    p.add_argument("--safety", type=float, default=2.0, help="mujoco: safety factor applied to the estimates")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", metavar="PATH", help="also write the report as JSON")
     p.set_defaults(func=_cmd_lipschitz)
