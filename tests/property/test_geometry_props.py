@@ -29,7 +29,10 @@ def clouds(n: int, min_size: int | None = None, max_size: int = 7):
     )
 
 
-any_cloud = st.one_of(clouds(2, max_size=8), clouds(3, max_size=7))
+# Small integer lattices give degenerate polytopes: non-simplicial facets, vertices on more
+# than n facets, many coplanar and interior points.
+lattice3 = st.lists(st.tuples(*[st.integers(0, 2)] * 3), min_size=4, max_size=9, unique=True)
+any_cloud = st.one_of(clouds(2, max_size=8), clouds(3, max_size=7), lattice3)
 
 
 def hull(points) -> Polytope:

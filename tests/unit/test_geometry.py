@@ -112,6 +112,20 @@ def test_cube_3d():
     assert P.is_equivalent(Polytope.box([0, 0, 0], [2, 2, 2]))
 
 
+def test_octahedron_and_square_pyramid_degenerate_vertices():
+    O = Polytope.from_vrep([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]])
+    assert O.num_facets == 8 and O.volume == F(4, 3)
+    assert all(len(w) == 4 for w in O.W)  # every vertex on 4 > n facets
+    assert set(O.b) == {1} and all(sorted(map(abs, a)) == [1, 1, 1] for a in O.A)
+    assert len(O.triangulate()) == 4  # vertex 0 = (-1,0,0) coned over the 4 far triangles
+    check_triangulation(O)
+    Y = Polytope.from_vrep([[0, 0, 0], [2, 0, 0], [0, 2, 0], [2, 2, 0], [1, 1, 3]])
+    assert Y.num_facets == 5 and Y.volume == 4  # base 4, height 3
+    apex = Y.vertices.index((1, 1, 3))
+    assert len(Y.W[apex]) == 4
+    check_triangulation(Y)
+
+
 def test_simplex_triangulates_to_itself():
     P = Polytope.from_vrep([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]])
     assert P.triangulate() == ((0, 1, 2, 3),)
