@@ -68,7 +68,7 @@ def _compile(exprs: Sequence[sp.Expr], symbols: Sequence[sp.Symbol]) -> Callable
     ``lambdify`` returns plain Python numbers for constant entries, so every entry is
     broadcast to the batch shape before stacking.
     """
-    raw = sp.lambdify(tuple(symbols), list(exprs), modules="numpy", cse=True)
+    raw = sp.lambdify(tuple(symbols), list(exprs), modules=["scipy", "numpy"], cse=True)
     k = len(exprs)
 
     def evaluate(x: np.ndarray) -> np.ndarray:
