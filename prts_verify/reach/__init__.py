@@ -1,0 +1,47 @@
+"""Reachability core: vertex conditions (1a)-(2b), Propositions 1-2, certificates, feedback, T0.
+
+Imports stay light here: cvxpy/clarabel are imported only when their backend is created.
+"""
+
+from prts_verify.reach.certificates import Certificate, CertificateKind
+from prts_verify.reach.conditions import CellGeometry, ControlSet, EdgeProblem, Side, Soundness, edge_problem
+from prts_verify.reach.decide import GroundTruth, classify_edge, classify_edges, ground_truth
+from prts_verify.reach.engine import Decision, decide
+from prts_verify.reach.feedback import FeedbackLaw, synthesize_feedback
+from prts_verify.reach.lp import LPStatus
+from prts_verify.reach.predict import (
+    PredictionReport,
+    combine_verdicts,
+    predict_all,
+    predict_edge,
+    predict_edges,
+)
+from prts_verify.reach.timing import time_bound
+from prts_verify.reach.verdict import EdgeVerdict
+
+__all__ = [
+    "CellGeometry",
+    "Certificate",
+    "CertificateKind",
+    "ControlSet",
+    "Decision",
+    "EdgeProblem",
+    "EdgeVerdict",
+    "FeedbackLaw",
+    "GroundTruth",
+    "LPStatus",
+    "PredictionReport",
+    "Side",
+    "Soundness",
+    "classify_edge",
+    "classify_edges",
+    "combine_verdicts",
+    "decide",
+    "edge_problem",
+    "ground_truth",
+    "predict_all",
+    "predict_edge",
+    "predict_edges",
+    "synthesize_feedback",
+    "time_bound",
+]
