@@ -39,7 +39,9 @@ def _is_index(v: object) -> bool:
 
 def direction_name(facet: int, n: int) -> str:
     """Grid facet name of SPEC section 1: ``+k``/``-k`` (``E``/``W``/``N``/``S`` in 2-D)."""
-    k, side = divmod(facet, 2)
+    if not _is_index(facet) or not 0 <= facet < 2 * n:
+        raise PartitionError(f"facet index {facet!r} out of range for a grid cell in R^{n} (it has {2 * n} facets)")
+    k, side = divmod(int(facet), 2)
     if n == 2:
         return ("W", "E", "S", "N")[facet]
     return f"{'+' if side else '-'}{k + 1}"
