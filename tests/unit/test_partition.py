@@ -109,6 +109,13 @@ def test_grid_3d():
     assert [direction_name(i, 2) for i in range(4)] == ["W", "E", "S", "N"]
 
 
+@pytest.mark.parametrize(("facet", "n"), [(4, 2), (-1, 2), (6, 3), (-1, 3), (1.0, 2), (True, 2)])
+def test_direction_name_out_of_range(facet, n):
+    # used to raise IndexError (2-D), or to invent names such as "-4" and "+0" (n-D)
+    with pytest.raises(PartitionError, match="out of range"):
+        direction_name(facet, n)
+
+
 @pytest.mark.parametrize(
     ("shape", "match"),
     [
