@@ -117,7 +117,7 @@ def test_immutable(paper: ControlAffineSystem) -> None:
         ([], [u1], [], [], "at least one symbol"),
     ],
 )
-def test_bad_definitions_raise_dimension_error(state, control, f, g, match) -> None:  # noqa: ANN001
+def test_bad_definitions_raise_dimension_error(state, control, f, g, match) -> None:
     with pytest.raises(DimensionError, match=match):
         ControlAffineSystem(state, control, f, g)
 
