@@ -8,7 +8,8 @@ figures are produced by running the notebook (``tests/test_notebooks.py`` does, 
 Thinness: a notebook is a walkthrough over the public API, not a place for library logic
 (docs/ARCHITECTURE.md). Checked with ``ast`` over the code cells:
 
-- imports come from public ``prts_verify`` modules (no ``_private`` module or name), the
+- imports come from public ``prts_verify`` / ``proofs_check`` modules (no ``_private`` module
+  or name), the
   standard library, or a short list of third-party packages for plotting and testing; the
   heavy backends (cdd, cvxpy, clarabel, mujoco) are reached only through prts_verify;
 - no private attribute access (``obj._x``) -- a notebook that needs one has found missing API;
@@ -32,6 +33,7 @@ NOTEBOOKS = sorted(NB_DIR.glob("*.ipynb"))
 IDS = [p.stem for p in NOTEBOOKS]
 
 MAX_FUNCTION_LINES = 12
+FIRST_PARTY = {"prts_verify", "proofs_check"}
 THIRD_PARTY = {"numpy", "matplotlib", "sympy", "scipy", "hypothesis", "IPython", "networkx"}
 BACKENDS = {"cdd", "cvxpy", "clarabel", "mujoco"}
 
@@ -95,7 +97,7 @@ def _allowed_module(name: str) -> str | None:
     """None if importing ``name`` is allowed, else the reason."""
     parts = name.split(".")
     top = parts[0]
-    if top == "prts_verify":
+    if top in FIRST_PARTY:
         if any(p.startswith("_") for p in parts[1:]):
             return f"private module {name}"
         return None
@@ -120,7 +122,7 @@ def test_thin_over_the_public_api(path: Path) -> None:
                     problems.append(f"{where}: relative import")
                 elif why := _allowed_module(mod):
                     problems.append(f"{where}: {why}")
-                elif mod.startswith("prts_verify"):
+                elif mod.split(".")[0] in FIRST_PARTY:
                     problems += [f"{where}: private name {mod}.{a.name}" for a in node.names if a.name.startswith("_")]
             elif isinstance(node, ast.ClassDef):
                 problems.append(f"{where}: class {node.name} -- library logic belongs in prts_verify")
