@@ -25,6 +25,7 @@ This module does no mathematics of its own; it calls ``dynamics.sysid``, ``reach
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
@@ -44,7 +45,16 @@ from prts_verify.errors import (
 from prts_verify.graph import EdgeClass, EdgeInfo, PredictiveGraph
 from prts_verify.planning.log import IdentificationRecord, IterationRecord, MissionLog, cell_key
 from prts_verify.problems import Problem
-from prts_verify.reach import api as reach
+from prts_verify.reach import (
+    ControlSet,
+    approach_law,
+    classify_edges,
+    ground_truth,
+    predict_edges,
+    synthesize_feedback,
+    time_bound,
+)
+from prts_verify.reach.robust import balanced_verdict
 
 __all__ = ["PlannerConfig", "MissionResult", "run_mission"]
 
@@ -88,13 +98,24 @@ class PlannerConfig:
         Lipschitz constants; default: the problem's stated ones.
     ground_truth : bool
         Record the ground-truth edge set in the log when the world's true model is known.
+    balanced_controls : bool
+        Interpolate re-centred certified vertex controls (:mod:`prts_verify.reach.robust`)
+        instead of the classification LP's, whose invariance rows sit at equality.
+    settle_time : float
+        On entering an unexplored cell, steer toward its centre for this long with the
+        model of the cell the state came from, before identifying (0 disables).
+    predict_radius : float or None
+        After each identification, predict (Prop. 1-2) the uncertain edges of unexplored
+        cells whose centres lie within this distance of the new reference (``None``: all).
+        The bounds grow with the distance ``d``, so far cells are rarely decided; this keeps
+        each update proportional to a neighbourhood, not to the whole partition.
     """
 
     bounds: str = "tight"
     soundness: str = "pwa"
     gamma: float = 100.0
     sysid_samples: int = 100
-    sysid_dt: float = 0.002
+    sysid_dt: float = 0.001
     sysid_u_scale: float = 0.5
     certain_weight: str = "constant"
     combine: str = "all"
@@ -111,6 +132,9 @@ class PlannerConfig:
     L_df: float | None = None
     L_g: float | None = None
     ground_truth: bool = True
+    predict_radius: float | None = 6.0
+    balanced_controls: bool = True
+    settle_time: float = 0.3
 
     @classmethod
     def from_problem(cls, problem: Problem, **overrides: Any) -> PlannerConfig:
@@ -144,15 +168,19 @@ class MissionResult:
 Progress = Callable[[str], None]
 
 
-def _edge_info(v: Any, iteration: int) -> EdgeInfo:
+def _edge_info(v: Any, iteration: int, *, bounds: str | None = None) -> EdgeInfo:
+    """The graph's record of a reach verdict (with ``T0`` for CERTAIN edges, eq. (time bound))."""
+    t0 = None
+    if v.edge_class is EdgeClass.CERTAIN:
+        t0 = time_bound(v)
     return EdgeInfo(
         edge_class=v.edge_class,
         provenance=v.reason,
-        reference=getattr(v, "reference", None),
-        bounds=getattr(v, "bounds", None),
+        reference=v.reference,
+        bounds=bounds,
         margin=float(v.margin),
         certificate=v.certificate,
-        t0=getattr(v, "t0", None),
+        t0=t0,
         iteration=iteration,
     )
 
@@ -228,9 +256,10 @@ def run_mission(
         start=x0.tolist(),
         target=xstar.tolist(),
     )
+    P_u = ControlSet.from_polytope(problem.P_u)
     if true_system is not None and cfg.ground_truth:
-        gt = reach.ground_truth(part, true_system, problem.P_u)
-        log.ground_truth = [[cell_key(s), cell_key(t)] for (s, t), v in gt.items() if v.edge_class is EdgeClass.CERTAIN]
+        gt = ground_truth(part, true_system, P_u, name=problem.name)
+        log.ground_truth = [[cell_key(s), cell_key(t)] for s, t in gt.existing]
 
     graph = PredictiveGraph(
         part.candidate_edges(),
@@ -241,10 +270,12 @@ def run_mission(
         combine=cfg.combine,
     )
     models: dict[Any, AffineModel] = {}
+    own_verdicts: dict[Any, dict] = {}
     ts, xs, us = [np.array([0.0])], [x0[None, :]], [np.zeros((1, problem.m))]
 
     env.reset(x0, seed=cfg.seed)
     current = start_cell
+    prev_cell = None
     log.cells.append(current)
     failures = 0
     status = "budget_exhausted"
@@ -295,21 +326,38 @@ def run_mission(
         )
         _record_world(env, ts, xs, us)
         graph.mark_explored(cell)
-        own = reach.classify_cell(part, cell, ident.model, problem.P_u, soundness=cfg.soundness, L_df=L_df, L_g=L_g)
-        graph.update_own(cell, {t: _edge_info(v, len(graph.explored)) for t, v in own.items()})
-        # Predict only what can still change: uncertain edges out of unexplored sources.
-        todo = [
-            (s, t)
-            for (s, t) in graph.candidate_edges
-            if s not in models and graph.edge_class(s, t) is EdgeClass.UNCERTAIN
-        ]
-        if todo:
-            pred = reach.predict_from_reference(
-                part, cell, ident.model, todo, problem.P_u, bounds=cfg.bounds, soundness=cfg.soundness, L_df=L_df, L_g=L_g
+        own_edges = [(cell, t) for t in part.neighbors(cell).values()]
+        own = classify_edges(
+            part, {cell: ident.model}, P_u, soundness=cfg.soundness, L_df=L_df, L_g=L_g, edges=own_edges
+        )
+        own_verdicts[cell] = own
+        graph.update_own(cell, {t: _edge_info(v, len(graph.explored)) for (_s, t), v in own.items()})
+        # Predict only what can still change: unexplored sources near the new reference that
+        # still have an uncertain edge (Prop. 1-2 weaken with the distance d to the reference).
+        c_r = part.center_float(cell)
+        sources = list(
+            dict.fromkeys(
+                s
+                for (s, t) in graph.candidate_edges
+                if s not in models
+                and graph.edge_class(s, t) is EdgeClass.UNCERTAIN
+                and (cfg.predict_radius is None or np.linalg.norm(part.center_float(s) - c_r) <= cfg.predict_radius)
+            )
+        )
+        if sources:
+            pred = predict_edges(
+                part,
+                [(cell, s) for s in sources],
+                {cell: ident.model},
+                P_u,
+                L_df=L_df,
+                L_g=L_g,
+                bounds=cfg.bounds,
+                soundness=cfg.soundness,
             )
             by_source: dict[Any, dict[Any, EdgeInfo]] = {}
-            for (s, t), v in pred.items():
-                by_source.setdefault(s, {})[t] = _edge_info(v, len(graph.explored))
+            for (_r, s, t), v in pred.items():
+                by_source.setdefault(s, {})[t] = _edge_info(v, len(graph.explored), bounds=cfg.bounds)
             for s, vs in by_source.items():
                 graph.update_predicted(s, cell, vs)
 
@@ -323,12 +371,37 @@ def run_mission(
                 break
             t_it = time.perf_counter()
             if current not in models:
+                P = part.cell(current)
+                region = (np.asarray(P.A_float), np.asarray(P.b_float))
+                if prev_cell in models and cfg.settle_time > 0:
+                    # The state entered on a facet, where the drift may carry it straight back
+                    # out during identification: first steer it inward with the model of the
+                    # cell it came from (a neighbour, so its dynamics are close).
+                    law = approach_law(models[prev_cell], problem.P_u, part.center_float(current), gain=cfg.final_gain)
+                    roll = env.run_feedback(law, t_max=cfg.settle_time, region=region)
+                    _append_rollout(roll, ts, xs, us)
+                    if roll.exited:
+                        moved = _entered_cell(part, current, roll)
+                        log.unintended_transitions += 1
+                        log.notes.append(f"iteration {it}: settling in {current} left it into {moved}")
+                        prev_cell, current = current, moved
+                        log.cells.append(current)
+                        continue
                 try:
                     identify_here(current)
                 except IdentificationError as e:
                     log.notes.append(f"iteration {it}: identification in {current} failed: {e}")
                     status = "stuck"
                     break
+                if not bool(P.contains_float(env.state)):
+                    # Identification let the state drift out; carry on from where it is (the
+                    # model of `current` stays valid for `current`).
+                    moved = _locate_state(part, env.state)
+                    log.unintended_transitions += 1
+                    log.notes.append(f"iteration {it}: identification in {current} drifted into {moved}")
+                    prev_cell, current = current, moved
+                    log.cells.append(current)
+                    continue
             t_upd = time.perf_counter()
             path = graph.shortest_path(current, target_cell)
             t_search = time.perf_counter()
@@ -339,7 +412,19 @@ def run_mission(
                 break
             nxt = path[1]
             verdict = graph.edge_info(current, nxt)
-            law, t0, certified = reach.feedback_toward(part, current, nxt, models[current], problem.P_u, soundness=cfg.soundness, L_df=L_df, L_g=L_g, x0=env.state)
+            own_v = own_verdicts[current][(current, nxt)]
+            if own_v.edge_class is EdgeClass.CERTAIN:
+                # Centre the certified vertex controls away from the side facets (erratum 11).
+                own_v = balanced_verdict(own_v) if cfg.balanced_controls else own_v
+                law = synthesize_feedback(own_v.certificate)
+                t0 = time_bound(own_v, x0=env.state)
+                certified = True
+            else:
+                # No certificate in this cell (a numerical tie the exact check could not settle):
+                # steer toward the neighbour's centre with the cell's model, flagged as uncertified.
+                law = approach_law(models[current], problem.P_u, part.center_float(nxt), gain=cfg.final_gain)
+                t0 = math.inf
+                certified = False
             budget = float(np.clip(cfg.segment_factor * (t0 if np.isfinite(t0) else cfg.segment_cap), cfg.segment_floor, cfg.segment_cap))
             P = part.cell(current)
             roll = env.run_feedback(law, t_max=budget, region=(np.asarray(P.A_float), np.asarray(P.b_float)))
@@ -371,7 +456,7 @@ def run_mission(
                 status = "stuck"
                 break
             if entered is not None:
-                current = entered
+                prev_cell, current = current, entered
                 log.cells.append(current)
         else:
             status = "reached" if current == target_cell else "budget_exhausted"
@@ -383,7 +468,7 @@ def run_mission(
         try:
             if current not in models:
                 identify_here(current)
-            law = reach.approach_law(models[current], problem.P_u, xstar, gain=cfg.final_gain)
+            law = approach_law(models[current], problem.P_u, xstar, gain=cfg.final_gain)
             dom = part.domain
             roll = env.run_feedback(law, t_max=cfg.final_time, region=(np.asarray(dom.A_float), np.asarray(dom.b_float)))
             _append_rollout(roll, ts, xs, us)
@@ -454,6 +539,11 @@ def _entered_cell(part: Any, current: Any, roll: Any) -> Any:
     i = int(np.argmax(slack))
     n = np.asarray(P.unit_normals_float)[i]
     return part.locate(np.clip(x + 1e-9 * n, *_domain_box(part)))
+
+
+def _locate_state(part: Any, x: Any) -> Any:
+    lo, hi = _domain_box(part)
+    return part.locate(np.clip(np.asarray(x, dtype=float), lo, hi))
 
 
 def _domain_box(part: Any) -> tuple[np.ndarray, np.ndarray]:

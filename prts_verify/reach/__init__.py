@@ -7,7 +7,7 @@ from prts_verify.reach.certificates import Certificate, CertificateKind
 from prts_verify.reach.conditions import CellGeometry, ControlSet, EdgeProblem, Side, Soundness, edge_problem
 from prts_verify.reach.decide import GroundTruth, classify_edge, classify_edges, ground_truth
 from prts_verify.reach.engine import Decision, decide
-from prts_verify.reach.feedback import FeedbackLaw, synthesize_feedback
+from prts_verify.reach.feedback import ApproachLaw, FeedbackLaw, approach_law, synthesize_feedback
 from prts_verify.reach.lp import LPStatus
 from prts_verify.reach.predict import (
     PredictionReport,
@@ -27,7 +27,9 @@ __all__ = [
     "Decision",
     "EdgeProblem",
     "EdgeVerdict",
+    "ApproachLaw",
     "FeedbackLaw",
+    "approach_law",
     "GroundTruth",
     "LPStatus",
     "PredictionReport",

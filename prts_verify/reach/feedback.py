@@ -27,7 +27,7 @@ from prts_verify.errors import CertificateError, DimensionError
 from prts_verify.reach.certificates import Certificate, CertificateKind
 from prts_verify.reach.conditions import ControlSet
 
-__all__ = ["FeedbackLaw", "synthesize_feedback"]
+__all__ = ["ApproachLaw", "FeedbackLaw", "approach_law", "synthesize_feedback"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -114,3 +114,51 @@ def synthesize_feedback(certificate: Certificate) -> FeedbackLaw:
     F = np.transpose(Fg[:, :n, :], (0, 2, 1))
     g = Fg[:, n, :]
     return FeedbackLaw(V, U, simp, F, g, prob.P_u, Tinv, base)
+
+
+@dataclass(frozen=True, eq=False)
+class ApproachLaw:
+    """Final-approach feedback toward a target state ``x*`` under an affine model (Problem 1).
+
+    .. math::  u(x) = \\Pi_{P_u}\\bigl(B^{+}(k\\,(x^* - x) - (A x + c))\\bigr)
+
+    so that, where the projection is inactive and ``B`` has full row rank, the model's
+    closed loop is :math:`\\dot x = k (x^* - x)`. The projection onto a box ``P_u`` is
+    coordinatewise clipping. This law carries no certificate: it is the best effort of the
+    identified model inside the target cell, and the mission reports the distance reached
+    (SPEC erratum 12).
+    """
+
+    A: np.ndarray
+    B_pinv: np.ndarray
+    c: np.ndarray
+    x_star: np.ndarray
+    gain: float
+    lo: np.ndarray
+    hi: np.ndarray
+
+    def __call__(self, x: object) -> np.ndarray:
+        xa = np.asarray(x, dtype=np.float64)
+        want = self.gain * (self.x_star - xa) - (xa @ self.A.T + self.c)
+        return np.clip(want @ self.B_pinv.T, self.lo, self.hi)
+
+
+def approach_law(model, P_u: object, x_star: object, *, gain: float = 4.0) -> ApproachLaw:
+    """Build the :class:`ApproachLaw` of ``model`` toward ``x_star`` with values in the box ``P_u``.
+
+    Raises
+    ------
+    DimensionError
+        ``x_star`` of the wrong shape, ``P_u`` not a box, or a non-positive gain.
+    """
+    U = ControlSet.parse(P_u)
+    if not U.is_box:
+        raise DimensionError("approach_law: P_u must be a box (clipping is the projection only there)")
+    xs = np.asarray(x_star, dtype=np.float64).reshape(-1)
+    if xs.shape != (model.n,):
+        raise DimensionError(f"approach_law: x_star must have shape ({model.n},), got {xs.shape}")
+    if not gain > 0:
+        raise DimensionError(f"approach_law: gain must be positive, got {gain}")
+    lo = np.array([float(v) for v in U.lo])
+    hi = np.array([float(v) for v in U.hi])
+    return ApproachLaw(np.asarray(model.A), np.linalg.pinv(np.asarray(model.B)), np.asarray(model.c), xs, float(gain), lo, hi)
