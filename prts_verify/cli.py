@@ -133,10 +133,175 @@ def _add_lipschitz(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_cmd_lipschitz)
 
 
+# ----------------------------------------------------------------------------- ground truth, predict
+def _cmd_ground_truth(args: argparse.Namespace) -> int:
+    from prts_verify.problems import load_problem
+    from prts_verify.reach import ControlSet, ground_truth
+
+    problem = load_problem(args.file)
+    gt = ground_truth(problem.partition, problem.system(), ControlSet.from_polytope(problem.P_u), name=problem.name)
+    js = gt.to_json()
+    print(
+        f"{problem.name}: {js['cells']} cells, {js['candidate_edges']} candidate edges, "
+        f"{js['existing_edges']} exist under the true centre linearizations, {js['absent_edges']} have no "
+        f"vertex-control certificate, {js['undecided_edges']} undecided"
+    )
+    _write_json(args.json, js)
+    return 0
+
+
+def _cmd_predict(args: argparse.Namespace) -> int:
+    from prts_verify.problems import load_problem
+    from prts_verify.reach import ControlSet, ground_truth, predict_all
+
+    problem = load_problem(args.file)
+    system = problem.system()
+    P_u = ControlSet.from_polytope(problem.P_u)
+    truth = ground_truth(problem.partition, system, P_u, name=problem.name)
+    rep = predict_all(
+        problem.partition, system, P_u, problem.L_df, problem.L_g, bounds=args.bounds, soundness=args.soundness, truth=truth
+    )
+    js = rep.to_json()
+    js["problem"] = problem.name
+    comb = js["combined"]
+    print(f"{problem.name}: Propositions 1-2 with bounds={args.bounds!r}, soundness={args.soundness!r}")
+    print(
+        f"  per (reference, source) pair: {js['classifications']} classifications -- certain {js['certain']}, "
+        f"absent {js['absent']}, uncertain {js['uncertain']}; unsound vs ground truth: {js['unsound']}"
+    )
+    print(f"  combined over all adjacent references: {comb}")
+    _write_json(args.json, js)
+    return 0 if js["unsound"] == 0 else 1
+
+
+def _add_reach(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("ground-truth", help="every candidate edge under the true centre linearizations (Fig. 1 left)")
+    p.add_argument("file", help="problem file or shipped problem name")
+    p.add_argument("--json", metavar="PATH", help="write the result (SPEC section 4)")
+    p.set_defaults(func=_cmd_ground_truth)
+    p = sub.add_parser(
+        "predict",
+        help="Propositions 1-2 for every (reference, adjacent source) pair, checked against the ground truth",
+        description="Exit code 1 when any verdict contradicts the ground truth (a soundness bug).",
+    )
+    p.add_argument("file", help="problem file or shipped problem name")
+    p.add_argument("--bounds", choices=["paper", "tight"], default="tight", help="Appendix A bounds (SPEC erratum 4)")
+    p.add_argument("--soundness", choices=["pwa", "nonlinear"], default="pwa", help="guarantee level (SPEC section 1)")
+    p.add_argument("--json", metavar="PATH", help="write the result (SPEC section 4)")
+    p.set_defaults(func=_cmd_predict)
+
+
+# ----------------------------------------------------------------------------- mission, figures
+def _cmd_mission(args: argparse.Namespace) -> int:
+    import time
+
+    from prts_verify.planning import PlannerConfig, run_mission
+    from prts_verify.planning.worlds import identified_ground_truth, make_world
+    from prts_verify.problems import load_problem
+
+    problem = load_problem(args.file)
+    out = Path(args.out)
+    t0 = time.perf_counter()
+    if args.seed is None:
+        args.seed = problem.mission.seed if problem.mission is not None else 0
+    print(f"building the {args.env} world for {problem.name!r} ...", flush=True)
+    setup = make_world(problem, args.env, seed=args.seed, drift=args.drift)
+    for note in setup.notes:
+        print(f"  {note}")
+    overrides = {"seed": args.seed, "bounds": args.bounds, "soundness": args.soundness, "sysid_dt": setup.sysid_dt}
+    if setup.name != "ode":
+        overrides.update(L_df=setup.L_df, L_g=setup.L_g, sysid_ridge=setup.sysid_ridge, sysid_hold=True)
+    cfg = PlannerConfig.from_problem(problem, **overrides)
+    gt_edges = None
+    if setup.true_system is None and not args.no_ground_truth:
+        print("identifying every cell centre for the ground truth of Fig. 1 (left) ...", flush=True)
+        gt_edges = identified_ground_truth(problem, setup.env, dt=setup.sysid_dt, seed=args.seed, ridge=setup.sysid_ridge)
+    print(f"running Algorithm 1 (bounds={cfg.bounds}, soundness={cfg.soundness}, seed={cfg.seed}) ...", flush=True)
+    res = run_mission(
+        problem,
+        setup.env,
+        cfg,
+        env_name=setup.name,
+        true_system=setup.true_system,
+        ground_truth_edges=gt_edges,
+        progress=(lambda line: print("  " + line, flush=True)) if not args.quiet else None,
+    )
+    res.log.notes.extend(setup.notes)
+    res.log.wall_time = time.perf_counter() - t0
+    path = res.log.save(out)
+    figs = _draw_figures(res.log, out, world=setup.env if setup.name == "mujoco" else None)
+    s = res.log.summary()
+    print(
+        f"status {s['status']}: {len(s['cells'])} cells visited, {s['identifications']} identifications, "
+        f"{s['unintended_transitions']} unintended transitions, final distance to x* {s['final_distance']:.3g}, "
+        f"simulated {s['sim_time']:.1f} s, wall {s['wall_time']:.1f} s"
+    )
+    print(f"wrote {path} and {len(figs)} figure files in {out}")
+    return 0 if res.status == "reached" else 3
+
+
+def _draw_figures(log, out: Path, world=None) -> list[Path]:
+    from prts_verify.viz.figures import figure1, figure2, save_figure
+
+    caption = None
+    if log.env == "mujoco":
+        caption = "ground truth (models identified at each cell centre)"
+    paths = save_figure(figure1(log, ground_truth_caption=caption), out, "fig1")
+    paths += save_figure(figure2(log), out, "fig2")
+    if world is not None:
+        from prts_verify.viz.terrain import render_frame, save_terrain_figure
+
+        shape = tuple(log.problem().partition.shape) if hasattr(log.problem().partition, "shape") else None
+        paths += list(
+            save_terrain_figure(world, out / "fig2_terrain", log.x, start=log.start, target=log.target, grid_shape=shape)
+        )
+        frame = render_frame(world, out / "frame.png")
+        if frame.path is None:
+            print(f"  no rendered frame: {frame.reason}")
+        else:
+            paths.append(frame.path)
+    return paths
+
+
+def _cmd_figures(args: argparse.Namespace) -> int:
+    from prts_verify.planning import load_log
+
+    log = load_log(args.log)
+    out = Path(args.out or args.log)
+    paths = _draw_figures(log, out)
+    for p in paths:
+        print(f"wrote {p}")
+    return 0
+
+
+def _add_mission(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("mission", help="run Algorithm 1 on a world and save the log and the figures")
+    p.add_argument("file", help="problem file or shipped problem name")
+    p.add_argument("--env", choices=["ode", "mujoco"], default="ode")
+    p.add_argument("--seed", type=int, default=None, help="seed of every random choice (default: the problem's)")
+    p.add_argument("--bounds", choices=["paper", "tight"], default=None, help="default: the problem's")
+    p.add_argument("--soundness", choices=["pwa", "nonlinear"], default=None, help="default: the problem's")
+    p.add_argument("--out", required=True, help="output directory (mission.json, trajectory.npz, figures)")
+    p.add_argument(
+        "--drift",
+        action="store_true",
+        help="mujoco: also apply the paper's drift field and input map as a velocity current (default: terrain only)",
+    )
+    p.add_argument("--no-ground-truth", action="store_true", help="mujoco: skip identifying every cell for Fig. 1 (left)")
+    p.add_argument("--quiet", action="store_true", help="no per-iteration progress lines")
+    p.set_defaults(func=_cmd_mission)
+    p = sub.add_parser("figures", help="redraw the figures from a saved mission log")
+    p.add_argument("--log", required=True, help="a mission output directory")
+    p.add_argument("--out", default=None, help="where to write (default: the log directory)")
+    p.set_defaults(func=_cmd_figures)
+
+
 # One entry per subcommand; each adds its own parser.
 _COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
     _add_problem,
     _add_lipschitz,
+    _add_reach,
+    _add_mission,
 ]
 
 

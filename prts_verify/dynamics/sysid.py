@@ -136,6 +136,7 @@ def fit_affine(
     *,
     rank_tol: float = SYSID_RANK_TOL,
     bilinear: bool = False,
+    ridge: float = 0.0,
 ) -> tuple[AffineModel, dict]:
     """Fit :math:`\\dot x = A x + B u + c` to data by least squares in local coordinates.
 
@@ -158,6 +159,13 @@ def fit_affine(
         affine fit folds it into :math:`A` (an error of order :math:`L_g \\|\\bar u\\|`), while
         the extra columns absorb it, so :math:`A, B, c` estimate the centre linearization
         (:math:`u_e = 0`) itself. Needs ``N >= n + m + 1 + n m``.
+    ridge : float
+        Tikhonov weight :math:`\\lambda \\ge 0` on the state-dependent coefficients (``A`` and
+        the bilinear terms): minimizes :math:`\\|Y - Z\theta\\|^2 + \\lambda N \\|\theta_x\\|^2`,
+        i.e. shrinks ``A`` toward 0 (a constant drift over the cell). Worth it where the
+        samples barely move the state and the velocities are noisy (contact chatter in
+        MuJoCo): there an unregularized ``A`` is fitted to noise (errors of order 1 where the
+        true ``A`` is 1e-2). 0 (default) is plain least squares.
 
     Returns
     -------
@@ -206,7 +214,18 @@ def fit_affine(
             f"fit_affine: rank-deficient data: the regressor columns {[labels[k] for k in zero_cols]} "
             "are identically zero (no excitation)"
         )
+    if not (math.isfinite(ridge) and ridge >= 0):
+        raise DimensionError(f"fit_affine: ridge must be a finite number >= 0, got {ridge!r}")
     Zs = Z / scale
+    Yfit = Ya
+    if ridge > 0:
+        # Augmented rows sqrt(lambda N) * e_k (in unscaled units) for every state-dependent column.
+        xcols = list(range(n)) + (list(range(n + m + 1, p)) if bilinear else [])
+        aug = np.zeros((len(xcols), p))
+        for r, k in enumerate(xcols):
+            aug[r, k] = math.sqrt(ridge * N) / scale[k]
+        Zs = np.vstack([Zs, aug])
+        Yfit = np.vstack([Ya, np.zeros((len(xcols), n))])
     sv = np.linalg.svd(Zs, compute_uv=False)
     rank = int(np.sum(sv > rank_tol * sv[0]))
     cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
@@ -216,7 +235,7 @@ def fit_affine(
             f"threshold {rank_tol:g}, condition number {cond:.3g} of the column-scaled regressor); "
             "excite every state direction and every input"
         )
-    theta_s, *_ = np.linalg.lstsq(Zs, Ya, rcond=None)
+    theta_s, *_ = np.linalg.lstsq(Zs, Yfit, rcond=None)
     theta = theta_s / scale[:, None]  # (p, n): rows are the coefficients of z
     A = theta[:n].T
     B = theta[n : n + m].T
@@ -225,6 +244,7 @@ def fit_affine(
     residual = float(np.linalg.norm(Ya - Z @ theta))
     diagnostics = {
         "bilinear": bool(bilinear),
+        "ridge": float(ridge),
         "rank": rank,
         "condition_number": cond,
         "residual_norm": residual,
@@ -267,6 +287,9 @@ def identify(
     noise: float = 0.0,
     u_bounds: tuple[object, object] | None = None,
     bilinear: bool = True,
+    ridge: float = 0.0,
+    prior: AffineModel | None = None,
+    hold: bool = False,
 ) -> Identification:
     """Identify the affine model of the current cell from the world (paper Algorithm 2).
 
@@ -299,6 +322,15 @@ def identify(
         state in the cell) this cuts the error in :math:`A` from about 0.15 to about 3e-4;
         ``False`` is the plain regression on :math:`[x - x_c; u; 1]`, which needs only
         ``N >= n + m + 1`` samples.
+    ridge : float
+        Tikhonov weight on ``A`` (see :func:`fit_affine`); 0 is plain least squares.
+    prior : AffineModel, optional
+        A model to steer with until the running fit is determined (e.g. the neighbouring
+        cell's): against a strong drift the first ``p + 1`` unsteered samples can carry the
+        state out of the cell. It only chooses inputs; the fit uses the data alone.
+    hold : bool
+        Steer toward the centre at *every* step (inputs = holding input + excitation), not
+        only near the boundary: for worlds whose drift crosses a cell within a few steps.
 
     Returns
     -------
@@ -360,10 +392,13 @@ def identify(
     warmup = p + 1
     for i in range(N):
         u = u_scale * rng.uniform(-1.0, 1.0, size=m)
-        if Hn is not None and i >= warmup:
+        if Hn is not None and (i >= warmup or prior is not None):
             dist = float(np.min(hn - Hn @ x))
-            if dist < _RECENTRE_FRACTION * d_center:
-                u = u + _steer(X[:i], U[:i], Y[:i], xc, x, dt, bilinear)
+            if hold or dist < _RECENTRE_FRACTION * d_center:
+                if i >= warmup:
+                    u = u + _steer(X[:i], U[:i], Y[:i], xc, x, dt, bilinear)
+                else:
+                    u = u + _steer_with(prior, xc, x, dt)
                 recentred += 1
         if lo_u is not None:
             u = np.clip(u, lo_u, hi_u)
@@ -378,7 +413,7 @@ def identify(
         X[i], U[i], Y[i] = x, u_applied, xdot
     if noise > 0:
         Y = Y + noise * rng.normal(size=Y.shape)
-    model, diag = fit_affine(X, U, Y, xc, bilinear=bilinear)
+    model, diag = fit_affine(X, U, Y, xc, bilinear=bilinear, ridge=ridge)
     displacement = float(np.max(np.linalg.norm(X - x0, axis=1)))
     diag = {**diag, "displacement": displacement, "recentred": recentred, "dt": float(dt),
             "u_scale": float(u_scale), "noise": float(noise)}
@@ -412,6 +447,11 @@ def _steer(
         model, _ = fit_affine(X, U, Y, xc, bilinear=bilinear)
     except IdentificationError:
         return np.zeros(U.shape[1])
+    return _steer_with(model, xc, x, dt)
+
+
+def _steer_with(model: AffineModel, xc: np.ndarray, x: np.ndarray, dt: float) -> np.ndarray:
+    """The input that moves the state toward the centre in ``_RECENTRE_STEPS`` steps under ``model``."""
     want = (xc - x) / (_RECENTRE_STEPS * dt)
     drift = model.A @ x + model.c
     u, *_ = np.linalg.lstsq(model.B, want - drift, rcond=None)

@@ -72,6 +72,10 @@ class PlannerConfig:
     gamma : float
         ``gamma`` of eq. (unknown weight); the paper uses 100.
     sysid_samples, sysid_dt, sysid_u_scale : Algorithm 2's ``N``, ``T`` and input size.
+    sysid_ridge : float
+        Tikhonov weight on ``A`` (:func:`prts_verify.dynamics.sysid.fit_affine`); 0 in the ODE world.
+    sysid_hold : bool
+        Steer toward the cell centre at every identification step (see ``identify``).
     certain_weight : {"constant", "t0"}
         Weight of CERTAIN edges (the paper's experiment: constant).
     combine : {"all", "latest"}
@@ -117,6 +121,8 @@ class PlannerConfig:
     sysid_samples: int = 100
     sysid_dt: float = 0.001
     sysid_u_scale: float = 0.5
+    sysid_ridge: float = 0.0
+    sysid_hold: bool = False
     certain_weight: str = "constant"
     combine: str = "all"
     max_iterations: int | None = None
@@ -195,6 +201,7 @@ def run_mission(
     progress: Progress | None = None,
     start: Any = None,
     target: Any = None,
+    ground_truth_edges: Any = None,
 ) -> MissionResult:
     """Run Algorithm 1 on ``env`` for ``problem``; returns the result with its log.
 
@@ -215,6 +222,9 @@ def run_mission(
         Called with one line of text per iteration.
     start, target : array_like, optional
         Override the problem's mission points.
+    ground_truth_edges : list of (s, t), optional
+        A ground-truth edge set to record in the log (for worlds without analytic ``f, g``,
+        e.g. :func:`prts_verify.planning.worlds.identified_ground_truth`).
 
     Raises
     ------
@@ -260,6 +270,8 @@ def run_mission(
     if true_system is not None and cfg.ground_truth:
         gt = ground_truth(part, true_system, P_u, name=problem.name)
         log.ground_truth = [[cell_key(s), cell_key(t)] for s, t in gt.existing]
+    elif ground_truth_edges is not None:
+        log.ground_truth = [[cell_key(s), cell_key(t)] for s, t in ground_truth_edges]
 
     graph = PredictiveGraph(
         part.candidate_edges(),
@@ -295,6 +307,9 @@ def run_mission(
             seed=cfg.seed + 7919 * ident_count,
             cell=(np.asarray(P.A_float), np.asarray(P.b_float)),
             u_bounds=_box_bounds(problem),
+            ridge=cfg.sysid_ridge,
+            prior=models.get(prev_cell),
+            hold=cfg.sysid_hold,
         )
         ident_count += 1
         models[cell] = ident.model
@@ -430,13 +445,13 @@ def run_mission(
             roll = env.run_feedback(law, t_max=budget, region=(np.asarray(P.A_float), np.asarray(P.b_float)))
             _append_rollout(roll, ts, xs, us)
             entered = None
-            if roll.exited:
+            if roll.reason in ("left_domain", "diverged", "fell"):
+                status = roll.reason
+            elif roll.exited:
                 failures = 0
                 entered = _entered_cell(part, current, roll)
                 if entered != nxt:
                     log.unintended_transitions += 1
-            elif roll.reason in ("left_domain", "diverged", "fell"):
-                status = roll.reason
             else:
                 failures += 1
                 # The model was not good enough where the state now is: learn again from here.
