@@ -408,6 +408,10 @@ def run_mission(
                     log.notes.append(f"iteration {it}: identification in {current} failed: {e}")
                     status = "stuck"
                     break
+                if not bool(part.domain.contains_float(env.state)):
+                    status = "left_domain"
+                    log.notes.append(f"iteration {it}: the drift carried the state out of the state box during identification in {current}")
+                    break
                 if not bool(P.contains_float(env.state)):
                     # Identification let the state drift out; carry on from where it is (the
                     # model of `current` stays valid for `current`).

@@ -27,3 +27,57 @@ def test_problem_show_bad_file_is_a_clear_error(capsys, tmp_path):
     assert main(["problem", "show", str(bad)]) == 2
     err = capsys.readouterr().err
     assert "ProblemFileError" in err and "system.control: missing key" in err
+
+
+def test_ground_truth_and_predict_write_spec_json(tmp_path, capsys):
+    import json
+
+    gt = tmp_path / "gt.json"
+    assert main(["ground-truth", "paper", "--json", str(gt)]) == 0
+    d = json.loads(gt.read_text())
+    assert {"problem", "cells", "candidate_edges", "existing_edges", "edges"} <= set(d)
+    assert d["cells"] == 400 and d["candidate_edges"] == 1520 and len(d["edges"]) == d["existing_edges"]
+    pr = tmp_path / "pr.json"
+    assert main(["predict", "paper", "--bounds", "tight", "--soundness", "pwa", "--json", str(pr)]) == 0
+    d = json.loads(pr.read_text())
+    for key in ("bounds", "soundness", "classifications", "certain", "absent", "uncertain", "unsound", "combined"):
+        assert key in d
+    assert d["unsound"] == 0 and d["certain"] > 0
+
+
+def test_mission_and_figures_commands(tmp_path, capsys):
+    import json
+
+    problem = tmp_path / "small.toml"
+    problem.write_text(
+        """
+name = "small"
+[system]
+state = ["x1", "x2"]
+control = ["u1", "u2"]
+f = ["-0.5", "-0.5"]
+g = [["1", "0"], ["0", "1"]]
+L_df = 0.0
+L_g = 0.0
+[partition]
+lower = [0, 0]
+upper = [4, 4]
+shape = [4, 4]
+[control_set]
+lower = [-2, -2]
+upper = [2, 2]
+[mission]
+start = [0.5, 0.5]
+target = [3.5, 3.5]
+sysid_samples = 30
+"""
+    )
+    out = tmp_path / "run"
+    assert main(["mission", str(problem), "--env", "ode", "--out", str(out), "--quiet"]) == 0
+    d = json.loads((out / "mission.json").read_text())
+    assert d["status"] == "reached" and d["log"] == str(out)
+    for name in ("fig1.png", "fig1.pdf", "fig2.png", "trajectory.npz", "problem.toml"):
+        assert (out / name).exists()
+    (out / "fig1.png").unlink()
+    assert main(["figures", "--log", str(out)]) == 0
+    assert (out / "fig1.png").exists()
