@@ -85,6 +85,18 @@ class InexactInputError(PrtsError, TypeError):
     """Float data given where exact data is required; use the explicit ``from_float_*`` entry."""
 
 
+class GraphError(PrtsError, ValueError):
+    """Bad input to the predictive graph: unknown cells or edges, bad options, malformed verdicts."""
+
+
+class UnsupportedExpressionError(PrtsError, NotImplementedError):
+    """An expression whose interval extension is not implemented (or undefined on the box)."""
+
+
+class ResetNeededError(PrtsError, RuntimeError):
+    """A world used before ``reset(x0)`` placed its system somewhere."""
+
+
 class MissingDependencyError(PrtsError, ImportError):
     """An optional dependency that is not installed; the message gives the install hint."""
 

@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from prts_verify.errors import DimensionError, NonFiniteError, PrtsError
+from prts_verify.errors import DimensionError, GraphError, NonFiniteError
 
 __all__ = [
     "CellId",
@@ -56,16 +56,6 @@ class EdgeClass(enum.Enum):
     CERTAIN = "certain"
     UNCERTAIN = "uncertain"
     ABSENT = "absent"
-
-
-class GraphError(PrtsError, ValueError):
-    """Bad input to the graph: unknown cells or edges, bad options, malformed verdicts.
-
-    Notes
-    -----
-    Defined here until ``prts_verify.errors`` offers a graph error; it subclasses
-    :class:`~prts_verify.errors.PrtsError` and ``ValueError`` like the classes there.
-    """
 
 
 class CertainWeight(enum.Enum):

@@ -21,15 +21,11 @@ from collections.abc import Mapping
 import numpy as np
 import sympy as sp
 
-from prts_verify.errors import PrtsError
+from prts_verify.errors import UnsupportedExpressionError
 
 __all__ = ["UnsupportedExpressionError", "Interval", "evaluate_interval"]
 
 _ULPS = 2
-
-
-class UnsupportedExpressionError(PrtsError, NotImplementedError):
-    """An expression whose interval extension is not implemented (or undefined on the box)."""
 
 
 def _down(a: np.ndarray, ulps: int = _ULPS) -> np.ndarray:

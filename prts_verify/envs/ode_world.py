@@ -22,7 +22,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from prts_verify.envs.base import Observation, Policy, Rollout, StepResult
-from prts_verify.errors import DimensionError, NonFiniteError, PrtsError, SimulationDivergedError
+from prts_verify.errors import DimensionError, NonFiniteError, ResetNeededError, SimulationDivergedError
 from prts_verify.numeric import SIM_ATOL, SIM_EVENT_TOL, SIM_RTOL
 
 __all__ = ["DEFAULT_MAX_SPEED", "ODEWorld", "active_rows", "exit_row"]
@@ -247,7 +247,7 @@ class ODEWorld:
         ------
         DimensionError, NonFiniteError
             ``u`` of the wrong length or non-finite, ``dt`` not a positive finite number.
-        PrtsError
+        ResetNeededError
             :meth:`reset` not called yet.
         SimulationDivergedError
             Non-finite or exploding state or velocity, or an integrator failure.
@@ -426,7 +426,7 @@ class ODEWorld:
     def _require_reset(self) -> None:
         if not self._ready:
             # No subclass of the hierarchy fits "used before reset"; the root class keeps it typed.
-            raise PrtsError("ODEWorld: call reset(x0) before step or run_feedback")
+            raise ResetNeededError("ODEWorld: call reset(x0) before step or run_feedback")
 
     def _velocity(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         if not np.all(np.isfinite(x)):
