@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import enum
 import itertools
+import weakref
 from dataclasses import dataclass
 from fractions import Fraction
 from functools import cached_property
@@ -231,6 +232,15 @@ class CellGeometry:
 
     polytope: Polytope
 
+    @classmethod
+    def of(cls, polytope: Polytope) -> CellGeometry:
+        """The geometry of ``polytope``, cached per polytope object (so its rigorous norm bounds
+        and exactness checks are computed once, not once per call)."""
+        g = _GEOMS.get(polytope)
+        if g is None:
+            g = _GEOMS[polytope] = cls(polytope)
+        return g
+
     @cached_property
     def n(self) -> int:
         return self.polytope.n
@@ -287,6 +297,9 @@ class CellGeometry:
 # Interning table of cell structures (M, K, W, normals) -> small int, so that grouping
 # thousands of problems hashes an int rather than nested tuples of Fractions.
 _STRUCTURES: dict[tuple, int] = {}
+
+# Geometry per (immutable) polytope object; weak, so partitions and cells can be collected.
+_GEOMS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def nonlinear_rho(cell: CellGeometry, x_e: np.ndarray, P_u: ControlSet, L_df: float, L_g: float) -> float:

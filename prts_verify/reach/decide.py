@@ -20,17 +20,24 @@ from prts_verify.dynamics.affine import AffineModel
 from prts_verify.errors import DimensionError, PartitionError
 from prts_verify.geometry import Polytope
 from prts_verify.graph import CellId, EdgeClass
-from prts_verify.numeric import readonly
 from prts_verify.reach.conditions import (
     CellGeometry,
     ControlSet,
-    EdgeProblem,
     Soundness,
     edge_problem,
     nonlinear_rho,
 )
 from prts_verify.reach.engine import Decision, decide
-from prts_verify.reach.verdict import EdgeVerdict
+from prts_verify.reach.structured import (
+    JobResults,
+    LinearizedModels,
+    _ModelSeq,
+    bulk_objects,
+    candidate_edges,
+    cell_table,
+    run_jobs,
+)
+from prts_verify.reach.verdict import EdgeVerdict, deferred
 
 __all__ = ["GroundTruth", "classify_edge", "classify_edges", "ground_truth"]
 
@@ -146,34 +153,64 @@ def classify_edges(
     sound = Soundness.parse(soundness)
     U = ControlSet.parse(P_u)
     if edges is None:
-        todo = [(s, t, i) for s, t, i in partition.candidate_edges() if s in models]
+        todo = [(s, t, i) for s, t, i in candidate_edges(partition) if s in models]
     else:
         todo = []
         for s, t in edges:
             if s not in models:
                 raise PartitionError(f"no model given for the source cell {s!r}")
             todo.append((s, t, partition.shared_facet(s, t)[0]))
-    geoms: dict[CellId, CellGeometry] = {}
-    rhos: dict[CellId, float] = {}
-    zeros: dict[int, np.ndarray] = {}
-    problems: list[EdgeProblem] = []
-    for s, _t, i in todo:
-        g = geoms.get(s)
-        if g is None:
-            g = geoms[s] = CellGeometry(partition.cell(s))
-            mdl = models[s]
-            if not isinstance(mdl, AffineModel) or mdl.n != g.n or mdl.m != U.m:
-                raise DimensionError(
-                    f"model of cell {s!r}: expected an AffineModel with n={g.n}, m={U.m}, got {mdl!r}"
-                )
+    if not todo:
+        return {}
+    n = partition.n
+    src_index: dict[CellId, int] = {}
+    mlist: list[AffineModel] = []
+    rho_s: list[float] = []
+    for s, _t, _i in todo:
+        if s in src_index:
+            continue
+        mdl = models[s]
+        if not isinstance(mdl, AffineModel) or mdl.n != n or mdl.m != U.m:
+            raise DimensionError(f"model of cell {s!r}: expected an AffineModel with n={n}, m={U.m}, got {mdl!r}")
+        src_index[s] = len(mlist)
+        mlist.append(mdl)
+        if sound is Soundness.PWA:
+            rho_s.append(0.0)
+        else:
             x_e = mdl.x_e if mdl.x_e is not None else partition.center_float(s)
-            rhos[s] = _rho(sound, g, x_e, U, L_df, L_g)
-        z = zeros.get(g.M)
-        if z is None:
-            z = zeros[g.M] = readonly(np.zeros(g.M))
-        problems.append(EdgeProblem(g, int(i), models[s], U, 0.0, z, rhos[s]))
-    decs = decide(problems, backend=backend, formulation=formulation)
-    return {(s, t): _verdict(d, s, t, i, "own model") for (s, t, i), d in zip(todo, decs)}
+            rho_s.append(_rho(sound, CellGeometry.of(partition.cell(s)), x_e, U, L_df, L_g))
+    cells = [s for s, _t, _i in todo]
+    midx = np.fromiter((src_index[s] for s in cells), dtype=np.intp, count=len(cells))
+    facet = np.fromiter((i for _s, _t, i in todo), dtype=np.intp, count=len(cells))
+    rho = np.asarray(rho_s)[midx]
+    res, cls, marg, slack, reasons = run_jobs(partition, cells, facet, mlist, midx, U, np.zeros(len(cells)), None,
+                                              rho, backend=backend, formulation=formulation)
+    return _verdicts(todo, res, cls, marg, slack, reasons, "own model", None)
+
+
+_CLASS = (EdgeClass.CERTAIN, EdgeClass.ABSENT, EdgeClass.UNCERTAIN)
+
+
+def _verdicts(todo: list, res: JobResults, cls: np.ndarray, marg: np.ndarray, slack: np.ndarray,
+              reasons: list[str], prefix: str, refs: list | None) -> dict:
+    """EdgeVerdicts of a job batch, certificates deferred (built on first access)."""
+    out = {}
+    cert = res.certificate
+    pre: dict[str, str] = {}
+    with bulk_objects():
+        _fill(out, todo, cls, marg, slack, reasons, prefix, refs, cert, pre)
+    return out
+
+
+def _fill(out: dict, todo: list, cls: np.ndarray, marg: np.ndarray, slack: np.ndarray, reasons: list[str],
+          prefix: str, refs: list | None, cert: Any, pre: dict) -> None:
+    for k, ((s, t, i), c, mg, sl, why) in enumerate(zip(todo, cls.tolist(), marg.tolist(), slack.tolist(), reasons)):
+        r = pre.get(why)
+        if r is None:
+            r = pre[why] = f"{prefix}: {why}"
+        ref = None if refs is None else refs[k]
+        key = (s, t) if refs is None else (ref, s, t)
+        out[key] = EdgeVerdict(s, t, i, _CLASS[c], deferred(cert, k) if c != 2 else None, mg, r, ref, sl)
 
 
 @dataclass(frozen=True, eq=False)
@@ -183,7 +220,7 @@ class GroundTruth:
     problem: str
     verdicts: dict[tuple[CellId, CellId], EdgeVerdict]
     cells: int
-    models: dict[CellId, AffineModel] = field(repr=False)
+    models: Mapping[CellId, AffineModel] = field(repr=False)
 
     @property
     def existing(self) -> list[tuple[CellId, CellId]]:
@@ -235,6 +272,22 @@ def ground_truth(partition: Any, system: Any, P_u: object, *, name: str = "", ba
     -----
     Paper: Fig. 1 (left); eq. (piecewise affine) at every cell centre (SPEC section 1).
     """
-    models = {cid: system.linearize(partition.center_float(cid)) for cid in partition.cells}
-    verdicts = classify_edges(partition, models, P_u, backend=backend)
-    return GroundTruth(name, verdicts, len(partition.cells), models)
+    table = cell_table(partition)
+    lm = LinearizedModels.of(system, table.cells, table.centers)
+    if lm is None:
+        models = {cid: system.linearize(partition.center_float(cid)) for cid in partition.cells}
+        verdicts = classify_edges(partition, models, P_u, backend=backend)
+        return GroundTruth(name, verdicts, len(partition.cells), models)
+    U = ControlSet.parse(P_u)
+    if lm.B.shape[1:] != (partition.n, U.m):
+        raise DimensionError(f"system: g(x) has shape {lm.B.shape[1:]}, expected ({partition.n}, {U.m})")
+    todo = candidate_edges(partition)
+    cells = [s for s, _t, _i in todo]
+    midx = np.fromiter((table.index[s] for s in cells), dtype=np.intp, count=len(cells))
+    facet = np.fromiter((i for _s, _t, i in todo), dtype=np.intp, count=len(cells))
+    zeros = np.zeros(len(cells))
+    res, cls, marg, slack, reasons = run_jobs(partition, cells, facet, _ModelSeq(lm), midx, U, zeros, None, zeros,
+                                              backend=backend, formulation="orthant",
+                                              model_arrays=(lm.A, lm.B, lm.c))
+    verdicts = _verdicts(todo, res, cls, marg, slack, reasons, "own model", None)
+    return GroundTruth(name, verdicts, len(partition.cells), lm)

@@ -23,7 +23,7 @@ rationals (``exact_fallback``), so floating point never decides a close case eit
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -40,10 +40,10 @@ from prts_verify.reach.certificates import (
     vertex_control_exact,
 )
 from prts_verify.reach.conditions import ControlSet, EdgeProblem, Side
-from prts_verify.reach.lp import LPBackend, LPBatch, LPStatus, get_backend
+from prts_verify.reach.lp import LPBackend, LPBatch, LPResult, LPStatus, get_backend
 from prts_verify.reach.rows import VertexRows, flatten
 
-__all__ = ["Decision", "decide"]
+__all__ = ["BatchOutcome", "Decision", "decide", "decide_rows"]
 
 # Cap on the normalized Farkas multipliers of the dual LP (rows scaled to max-abs 1). Large
 # enough that an infeasible non-strict part drives the bound far below zero, small enough to
@@ -204,6 +204,299 @@ def _propose_farkas(rows: VertexRows, sigma: tuple[int, ...] | None, W: np.ndarr
     return y, claimed, bad
 
 
+def _kkt_farkas(rows: VertexRows, res: LPResult, G: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """Farkas multipliers from the optimal vertex of the expanded primal LP (KKT).
+
+    At an optimal vertex with active rows ``S`` (``|S| = p``), :math:`G_S^\\top \\lambda = a`
+    gives the LP dual; its entries on the non-strict rows are multipliers ``y`` for which the
+    ABSENT bound :math:`\\max_w (a - G^\\top y)^\\top w - y^\\top r_G + r` equals the primal
+    optimum (Lagrangian duality with the piece kept). NaN where the active set is unknown,
+    singular or the multipliers are negative: those go to the dual LP. A proposal only."""
+    Q, R = rows.Q, rows.R
+    y = np.full((Q, R), np.nan)
+    if res.active is None or Q == 0:
+        return y
+    act = res.active
+    okst = (res.status == int(LPStatus.OPTIMAL)) & np.all(act >= 0, axis=1)
+    if not okst.any():
+        return y
+    idx = np.nonzero(okst)[0]
+    S = act[idx]
+    GS = np.take_along_axis(G[idx], S[:, :, None], axis=1)  # (q, p, p)
+    from prts_verify.reach.lp import _solve_small
+
+    lam, ok = _solve_small(np.swapaxes(GS, 1, 2), a[idx], tol=1e-13)
+    ok &= np.all(np.isfinite(lam), axis=1) & np.all(lam >= -1e-12 * (1.0 + np.abs(lam).max(axis=1, keepdims=True)),
+                                                     axis=1)
+    lam = np.maximum(lam, 0.0)
+    yy = np.zeros((idx.size, R))
+    for k in range(S.shape[1]):
+        on = S[:, k] < R
+        yy[np.nonzero(on)[0], S[on, k]] = lam[on, k]
+    y[idx[ok]] = yy[ok]
+    return y
+
+
+@dataclass(frozen=True, eq=False)
+class BatchOutcome:
+    """Array form of the decisions of one batch (certificates are built on demand).
+
+    ``cls`` (N,) int: 0 CERTAIN, 1 ABSENT, 2 UNCERTAIN; ``off`` (N+1,) vertex offsets;
+    ``U`` (Ntot, m) proposed narrowed controls; ``marg``/``lower`` (Ntot,) proposed / rigorous
+    narrowed slacks; ``ref`` (N,) refuting vertex (-1); ``upper`` (Ntot,) ABSENT bounds;
+    ``ys`` sigma -> (Ntot, Rmax) Farkas multipliers; ``why`` (N,) reason code of UNCERTAIN.
+    """
+
+    P_u: ControlSet
+    off: np.ndarray
+    cls: np.ndarray
+    U: np.ndarray
+    marg: np.ndarray
+    lower: np.ndarray
+    ref: np.ndarray
+    upper: np.ndarray
+    ys: dict
+    why: np.ndarray
+    eps_pos: np.ndarray
+
+    def __len__(self) -> int:
+        return self.cls.shape[0]
+
+    @property
+    def edge_classes(self) -> list[EdgeClass]:
+        return [_CLASSES[c] for c in self.cls.tolist()]
+
+    def margin(self, k: int) -> float:
+        c = int(self.cls[k])
+        sl = slice(int(self.off[k]), int(self.off[k + 1]))
+        if c == 0:
+            return float(self.marg[sl].min())
+        if c == 1:
+            return float(self.upper[int(self.off[k]) + int(self.ref[k])])
+        vm = self.marg[sl]
+        return float(vm.min()) if np.all(np.isfinite(vm)) else float("nan")
+
+    def margins(self) -> np.ndarray:
+        """Per-problem ``margin`` of :class:`Decision`, vectorized."""
+        N = len(self)
+        mn = np.minimum.reduceat(self.marg, self.off[:-1]) if N else np.zeros(0)
+        fin = np.logical_and.reduceat(np.isfinite(self.marg), self.off[:-1]) if N else np.zeros(0, bool)
+        out = np.where(fin, mn, np.nan)
+        out = np.where(self.cls == 0, mn, out)
+        ab = self.cls == 1
+        if ab.any():
+            out[ab] = self.upper[self.off[:-1][ab] + self.ref[ab]]
+        return out
+
+    def slack_lowers(self) -> np.ndarray:
+        N = len(self)
+        lo = np.minimum.reduceat(self.lower, self.off[:-1]) if N else np.zeros(0)
+        return np.where(self.cls == 0, lo, np.nan)
+
+    def reason(self, k: int) -> str:
+        c = int(self.cls[k])
+        if c == 0:
+            return "vertex controls verified"
+        if c == 1:
+            return f"expanded system infeasible at vertex {int(self.ref[k])}"
+        return _WHY[int(self.why[k])]
+
+    def certificate(self, k: int, problem: EdgeProblem) -> Certificate | None:
+        c = int(self.cls[k])
+        sl = slice(int(self.off[k]), int(self.off[k + 1]))
+        if c == 0:
+            return Certificate(CertificateKind.VERTEX_CONTROLS, problem, controls=self.U[sl])
+        if c == 1:
+            j = int(self.ref[k])
+            p = int(self.off[k]) + j
+            sigmas = self.P_u.signs if problem.eps_B > 0 else [None]
+            R_j = len(problem.nonstrict_facets(j))
+            pieces = tuple((s, self.ys[s][p, :R_j].copy()) for s in sigmas if self.P_u.piece_vertices(s) is not None)
+            return Certificate(CertificateKind.FARKAS, problem, vertex=j, pieces=pieces)
+        return None
+
+    def decision(self, k: int, problem: EdgeProblem) -> Decision:
+        sl = slice(int(self.off[k]), int(self.off[k + 1]))
+        c = int(self.cls[k])
+        slack = float(self.lower[sl].min()) if c == 0 else float("nan")
+        return Decision(_CLASSES[c], self.certificate(k, problem), self.margin(k), slack, self.reason(k),
+                        self.marg[sl].copy())
+
+
+_CLASSES = (EdgeClass.CERTAIN, EdgeClass.ABSENT, EdgeClass.UNCERTAIN)
+_WHY = (
+    "LP solver inaccurate or failed; no verified certificate",
+    "positive narrowed margins but the vertex controls did not verify",
+    "narrowed system infeasible at some vertex but the expanded system is feasible at every vertex",
+)
+
+
+def decide_rows(
+    blocks: dict[int, VertexRows],
+    Ms: np.ndarray,
+    P_u: ControlSet,
+    problem_of: Callable[[int], EdgeProblem],
+    *,
+    backend: object = "enumeration",
+    formulation: str = "orthant",
+    exact_fallback: bool = True,
+    tighten: float = LP_TIGHTEN,
+    absent: bool = True,
+) -> BatchOutcome:
+    """The engine on already flattened rows (see :func:`decide`); ``problem_of(k)`` builds the
+    :class:`EdgeProblem` of problem ``k`` for the (rare) exact re-checks."""
+    if formulation not in ("orthant", "t"):
+        raise DimensionError(f"formulation must be 'orthant' or 't', got {formulation!r}")
+    be = get_backend(backend)
+    N = int(Ms.shape[0])
+    off = np.concatenate([[0], np.cumsum(Ms)]).astype(np.intp)
+    Ntot = int(off[-1])
+    m = P_u.m
+    U = np.full((Ntot, m), np.nan)
+    marg = np.full(Ntot, -np.inf)
+    lower = np.full(Ntot, -np.inf)
+    vok = np.zeros(Ntot, dtype=bool)
+    vbad = np.zeros(Ntot, dtype=bool)
+    eps_pos = np.zeros(N, dtype=bool)
+    for rows in blocks.values():
+        eps_pos[rows.job] = rows.eps > 0
+        u, mg, bad = _propose_narrowed(rows, P_u, be, formulation, tighten)
+        ok, lo = check_controls_float(rows, u, P_u)
+        pos = off[rows.job] + rows.j
+        if exact_fallback:
+            for q in np.nonzero(~ok & (mg > 0) & np.all(np.isfinite(u), axis=1))[0]:
+                val = vertex_control_exact(problem_of(int(rows.job[q])), int(rows.j[q]), u[q])
+                if val is not None:
+                    ok[q] = True
+                    lo[q] = np.nextafter(float(val), -np.inf)
+        U[pos] = u
+        marg[pos] = mg
+        lower[pos] = np.where(ok, lo, -np.inf)
+        vok[pos] = ok
+        vbad[pos] = bad
+    certain = np.logical_and.reduceat(vok, off[:-1]) if N else np.zeros(0, dtype=bool)
+
+    # ABSENT side --------------------------------------------------------------------------
+    refuted = np.zeros(Ntot, dtype=bool)
+    upper = np.full(Ntot, np.inf)
+    fbad = np.zeros(Ntot, dtype=bool)
+    Rmax = max(blocks) if blocks else 0
+    ys: dict[tuple | None, np.ndarray] = {}
+    if absent and not certain.all():
+        # Blocks in order of R: vertices on the exit facet (fewest rows) refute most ABSENT
+        # edges; later blocks only try the edges that are not refuted yet (one vertex suffices).
+        done = np.zeros(N, dtype=bool)
+        for R_b in sorted(blocks):
+            rows = blocks[R_b]
+            sel = ~certain[rows.job] & ~done[rows.job]
+            if not sel.any():
+                continue
+            for pert in (False, True):
+                s2 = sel & ((rows.eps > 0) == pert)
+                if not s2.any():
+                    continue
+                sub = _select(rows, s2)
+                sigmas = [s for s in (P_u.signs if pert else [None]) if P_u.piece_vertices(s) is not None]
+                pos = off[sub.job] + sub.j
+                all_ok = np.ones(sub.Q, dtype=bool)
+                worst = np.full(sub.Q, -np.inf)
+                for sigma in sigmas:
+                    if sigma not in ys:
+                        ys[sigma] = np.full((Ntot, Rmax), np.nan)
+                    live = np.nonzero(all_ok)[0]
+                    if live.size == 0:
+                        break
+                    sv = _select(sub, live) if live.size < sub.Q else sub
+                    ok, up, y, bad = _refute_piece(sv, sigma, P_u, be, problem_of, exact_fallback)
+                    fbad[pos[live]] |= bad
+                    all_ok[live] = ok
+                    worst[live] = np.maximum(worst[live], np.where(ok, up, np.inf))
+                    ys[sigma][pos[live], : sub.R] = y
+                refuted[pos] = all_ok
+                upper[pos] = np.where(all_ok, worst, np.inf)
+                done[sub.job[all_ok]] = True
+
+    cls = np.full(N, 2, dtype=np.int8)
+    ref = np.full(N, -1, dtype=np.intp)
+    why = np.zeros(N, dtype=np.int8)
+    cls[certain] = 0
+    rest = np.nonzero(~certain)[0]
+    if rest.size:
+        # refuting vertex: the one with the most negative rigorous bound
+        ub = np.where(refuted, upper, np.inf)
+        for k in rest.tolist():
+            sl = ub[off[k]:off[k + 1]]
+            j = int(np.argmin(sl))
+            if np.isfinite(sl[j]) and refuted[off[k] + j]:
+                cls[k] = 1
+                ref[k] = j
+            else:
+                s_ = slice(off[k], off[k + 1])
+                if vbad[s_].any() or fbad[s_].any():
+                    why[k] = 0
+                elif np.all(marg[s_] > 0):
+                    why[k] = 1
+                else:
+                    why[k] = 2
+    return BatchOutcome(P_u, off, cls, U, marg, lower, ref, upper, ys, why, eps_pos)
+
+
+def _refute_piece(sub: VertexRows, sigma: tuple[int, ...] | None, P_u: ControlSet, be: LPBackend,
+                  problem_of: Callable[[int], EdgeProblem], exact_fallback: bool,
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Try to refute the expanded strict row on one piece for every vertex system of ``sub``:
+    KKT multipliers of the primal LP first, the capped dual LP for the rest; every proposal is
+    checked rigorously (exactly near zero). Returns ``(ok, upper, y, bad)``."""
+    Q, R = sub.Q, sub.R
+    Wx = P_u.piece_vertices(sigma)
+    Wf = np.array([[float(x) for x in w] for w in Wx])
+    sarr = None if sigma is None else np.asarray(sigma, dtype=float)
+    ok = np.zeros(Q, dtype=bool)
+    up = np.full(Q, np.inf)
+    y = np.full((Q, R), np.nan)
+    bad = np.zeros(Q, dtype=bool)
+    # primal screen with KKT multipliers
+    dom = _domain_rows(P_u, sigma, 0.0)
+    if dom is None:
+        return np.ones(Q, dtype=bool), np.full(Q, -np.inf), np.zeros((Q, R)), bad
+    D, d = dom
+    a, r, g, rg = sub.coefficients(Side.EXPANDED, sarr)
+    G = np.concatenate([g, np.broadcast_to(D, (Q, *D.shape))], axis=1)
+    h = np.concatenate([-rg, np.broadcast_to(d, (Q, d.shape[0]))], axis=1)
+    res = be.solve(LPBatch(a, G, h))
+    clear = (res.status == int(LPStatus.OPTIMAL)) & (res.value + r > LP_MARGIN_TOL * (1.0 + np.abs(r)))
+    yk = _kkt_farkas(sub, res, G, a)
+    try_k = ~clear & np.all(np.isfinite(yk), axis=1)
+    if R == 0:
+        try_k = ~clear
+        yk = np.zeros((Q, 0))
+    if try_k.any():
+        idx = np.nonzero(try_k)[0]
+        okk, upk = check_farkas_float(_select(sub, idx), sigma, Wf, yk[idx])
+        ok[idx] = okk
+        up[idx] = upk
+        y[idx] = yk[idx]
+    rest = np.nonzero(~clear & ~ok)[0]
+    if rest.size:
+        sv = _select(sub, rest)
+        y2, claimed, bad2 = _propose_farkas(sv, sigma, Wf, be)
+        ok2, up2 = check_farkas_float(sv, sigma, Wf, y2)
+        if exact_fallback:
+            for q in np.nonzero(~ok2 & (claimed <= 0) & ~bad2)[0]:
+                if farkas_piece_exact(problem_of(int(sv.job[q])), int(sv.j[q]), sigma, y2[q]):
+                    ok2[q] = True
+                    up2[q] = min(0.0, float(claimed[q]))
+        ok[rest] = ok2
+        up[rest] = up2
+        y[rest] = y2
+        bad[rest] = bad2
+    return ok, up, y, bad
+
+
+def _select(rows: VertexRows, sel: np.ndarray) -> VertexRows:
+    return VertexRows(**{k: getattr(rows, k)[sel] for k in rows.__dataclass_fields__})
+
+
 def decide(
     problems: Sequence[EdgeProblem],
     *,
@@ -245,109 +538,7 @@ def decide(
     P_u = problems[0].P_u
     if any(p.P_u is not P_u for p in problems):
         raise DimensionError("decide: all problems of one batch must share the same P_u object")
-    be = get_backend(backend)
-    Ms = np.array([p.cell.M for p in problems])
-    off = np.concatenate([[0], np.cumsum(Ms)])
-    Ntot = int(off[-1])
-    m = P_u.m
-    U = np.full((Ntot, m), np.nan)
-    marg = np.full(Ntot, -np.inf)
-    lower = np.full(Ntot, -np.inf)
-    vok = np.zeros(Ntot, dtype=bool)
-    vbad = np.zeros(Ntot, dtype=bool)
-    blocks = flatten(problems)
-    exact_count = 0
-    for rows in blocks.values():
-        u, mg, bad = _propose_narrowed(rows, P_u, be, formulation, tighten)
-        ok, lo = check_controls_float(rows, u, P_u)
-        pos = off[rows.job] + rows.j
-        if exact_fallback:
-            for q in np.nonzero(~ok & (mg > 0) & np.all(np.isfinite(u), axis=1))[0]:
-                val = vertex_control_exact(problems[rows.job[q]], int(rows.j[q]), u[q])
-                if val is not None:
-                    ok[q] = True
-                    lo[q] = np.nextafter(float(val), -np.inf)
-                    exact_count += 1
-        U[pos] = u
-        marg[pos] = mg
-        lower[pos] = np.where(ok, lo, -np.inf)
-        vok[pos] = ok
-        vbad[pos] = bad
-    certain = np.logical_and.reduceat(vok, off[:-1])
-
-    # ABSENT side --------------------------------------------------------------------------
-    refuted = np.zeros(Ntot, dtype=bool)
-    upper = np.full(Ntot, np.inf)
-    fbad = np.zeros(Ntot, dtype=bool)
-    Rmax = max(blocks)
-    ys: dict[tuple | None, np.ndarray] = {}
-    if absent and not certain.all():
-        for rows in blocks.values():
-            sel = ~certain[rows.job]
-            if not sel.any():
-                continue
-            for pert in (False, True):
-                s2 = sel & ((rows.eps > 0) == pert)
-                if not s2.any():
-                    continue
-                sub = VertexRows(**{k: getattr(rows, k)[s2] for k in rows.__dataclass_fields__})
-                sigmas = [s for s in (P_u.signs if pert else [None]) if P_u.piece_vertices(s) is not None]
-                cand = np.ones(sub.Q, dtype=bool)
-                for sigma in sigmas:
-                    cand &= _expanded_may_be_infeasible(sub, sigma, P_u, be, LP_MARGIN_TOL)
-                sub = VertexRows(**{k: getattr(sub, k)[cand] for k in sub.__dataclass_fields__})
-                pos = off[sub.job] + sub.j
-                all_ok = np.ones(sub.Q, dtype=bool)
-                worst = np.full(sub.Q, -np.inf)
-                if sub.Q == 0:
-                    continue
-                for sigma in sigmas:
-                    Wx = P_u.piece_vertices(sigma)
-                    Wf = np.array([[float(x) for x in w] for w in Wx])
-                    y, claimed, bad = _propose_farkas(sub, sigma, Wf, be)
-                    ok, up = check_farkas_float(sub, sigma, Wf, y)
-                    if exact_fallback:
-                        for q in np.nonzero(~ok & (claimed <= 0) & ~bad)[0]:
-                            if farkas_piece_exact(problems[sub.job[q]], int(sub.j[q]), sigma, y[q]):
-                                ok[q] = True
-                                up[q] = min(0.0, float(claimed[q]))
-                                exact_count += 1
-                    fbad[pos] |= bad
-                    all_ok &= ok
-                    worst = np.maximum(worst, np.where(ok, up, np.inf))
-                    if sigma not in ys:
-                        ys[sigma] = np.full((Ntot, Rmax), np.nan)
-                    ys[sigma][pos, : sub.R] = y
-                refuted[pos] = all_ok
-                upper[pos] = worst
-
-    out: list[Decision] = []
-    for k, prob in enumerate(problems):
-        sl = slice(off[k], off[k + 1])
-        vm = marg[sl].copy()
-        if certain[k]:
-            cert = Certificate(CertificateKind.VERTEX_CONTROLS, prob, controls=U[sl])
-            out.append(Decision(EdgeClass.CERTAIN, cert, float(vm.min()), float(lower[sl].min()),
-                                "vertex controls verified", vm))
-            continue
-        ref = np.nonzero(refuted[sl])[0]
-        if ref.size:
-            j = int(ref[np.argmin(upper[sl][ref])])
-            p = off[k] + j
-            sigmas = P_u.signs if prob.eps_B > 0 else [None]
-            R_j = len(prob.nonstrict_facets(j))
-            pieces = tuple((s, ys[s][p, :R_j].copy()) for s in sigmas if P_u.piece_vertices(s) is not None)
-            cert = Certificate(CertificateKind.FARKAS, prob, vertex=j, pieces=pieces)
-            out.append(Decision(EdgeClass.ABSENT, cert, float(upper[p]), float("nan"),
-                                f"expanded system infeasible at vertex {j}", vm))
-            continue
-        finite = vm[np.isfinite(vm)]
-        mmin = float(finite.min()) if finite.size == vm.size else float("nan")
-        if vbad[sl].any() or fbad[sl].any():
-            why = "LP solver inaccurate or failed; no verified certificate"
-        elif np.all(vm > 0):
-            why = "positive narrowed margins but the vertex controls did not verify"
-        else:
-            why = "narrowed system infeasible at some vertex but the expanded system is feasible at every vertex"
-        out.append(Decision(EdgeClass.UNCERTAIN, None, mmin, float("nan"), why, vm))
-    return out
+    Ms = np.array([p.cell.M for p in problems], dtype=np.intp)
+    out = decide_rows(flatten(problems), Ms, P_u, problems.__getitem__, backend=backend, formulation=formulation,
+                      exact_fallback=exact_fallback, tighten=tighten, absent=absent)
+    return [out.decision(k, p) for k, p in enumerate(problems)]

@@ -95,11 +95,14 @@ class LPBatch:
 @dataclass(frozen=True, eq=False)
 class LPResult:
     """Answers of an :class:`LPBatch`: ``status`` (L,) int codes of :class:`LPStatus`,
-    ``x`` (L, p) and ``value`` (L,) (NaN unless OPTIMAL)."""
+    ``x`` (L, p) and ``value`` (L,) (NaN unless OPTIMAL). ``active`` (L, p) optionally names
+    ``p`` rows that define the optimal vertex (-1 where not OPTIMAL); backends that do not know
+    it leave it ``None``. It only seeds Farkas proposals (KKT multipliers), never a verdict."""
 
     status: np.ndarray
     x: np.ndarray
     value: np.ndarray
+    active: np.ndarray | None = None
 
     def status_of(self, l: int) -> LPStatus:
         return LPStatus(int(self.status[l]))
@@ -175,11 +178,12 @@ class EnumerationBackend:
         status = np.full(L, int(LPStatus.INFEASIBLE), dtype=np.int8)
         x_out = np.full((L, p), np.nan)
         v_out = np.full(L, np.nan)
+        act = np.full((L, p), -1, dtype=np.intp)
         if L == 0:
-            return LPResult(status, x_out, v_out)
+            return LPResult(status, x_out, v_out, act)
         if R < p:
             status[:] = int(LPStatus.UNBOUNDED)
-            return LPResult(status, x_out, v_out)
+            return LPResult(status, x_out, v_out, act)
         S = self._subsets(R, p)
         C = S.shape[0]
         step = max(1, _CHUNK_ELEMS // max(1, C * R))
@@ -201,7 +205,8 @@ class EnumerationBackend:
             status[sl] = np.where(any_feas, int(LPStatus.OPTIMAL), int(LPStatus.INFEASIBLE))
             x_out[sl] = np.where(any_feas[:, None], xb, np.nan)
             v_out[sl] = np.where(any_feas, obj[idx, best], np.nan)
-        return LPResult(status, x_out, v_out)
+            act[sl] = np.where(any_feas[:, None], S[best], -1)
+        return LPResult(status, x_out, v_out, act)
 
 
 # ----------------------------------------------------------------------------- clarabel

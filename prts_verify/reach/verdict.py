@@ -9,7 +9,43 @@ from typing import Any
 from prts_verify.graph import CellId, EdgeClass
 from prts_verify.reach.certificates import Certificate
 
-__all__ = ["EdgeVerdict"]
+__all__ = ["EdgeVerdict", "deferred"]
+
+
+class _Deferred:
+    """A certificate not built yet: ``fn(*args)`` builds it (from the batch arrays)."""
+
+    __slots__ = ("args", "fn")
+
+    def __init__(self, fn: Any, args: tuple) -> None:
+        self.fn = fn
+        self.args = args
+
+
+def deferred(fn: Any, *args: Any) -> Any:
+    """Pass as ``EdgeVerdict(certificate=...)`` to build the certificate on first access."""
+    return _Deferred(fn, args)
+
+
+class _LazyCertificate:
+    """Data descriptor of ``EdgeVerdict.certificate``: a batch of thousands of verdicts stores
+    a :class:`_Deferred` and the :class:`Certificate` (and its ``EdgeProblem``) is built on
+    first access, once; afterwards the attribute is an ordinary immutable value."""
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.key = "_" + name
+
+    def __get__(self, obj: Any, owner: type | None = None) -> Any:
+        if obj is None:
+            raise AttributeError("certificate")  # no class-level default (dataclasses docs)
+        val = obj.__dict__[self.key]
+        if type(val) is _Deferred:
+            val = val.fn(*val.args)
+            obj.__dict__[self.key] = val
+        return val
+
+    def __set__(self, obj: Any, value: Any) -> None:
+        obj.__dict__[self.key] = value
 
 
 def _jsonable_cell(c: object) -> object:
@@ -44,7 +80,7 @@ class EdgeVerdict:
     target: CellId
     facet: int
     edge_class: EdgeClass
-    certificate: Certificate | None
+    certificate: Certificate | None = _LazyCertificate()  # type: ignore[assignment]
     margin: float
     reason: str
     reference: CellId | None = None

@@ -1,0 +1,358 @@
+"""Batch rows straight from a partition, without per-edge Python objects.
+
+All cells of a grid (and, in general, all cells with equal vertex incidence ``W`` and equal
+normals) share one *structure*: the rows of the vertex conditions differ only in the vertex
+coordinates and the model. :class:`CellTable` keeps, per partition, the float vertices of every
+cell (checked to equal the exact ones), grouped by structure; :func:`rows_from_table` stacks the
+vertex systems of many ``(cell, exit facet, model, eps_B, delta, rho)`` jobs into the
+:class:`~prts_verify.reach.rows.VertexRows` blocks of the engine with numpy only. Memory is
+linear in the number of jobs; callers chunk large batches (:data:`CHUNK_JOBS`).
+
+For a :class:`~prts_verify.partition.GridPartition` the table is built in closed form from the
+exact grid coordinates (one exact check per grid line, not per cell); the lazily built
+:class:`~prts_verify.reach.conditions.EdgeProblem` of an edge uses the partition's own exact
+cell, whose vertices are the same numbers in the same order (tests check it).
+"""
+
+from __future__ import annotations
+
+import gc
+import weakref
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
+from dataclasses import dataclass
+from fractions import Fraction
+from typing import Any
+
+import numpy as np
+
+from prts_verify.reach.conditions import CellGeometry
+from prts_verify.reach.rows import VertexRows
+
+__all__ = ["CHUNK_JOBS", "CellTable", "bulk_objects", "cell_table", "rows_from_table", "run_jobs"]
+
+
+@contextmanager
+def bulk_objects() -> Iterator[None]:
+    """Pause the cyclic garbage collector while thousands of small values are built.
+
+    The objects made in bulk (verdicts, deferred certificates) hold no reference cycles; but
+    their allocations trigger full collections that walk every object of the interpreter
+    (sympy, Fractions), which costs more than building them. Collection resumes on exit."""
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            gc.enable()
+
+#: Jobs (edge problems) per engine call in the batched entry points: bounds the memory of
+#: the row blocks and LP enumerations (a few hundred bytes per vertex system and subset).
+CHUNK_JOBS = 20_000
+
+
+@dataclass(frozen=True, eq=False)
+class CellTable:
+    """Per-cell float geometry of a partition (see module docstring).
+
+    ``cells`` in partition order, ``index`` cell id -> row; ``struct`` (N,) structure number
+    of each cell; ``geoms[k]`` a representative :class:`CellGeometry` of structure ``k`` (its
+    normals, norm bounds and incidence are those of every cell of the structure);
+    ``vertices[k]`` (N_k, M_k, n) float vertices of the structure's cells and ``local`` (N,)
+    each cell's row there; ``exact`` (N,) whether the float vertices equal the exact ones.
+    """
+
+    cells: tuple
+    index: dict
+    struct: np.ndarray
+    local: np.ndarray
+    geoms: tuple
+    vertices: tuple
+    exact: np.ndarray
+    M: np.ndarray
+    centers: np.ndarray
+
+
+_TABLES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def cell_table(partition: Any) -> CellTable:
+    """The (cached) :class:`CellTable` of a partition."""
+    t = _TABLES.get(partition)
+    if t is None:
+        from prts_verify.partition import GridPartition
+
+        t = _grid_table(partition) if isinstance(partition, GridPartition) else _generic_table(partition)
+        _TABLES[partition] = t
+    return t
+
+
+def _grid_table(G: Any) -> CellTable:
+    cells = G.cells
+    N, n = len(cells), G.n
+    rep = CellGeometry.of(G.cell(cells[0]))
+    h = [Fraction(x) for x in G.h]
+    lo0 = [Fraction(x) for x in G.lower]
+    # vertex pattern of the representative: offsets in {0, 1} per axis, in its vertex order
+    off = np.array([[int((v[k] - lo0[k]) / h[k]) for k in range(n)] for v in rep.vertices], dtype=np.intp)
+    coords, exact_ax, mids = [], [], []
+    for k in range(n):
+        mids.append(np.array([float(lo0[k] + (i + Fraction(1, 2)) * h[k]) for i in range(G.shape[k])]))
+        exact_line = [lo0[k] + i * h[k] for i in range(G.shape[k] + 1)]
+        fl = np.array([float(x) for x in exact_line])
+        coords.append(fl)
+        exact_ax.append(all(Fraction(f) == x for f, x in zip(fl.tolist(), exact_line)))
+    idx = np.array(cells, dtype=np.intp).reshape(N, n)
+    V = np.empty((N, rep.M, n))
+    for k in range(n):
+        V[:, :, k] = coords[k][idx[:, k, None] + off[None, :, k]]
+    exact = np.full(N, all(exact_ax))
+    X = np.stack([mids[k][idx[:, k]] for k in range(n)], axis=1)  # float of the exact centres
+    return CellTable(tuple(cells), {c: i for i, c in enumerate(cells)}, np.zeros(N, dtype=np.intp),
+                     np.arange(N, dtype=np.intp), (rep,), (V,), exact, np.full(N, rep.M, dtype=np.intp), X)
+
+
+def _generic_table(partition: Any) -> CellTable:
+    cells = tuple(partition.cells)
+    geoms: list[CellGeometry] = []
+    keys: dict[int, int] = {}
+    verts: list[list[np.ndarray]] = []
+    struct = np.empty(len(cells), dtype=np.intp)
+    local = np.empty(len(cells), dtype=np.intp)
+    exact = np.empty(len(cells), dtype=bool)
+    Ms = np.empty(len(cells), dtype=np.intp)
+    for i, c in enumerate(cells):
+        g = CellGeometry.of(partition.cell(c))
+        k = keys.get(g.structure)
+        if k is None:
+            k = keys[g.structure] = len(geoms)
+            geoms.append(g)
+            verts.append([])
+        struct[i] = k
+        local[i] = len(verts[k])
+        verts[k].append(g.vertices_float)
+        exact[i] = g.float_exact and geoms[k].float_exact
+        Ms[i] = g.M
+    V = tuple(np.stack(v) for v in verts)
+    X = np.stack([partition.center_float(c) for c in cells]) if cells else np.zeros((0, partition.n))
+    return CellTable(cells, {c: i for i, c in enumerate(cells)}, struct, local, tuple(geoms), V, exact, Ms, X)
+
+
+def rows_from_table(
+    table: CellTable,
+    cell: np.ndarray,
+    facet: np.ndarray,
+    A: np.ndarray,
+    B: np.ndarray,
+    c: np.ndarray,
+    eps: np.ndarray,
+    delta: np.ndarray | None,
+    rho: np.ndarray,
+) -> dict[int, VertexRows]:
+    """Vertex-row blocks (keyed by ``R``) of jobs ``q``: cell row ``cell[q]`` of the table, exit
+    facet ``facet[q]``, model ``A[q], B[q], c[q]``, ``eps[q]``, ``delta[q]`` (M,) (None: zeros),
+    ``rho[q]``. Same content as :func:`prts_verify.reach.rows.flatten` of the matching problems."""
+    parts: dict[int, list[dict[str, np.ndarray]]] = {}
+    st = table.struct[cell]
+    key = st * 4096 + facet
+    for kv in np.unique(key).tolist():
+        s, e = divmod(int(kv), 4096)
+        ids = np.nonzero(key == kv)[0]
+        geom = table.geoms[s]
+        Vg = table.vertices[s][table.local[cell[ids]]]  # (G, M, n)
+        Gn = ids.size
+        N = geom.normals_float
+        nb = geom.norm_ub
+        exg = table.exact[cell[ids]] & geom.float_exact
+        Ag, Bg, cg = A[ids], B[ids], c[ids]
+        epsg, rhog = eps[ids], rho[ids]
+        for j in range(geom.M):
+            rws = [i for i in geom.W[j] if i != e]
+            parts.setdefault(len(rws), []).append({
+                "job": ids,
+                "j": np.full(Gn, j, dtype=np.intp),
+                "v": Vg[:, j],
+                "ne": np.broadcast_to(N[e], (Gn, geom.n)),
+                "nbe": np.full(Gn, nb[e]),
+                "ns": np.broadcast_to(N[rws], (Gn, len(rws), geom.n)),
+                "nbs": np.broadcast_to(nb[rws], (Gn, len(rws))),
+                "A": Ag,
+                "B": Bg,
+                "c": cg,
+                "eps": epsg,
+                "delta": np.zeros(Gn) if delta is None else delta[ids, j],
+                "rho": rhog,
+                "exact": exg,
+            })
+    out = {}
+    for R, blocks in parts.items():
+        out[R] = VertexRows(**{k: np.concatenate([b[k] for b in blocks], axis=0) for k in blocks[0]})
+    return out
+
+
+# ----------------------------------------------------------------------------- job batches
+_CANDIDATES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def candidate_edges(partition: Any) -> list:
+    """``partition.candidate_edges()``, cached per partition (same list, same order)."""
+    c = _CANDIDATES.get(partition)
+    if c is None:
+        c = _CANDIDATES[partition] = list(partition.candidate_edges())
+    return c
+
+
+class JobResults:
+    """Decisions of a list of jobs, in arrays; verdict fields vectorized, certificates on demand.
+
+    ``problem(k)`` builds the :class:`~prts_verify.reach.conditions.EdgeProblem` of job ``k``
+    exactly as the per-edge API would (the partition's exact cell, the job's model and
+    perturbations); ``certificate(k)`` the certificate of its decision.
+    """
+
+    def __init__(self, partition: Any, cells: list, facet: np.ndarray, models: list, model_idx: np.ndarray,
+                 P_u: Any, eps: np.ndarray, delta: np.ndarray | None, rho: np.ndarray) -> None:
+        self.partition = partition
+        self.cells = cells
+        self.facet = facet
+        self.models = models
+        self.model_idx = model_idx
+        self.P_u = P_u
+        self.eps = eps
+        self.delta = delta
+        self.rho = rho
+        self.outcomes: list = []  # (start, BatchOutcome)
+        self._zeros: dict[int, np.ndarray] = {}
+
+    def problem(self, k: int) -> Any:
+        from prts_verify.numeric import readonly
+        from prts_verify.reach.conditions import EdgeProblem
+
+        geom = CellGeometry.of(self.partition.cell(self.cells[k]))
+        if self.delta is None:
+            d = self._zeros.get(geom.M)
+            if d is None:
+                d = self._zeros[geom.M] = readonly(np.zeros(geom.M))
+        else:
+            d = readonly(np.array(self.delta[k, : geom.M]))
+        return EdgeProblem(geom, int(self.facet[k]), self.models[int(self.model_idx[k])], self.P_u,
+                           float(self.eps[k]), d, float(self.rho[k]))
+
+    def _locate(self, k: int) -> tuple[int, Any]:
+        for start, out in reversed(self.outcomes):
+            if k >= start:
+                return k - start, out
+        raise IndexError(k)
+
+    def certificate(self, k: int) -> Any:
+        kk, out = self._locate(k)
+        return out.certificate(kk, self.problem(k))
+
+
+def run_jobs(
+    partition: Any,
+    cells: list,
+    facet: np.ndarray,
+    models: list,
+    model_idx: np.ndarray,
+    P_u: Any,
+    eps: np.ndarray,
+    delta: np.ndarray | None,
+    rho: np.ndarray,
+    *,
+    backend: object,
+    formulation: str,
+    chunk: int = CHUNK_JOBS,
+    model_arrays: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+) -> tuple[JobResults, np.ndarray, np.ndarray, np.ndarray, list[str]]:
+    """Decide jobs ``k`` (source ``cells[k]``, exit ``facet[k]``, model ``models[model_idx[k]]``,
+    perturbations) in chunks. Returns ``(results, cls, margin, slack_lower, reasons)``."""
+    from prts_verify.reach.engine import decide_rows
+    from prts_verify.reach.lp import get_backend
+
+    be = get_backend(backend)
+    table = cell_table(partition)
+    rowsel = np.fromiter((table.index[c] for c in cells), dtype=np.intp, count=len(cells))
+    if model_arrays is not None:
+        Am, Bm, cm = model_arrays  # the very arrays of the (lazily built) models
+    else:
+        Am = np.stack([m.A for m in models]) if len(models) else np.zeros((0, 1, 1))
+        Bm = np.stack([m.B for m in models]) if len(models) else np.zeros((0, 1, 1))
+        cm = np.stack([m.c for m in models]) if len(models) else np.zeros((0, 1))
+    res = JobResults(partition, cells, facet, models, model_idx, P_u, eps, delta, rho)
+    N = len(cells)
+    cls = np.empty(N, dtype=np.int8)
+    marg = np.empty(N)
+    slack = np.empty(N)
+    reasons: list[str] = []
+    for s0 in range(0, N, chunk):
+        sl = slice(s0, min(N, s0 + chunk))
+        mi = model_idx[sl]
+        blocks = rows_from_table(table, rowsel[sl], facet[sl], Am[mi], Bm[mi], cm[mi], eps[sl],
+                                 None if delta is None else delta[sl], rho[sl])
+        out = decide_rows(blocks, table.M[rowsel[sl]], P_u, lambda k, s0=s0: res.problem(s0 + k), backend=be,
+                          formulation=formulation)
+        res.outcomes.append((s0, out))
+        cls[sl] = out.cls
+        marg[sl] = out.margins()
+        slack[sl] = out.slack_lowers()
+        reasons.extend(out.reason(k) for k in range(len(out)))
+    return res, cls, marg, slack, reasons
+
+
+class LinearizedModels(Mapping):
+    """Centre linearizations of many cells as arrays; the :class:`AffineModel` of a cell is
+    built on first access (same arrays, so certificates see the numbers the engine saw).
+
+    .. math::  \\bar A = \\nabla_x f(x_e),\\quad \\bar B = g(x_e),\\quad \\bar c = f(x_e) - \\bar A x_e
+    """
+
+    def __init__(self, cells: tuple, X: np.ndarray, A: np.ndarray, B: np.ndarray, c: np.ndarray) -> None:
+        self.cells = cells
+        self.index = {cid: k for k, cid in enumerate(cells)}
+        self.X, self.A, self.B, self.c = X, A, B, c
+        self._built: dict = {}
+
+    @classmethod
+    def of(cls, system: Any, cells: tuple, X: np.ndarray) -> LinearizedModels | None:
+        """Vectorized linearization (``None`` if ``system`` has no vectorized ``f, g, grad_f``)."""
+        if not all(hasattr(system, k) for k in ("f", "g", "grad_f")) or len(cells) == 0:
+            return None
+        A = np.asarray(system.grad_f(X), dtype=np.float64)
+        B = np.asarray(system.g(X), dtype=np.float64)
+        c = np.asarray(system.f(X), dtype=np.float64) - (A @ X[:, :, None])[:, :, 0]
+        if A.shape != (len(cells), X.shape[1], X.shape[1]) or B.ndim != 3 or B.shape[0] != len(cells):
+            return None
+        return cls(cells, X, A, B, c)
+
+    def __getitem__(self, cid: Any) -> Any:
+        mdl = self._built.get(cid)
+        if mdl is None:
+            from prts_verify.dynamics.affine import AffineModel
+
+            k = self.index[cid]
+            mdl = self._built[cid] = AffineModel(self.A[k], self.B[k], self.c[k], x_e=self.X[k], source="linearization")
+        return mdl
+
+    def __iter__(self) -> Iterator:
+        return iter(self.cells)
+
+    def __len__(self) -> int:
+        return len(self.cells)
+
+    def __contains__(self, cid: object) -> bool:
+        return cid in self.index
+
+
+class _ModelSeq:
+    """``models[k]`` for job batches backed by a :class:`LinearizedModels` (lazy)."""
+
+    def __init__(self, lm: LinearizedModels) -> None:
+        self.lm = lm
+
+    def __getitem__(self, k: int) -> Any:
+        return self.lm[self.lm.cells[k]]
+
+    def __len__(self) -> int:
+        return len(self.lm.cells)
