@@ -3,7 +3,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 OUT ?= results/paper
 
-.PHONY: setup mission test lab figures clean
+.PHONY: setup mission test lab gallery clean
 
 setup:
 	@bash scripts/setup.sh
@@ -19,6 +19,12 @@ test: setup
 	$(BIN)/lint-imports
 	$(BIN)/python -m proofs_check
 	$(BIN)/python -m pytest
+
+# Redraw the README gallery from the logs of `make mission` (committed under docs/figures/).
+gallery: setup
+	$(BIN)/prts-verify figures --log $(OUT)/ode --out docs/figures/ode
+	$(BIN)/prts-verify figures --log $(OUT)/mujoco --out docs/figures/mujoco
+	cp $(OUT)/mujoco/fig2_terrain.png docs/figures/mujoco/
 
 lab: setup
 	$(BIN)/jupyter lab notebooks/

@@ -241,6 +241,9 @@ def _cmd_mission(args: argparse.Namespace) -> int:
 
 
 def _draw_figures(log, out: Path, world=None) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")  # files only; the command line never opens a window
     from prts_verify.viz.figures import figure1, figure2, save_figure
 
     caption = None
