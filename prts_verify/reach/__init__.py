@@ -7,7 +7,14 @@ from prts_verify.reach.certificates import Certificate, CertificateKind
 from prts_verify.reach.conditions import CellGeometry, ControlSet, EdgeProblem, Side, Soundness, edge_problem
 from prts_verify.reach.decide import GroundTruth, classify_edge, classify_edges, ground_truth
 from prts_verify.reach.engine import Decision, decide
-from prts_verify.reach.feedback import ApproachLaw, FeedbackLaw, approach_law, synthesize_feedback
+from prts_verify.reach.feedback import (
+    AffineFeedback,
+    ApproachLaw,
+    FeedbackLaw,
+    approach_law,
+    synthesize_affine_feedback,
+    synthesize_feedback,
+)
 from prts_verify.reach.lp import LPStatus
 from prts_verify.reach.predict import (
     PredictionReport,
@@ -20,6 +27,7 @@ from prts_verify.reach.timing import time_bound
 from prts_verify.reach.verdict import EdgeVerdict
 
 __all__ = [
+    "AffineFeedback",
     "CellGeometry",
     "Certificate",
     "CertificateKind",
@@ -44,6 +52,7 @@ __all__ = [
     "predict_all",
     "predict_edge",
     "predict_edges",
+    "synthesize_affine_feedback",
     "synthesize_feedback",
     "time_bound",
 ]

@@ -205,10 +205,10 @@ def _verdicts(todo: list, res: JobResults, cls: np.ndarray, marg: np.ndarray, sl
 def _fill(out: dict, todo: list, cls: np.ndarray, marg: np.ndarray, slack: np.ndarray, reasons: list[str],
           prefix: str, refs: list | None, cert: Any, pre: dict) -> None:
     for k, ((s, t, i), c, mg, sl, why) in enumerate(zip(todo, cls.tolist(), marg.tolist(), slack.tolist(), reasons)):
-        r = pre.get(why)
-        if r is None:
-            r = pre[why] = f"{prefix}: {why}"
         ref = None if refs is None else refs[k]
+        r = pre.get((ref, why))
+        if r is None:
+            r = pre[(ref, why)] = f"{prefix}: {why}" if refs is None else f"{prefix} from {ref}: {why}"
         key = (s, t) if refs is None else (ref, s, t)
         out[key] = EdgeVerdict(s, t, i, _CLASS[c], deferred(cert, k) if c != 2 else None, mg, r, ref, sl)
 

@@ -27,7 +27,7 @@ from prts_verify.errors import CertificateError, DimensionError
 from prts_verify.reach.certificates import Certificate, CertificateKind
 from prts_verify.reach.conditions import ControlSet
 
-__all__ = ["ApproachLaw", "FeedbackLaw", "approach_law", "synthesize_feedback"]
+__all__ = ["AffineFeedback", "ApproachLaw", "FeedbackLaw", "approach_law", "synthesize_affine_feedback", "synthesize_feedback"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -162,3 +162,152 @@ def approach_law(model, P_u: object, x_star: object, *, gain: float = 4.0) -> Ap
     lo = np.array([float(v) for v in U.lo])
     hi = np.array([float(v) for v in U.hi])
     return ApproachLaw(np.asarray(model.A), np.linalg.pinv(np.asarray(model.B)), np.asarray(model.c), xs, float(gain), lo, hi)
+
+
+# ----------------------------------------------------------------------------- single affine law
+@dataclass(frozen=True, eq=False)
+class AffineFeedback:
+    """One affine law :math:`u = F x + g` on the whole cell (SPEC erratum 8, the LP in ``(F, g)``).
+
+    Its vertex controls :math:`u_j = F v_j + g` were checked exactly (rationals) against the
+    (narrowed) vertex conditions and ``P_u``; since ``u`` and the closed-loop model velocity are
+    affine in ``x``, the conditions then hold on the whole cell and ``u(x) in P_u`` there.
+
+    Attributes
+    ----------
+    F : (m, n) array, g : (m,) array
+    problem : EdgeProblem
+    slack_lower : float
+        Exact minimum over vertices of the exit row at ``u_j``, rounded down (the ``c1`` of
+        :func:`~prts_verify.reach.timing.time_bound`).
+    """
+
+    F: np.ndarray
+    g: np.ndarray
+    problem: object
+    slack_lower: float
+
+    @property
+    def controls(self) -> np.ndarray:
+        """Float vertex controls ``F v_j + g`` (M, m)."""
+        return self.problem.cell.vertices_float @ self.F.T + self.g
+
+    def __call__(self, x: object) -> np.ndarray:
+        xa = np.asarray(x, dtype=np.float64)
+        if xa.ndim == 0 or xa.shape[-1] != self.F.shape[1]:
+            raise DimensionError(f"AffineFeedback: x must have shape (..., {self.F.shape[1]}), got {xa.shape}")
+        u = xa @ self.F.T + self.g
+        U = self.problem.P_u
+        if U.is_box:  # float-safety only (round-off of a few ulps), never a repair
+            u = np.clip(u, [float(v) for v in U.lo], [float(v) for v in U.hi])
+        return u
+
+
+def synthesize_affine_feedback(certificate_or_problem: object, *, backend: object = "clarabel",
+                               tighten: float | None = None) -> AffineFeedback | None:
+    """Find one affine law ``u = F x + g`` satisfying the vertex conditions by an LP in ``(F, g)``.
+
+    .. math::  \\max_{F, g, t, s}\\ s \\quad\\text{s.t.}\\quad u_j = F v_j + g,\\
+               \\ell_e(u_j) \\ge s,\\ \\ell_i(u_j) \\le -\\tau\\ (i \\in W_j\\setminus\\{e\\}),\\
+               u_j \\in P_u,\\ t_j \\ge |u_j|
+
+    with the narrowed rows of the problem (``|u|`` replaced by ``t``, Prop. 1 as one LP,
+    SPEC erratum 5). The answer is checked exactly at every vertex with the exact ``|u_j|``.
+
+    Parameters
+    ----------
+    certificate_or_problem : Certificate or EdgeProblem
+    backend : LP backend name or object (the LP has ``m (n + 1 + M) + 1`` variables)
+
+    Returns
+    -------
+    AffineFeedback, or None when the LP finds no law with positive slack or the exact check
+    fails (a single affine law is a stronger requirement than vertex controls: erratum 8).
+    """
+    from fractions import Fraction
+
+    from prts_verify.numeric import LP_TIGHTEN
+    from prts_verify.reach.conditions import EdgeProblem, Side
+    from prts_verify.reach.lp import LPBatch, LPStatus, get_backend
+    from prts_verify.reach.rows import flatten
+
+    prob = certificate_or_problem.problem if isinstance(certificate_or_problem, Certificate) else certificate_or_problem
+    if not isinstance(prob, EdgeProblem):
+        raise CertificateError("synthesize_affine_feedback needs a Certificate or an EdgeProblem")
+    tau = LP_TIGHTEN if tighten is None else tighten
+    n, m, M = prob.cell.n, prob.model.m, prob.cell.M
+    nv = m * n + m + M * m + 1  # vec(F) row-major, g, t_j, s
+    iS = nv - 1
+    V = prob.cell.vertices_float
+
+    def K(j: int) -> np.ndarray:  # u_j = K(j) @ x
+        Kj = np.zeros((m, nv))
+        for k in range(m):
+            Kj[k, k * n : (k + 1) * n] = V[j]
+            Kj[k, m * n + k] = 1.0
+        return Kj
+
+    def T(j: int) -> np.ndarray:  # t_j = T(j) @ x
+        Tj = np.zeros((m, nv))
+        Tj[:, m * n + m + j * m : m * n + m + (j + 1) * m] = np.eye(m)
+        return Tj
+
+    Gr: list[np.ndarray] = []
+    hr: list[float] = []
+    H, h = prob.P_u.H_float, prob.P_u.h_float
+    for rows in flatten([prob]).values():
+        a, r, g, rg = rows.coefficients(Side.NARROWED, None)
+        for q in range(rows.Q):
+            j = int(rows.j[q])
+            Kj, Tj = K(j), T(j)
+            kap_e = rows.nbe[q] * rows.eps[q]
+            row = -(a[q] @ Kj) + kap_e * Tj.sum(axis=0)
+            row[iS] += 1.0
+            Gr.append(row)
+            hr.append(float(r[q]))
+            for i in range(rows.R):
+                kap = rows.nbs[q, i] * rows.eps[q]
+                Gr.append(g[q, i] @ Kj + kap * Tj.sum(axis=0))
+                hr.append(float(-rg[q, i] - tau * (1.0 + np.abs(g[q, i]).sum() + abs(rg[q, i]))))
+    for j in range(M):
+        Kj, Tj = K(j), T(j)
+        for row_h, hh in zip(H, h):
+            Gr.append(row_h @ Kj)
+            hr.append(float(hh - tau * (1.0 + np.abs(row_h).sum() + abs(hh))))
+        Gr.extend(list(Kj - Tj))
+        hr.extend([0.0] * m)
+        Gr.extend(list(-Kj - Tj))
+        hr.extend([0.0] * m)
+    cap = np.zeros(nv)
+    cap[iS] = 1.0
+    Gr.append(cap)
+    hr.append(1e6)
+    c = np.zeros((1, nv))
+    c[0, iS] = 1.0
+    res = get_backend(backend).solve(LPBatch(c, np.array(Gr)[None], np.array(hr)[None]))
+    if res.status[0] != int(LPStatus.OPTIMAL) or not res.x[0, iS] > 0:
+        return None
+    F = np.array(res.x[0, : m * n]).reshape(m, n)
+    g0 = np.array(res.x[0, m * n : m * n + m])
+    # exact check at every vertex: u_j = F v_j + g in rationals
+    Fq = [[Fraction(float(x)) for x in row] for row in F]
+    gq = [Fraction(float(x)) for x in g0]
+    vals = []
+    for j in range(M):
+        v = prob.cell.vertices[j]
+        u = tuple(sum((Fq[k][l] * v[l] for l in range(n)), Fraction(0)) + gq[k] for k in range(m))
+        if not prob.P_u.contains_exact(u):
+            return None
+        val = prob.row_value_exact(j, prob.exit_facet, u)
+        if not val > 0 or any(not prob.row_value_exact(j, i, u) <= 0 for i in prob.nonstrict_facets(j)):
+            return None
+        vals.append(val)
+    c1 = min(vals)
+    c1_f = float(c1)
+    if Fraction(c1_f) > c1:
+        c1_f = float(np.nextafter(c1_f, 0.0))
+    Fr = F.copy()
+    gr = g0.copy()
+    Fr.setflags(write=False)
+    gr.setflags(write=False)
+    return AffineFeedback(Fr, gr, prob, c1_f)

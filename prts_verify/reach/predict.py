@@ -31,10 +31,10 @@ from prts_verify.bounds import difference_bound
 from prts_verify.dynamics.affine import AffineModel
 from prts_verify.errors import DimensionError
 from prts_verify.graph import CellId, EdgeClass
-from prts_verify.numeric import readonly
-from prts_verify.reach.conditions import CellGeometry, ControlSet, EdgeProblem, Soundness, edge_problem
-from prts_verify.reach.decide import _rho, _verdict, ground_truth
+from prts_verify.reach.conditions import CellGeometry, ControlSet, Soundness, edge_problem
+from prts_verify.reach.decide import _rho, _verdict, _verdicts, ground_truth
 from prts_verify.reach.engine import decide
+from prts_verify.reach.structured import run_jobs
 from prts_verify.reach.verdict import EdgeVerdict
 
 __all__ = ["PredictionReport", "combine_verdicts", "predict_all", "predict_edge", "predict_edges"]
@@ -131,11 +131,18 @@ def predict_edges(
     def geom(c: CellId) -> CellGeometry:
         g = geoms.get(c)
         if g is None:
-            g = geoms[c] = CellGeometry(partition.cell(c))
+            g = geoms[c] = CellGeometry.of(partition.cell(c))
         return g
 
-    keys: list[tuple[CellId, CellId, CellId, int]] = []
-    problems: list[EdgeProblem] = []
+    todo: list[tuple[CellId, CellId, int]] = []
+    refs: list[CellId] = []
+    jcell: list[CellId] = []
+    jmodel: list[int] = []
+    jeps: list[float] = []
+    jdelta: list[np.ndarray] = []
+    jrho: list[float] = []
+    mindex: dict[CellId, int] = {}
+    mlist: list[AffineModel] = []
     for r, s in pairs:
         if r not in models_r:
             raise DimensionError(f"no model given for the reference cell {r!r}")
@@ -155,12 +162,28 @@ def predict_edges(
         eps_B = float(bd.eps_B)
         if delta.shape != (gs.M,) or not np.all(np.isfinite(delta)) or np.any(delta < 0) or not eps_B >= 0:
             raise DimensionError(f"bound for ({r!r}, {s!r}): need eps_B >= 0 and one delta >= 0 per vertex")
-        delta = readonly(delta)
+        k = mindex.get(r)
+        if k is None:
+            k = mindex[r] = len(mlist)
+            mlist.append(mdl)
         for i, t in sorted(partition.neighbors(s).items()):
-            keys.append((r, s, t, i))
-            problems.append(EdgeProblem(gs, int(i), mdl, U, eps_B, delta, rhos[s]))
-    decs = decide(problems, backend=backend, formulation=formulation)
-    return {(r, s, t): _verdict(d, s, t, i, f"Prop. 1-2 from {r}", r) for (r, s, t, i), d in zip(keys, decs)}
+            todo.append((s, t, int(i)))
+            refs.append(r)
+            jcell.append(s)
+            jmodel.append(k)
+            jeps.append(eps_B)
+            jdelta.append(delta)
+            jrho.append(rhos[s])
+    if not todo:
+        return {}
+    Mmax = max(d.shape[0] for d in jdelta)
+    D = np.zeros((len(todo), Mmax))
+    for q, d in enumerate(jdelta):
+        D[q, : d.shape[0]] = d
+    res, cls, marg, slack, reasons = run_jobs(
+        partition, jcell, np.array([i for _s, _t, i in todo], dtype=np.intp), mlist, np.array(jmodel, dtype=np.intp),
+        U, np.array(jeps), D, np.array(jrho), backend=backend, formulation=formulation)
+    return _verdicts(todo, res, cls, marg, slack, reasons, "Prop. 1-2", refs)
 
 
 def combine_verdicts(

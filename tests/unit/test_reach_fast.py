@@ -1,0 +1,155 @@
+"""The batched fast path (cell tables, deferred certificates, KKT multipliers) decides exactly as
+the per-edge reference path on the paper's grid, and its certificates verify exactly."""
+
+from __future__ import annotations
+
+import dataclasses
+from fractions import Fraction
+
+import numpy as np
+import pytest
+import sympy as sp
+
+from prts_verify.bounds import difference_bound
+from prts_verify.dynamics.system import ControlAffineSystem
+from prts_verify.graph import EdgeClass
+from prts_verify.partition import GridPartition
+from prts_verify.reach import (
+    Certificate,
+    ControlSet,
+    classify_edges,
+    edge_problem,
+    ground_truth,
+    predict_edges,
+    synthesize_affine_feedback,
+)
+from prts_verify.reach.certificates import verify_controls_exact
+from prts_verify.reach.engine import decide
+from prts_verify.reach.structured import cell_table
+
+U = ControlSet.box([-5, -5], [5, 5])
+
+
+def _paper():
+    x1, x2, u1, u2 = sp.symbols("x1 x2 u1 u2")
+    return ControlAffineSystem(
+        [x1, x2], [u1, u2],
+        [-0.5 * sp.sin(0.1 * x1 - 0.2 * x2) - 4.5, -0.2 * sp.sin(0.3 * x1 - 0.1 * x2) - 4.5],
+        [[1 + 0.02 * x1, 0.02 * x2], [-0.02 * x1, 1 - 0.02 * x2]],
+    )
+
+
+@pytest.fixture(scope="module")
+def paper():
+    G = GridPartition([-10, -10], [10, 10], [20, 20])
+    return G, _paper(), ground_truth(G, _paper(), U, name="paper")
+
+
+def test_ground_truth_equals_reference_path(paper):
+    G, system, gt = paper
+    assert gt.counts() == {"certain": 1041, "absent": 479, "uncertain": 0}
+    probs, keys = [], []
+    for s, t, i in G.candidate_edges():
+        probs.append(edge_problem(G.cell(s), i, system.linearize(G.center_float(s)), U))
+        keys.append((s, t))
+    ref = decide(probs)
+    for k, d in zip(keys, ref):
+        v = gt.verdicts[k]
+        assert v.edge_class is d.edge_class, k
+        if v.edge_class is EdgeClass.CERTAIN:
+            assert np.array_equal(v.certificate.controls, d.certificate.controls)
+            assert v.slack_lower == d.slack_lower and v.margin == d.margin
+    # every certificate of the fast path verifies, exactly and through the rigorous float path
+    for v in gt.verdicts.values():
+        assert v.certificate.verify(exact=False)
+    rng = np.random.default_rng(0)
+    vals = list(gt.verdicts.values())
+    for q in rng.choice(len(vals), 200, replace=False):
+        assert vals[q].certificate.verify(exact=True)
+
+
+def test_bulk_linearization_and_table_match_the_partition(paper):
+    G, system, gt = paper
+    tab = cell_table(G)
+    for k, c in enumerate(G.cells):
+        assert gt.models[c].equals(system.linearize(G.center_float(c)))
+        assert np.array_equal(tab.vertices[0][k], G.cell(c).vertices_float)
+        assert np.array_equal(tab.centers[k], G.center_float(c))
+    assert tab.exact.all()
+
+
+def test_non_float_grid_goes_exact_and_agrees():
+    # h = 2/3 is not a float: the float path must not decide, the exact fallback does.
+    G = GridPartition([0, 0], [2, 2], [3, 3])
+    assert not cell_table(G).exact.any()
+    system = _paper()
+    Us = ControlSet.box([-1, -1], [1, 1])
+    models = {c: system.linearize(G.center_float(c)) for c in G.cells}
+    fast = classify_edges(G, models, Us)
+    for (s, t), v in fast.items():
+        i = G.shared_facet(s, t)[0]
+        d = decide([edge_problem(G.cell(s), i, models[s], Us)])[0]
+        assert v.edge_class is d.edge_class
+        if v.certificate is not None:
+            assert v.certificate.verify(exact=True)
+
+
+def test_predict_fast_equals_per_edge(paper):
+    G, _system, gt = paper
+    rng = np.random.default_rng(1)
+    pairs = []
+    for r in [G.cells[q] for q in rng.choice(len(G.cells), 12, replace=False)]:
+        pairs += [(r, s) for s in G.neighbors(r).values()]
+    for bounds in ("paper", "tight"):
+        fast = predict_edges(G, pairs, gt.models, U, L_df=0.03, L_g=0.03, bounds=bounds)
+        probs, keys = [], []
+        for r, s in pairs:
+            m = gt.models[r]
+            bd = difference_bound(m.x_e, G.center_float(s), m.A, 0.03, 0.03, bounds=bounds)
+            for i, t in sorted(G.neighbors(s).items()):
+                probs.append(edge_problem(G.cell(s), i, m, U, eps_B=bd.eps_B, delta=bd.delta(G.cell(s).vertices_float)))
+                keys.append((r, s, t))
+        ref = decide(probs)
+        classes = set()
+        for k, d in zip(keys, ref):
+            v = fast[k]
+            classes.add(v.edge_class)
+            assert v.edge_class is d.edge_class, k
+            assert v.reason.startswith(f"Prop. 1-2 from {k[0]}")
+            if v.certificate is not None:
+                assert v.certificate.verify(exact=False)
+            if v.edge_class is EdgeClass.CERTAIN:  # Prop. 1: also valid for the true source model
+                assert verify_controls_exact(edge_problem(G.cell(k[1]), v.facet, gt.models[k[1]], U),
+                                             v.certificate.controls)
+        assert len(classes) >= 2
+
+
+def test_deferred_certificate_is_an_ordinary_value(paper):
+    _G, _s, gt = paper
+    v = next(x for x in gt.verdicts.values() if x.edge_class is EdgeClass.CERTAIN)
+    c = v.certificate
+    assert isinstance(c, Certificate) and v.certificate is c  # built once
+    w = dataclasses.replace(v, reason="x")
+    assert w.certificate is c
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        v.certificate = None  # type: ignore[misc]
+
+
+def test_affine_feedback_lp(paper):
+    _G, _system, gt = paper
+    certain = [v for v in gt.verdicts.values() if v.edge_class is EdgeClass.CERTAIN][:40]
+    absent = next(v for v in gt.verdicts.values() if v.edge_class is EdgeClass.ABSENT)
+    for v in certain:
+        law = synthesize_affine_feedback(v.certificate)
+        assert law is not None
+        prob = law.problem
+        X = np.random.default_rng(2).uniform(prob.cell.vertices_float.min(0), prob.cell.vertices_float.max(0), (20, 2))
+        u = law(X)
+        assert np.all(np.abs(u) <= 5)
+        # the vertex controls of the law are a valid certificate, re-checked exactly
+        for j, vj in enumerate(prob.cell.vertices):
+            uq = tuple(sum((Fraction(float(law.F[k, l])) * vj[l] for l in range(2)), Fraction(0))
+                       + Fraction(float(law.g[k])) for k in range(2))
+            assert prob.row_value_exact(j, prob.exit_facet, uq) > 0
+        assert law.slack_lower > 0
+    assert synthesize_affine_feedback(absent.certificate.problem) is None
