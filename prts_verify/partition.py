@@ -180,6 +180,7 @@ class GridPartition(Partition):
         self.h = tuple((b - a) / s for a, b, s in zip(lo, hi, sh))
         self.domain = Polytope.box(lo, hi)
         self._cache: dict[CellId, Polytope] = {}
+        self._center_cache: dict[CellId, np.ndarray] = {}
 
     @cached_property
     def cells(self) -> tuple[tuple[int, ...], ...]:
@@ -211,7 +212,11 @@ class GridPartition(Partition):
         return tuple(a + (i + Fraction(1, 2)) * h for a, i, h in zip(self.lower, cid, self.h))
 
     def center_float(self, cid: CellId) -> np.ndarray:
-        return readonly(np.array([float(v) for v in self.center(cid)]))
+        c = self._center_cache.get(cid)
+        if c is None:
+            c = readonly(np.array([float(v) for v in self.center(cid)]))
+            self._center_cache[tuple(int(i) for i in cid)] = c
+        return c
 
     def neighbor(self, cid: CellId, facet: int) -> CellId | None:
         self._check_cell(cid)

@@ -184,6 +184,10 @@ class ControlAffineSystem:
         set_(self, "_f_num", _compile(list(f_mat), xs))
         set_(self, "_g_num", _compile(list(g_mat), xs))
         set_(self, "_jac_num", _compile(list(jac), xs))
+        # One compiled expression for f(x) + g(x) u (with common subexpressions shared): the
+        # right-hand side an integrator calls thousands of times per second.
+        vel = [f_mat[i] + sum((g_mat[i, j] * us[j] for j in range(m)), sp.Integer(0)) for i in range(n)]
+        set_(self, "_vel_raw", sp.lambdify((*xs, *us), vel, modules=["numpy"], cse=True))
 
     # -- immutability -------------------------------------------------------------------
     def __setattr__(self, key: str, value: object) -> None:
@@ -315,6 +319,12 @@ class ControlAffineSystem:
         if not np.all(np.isfinite(ua)):
             raise NonFiniteError(f"{self!r}: u has non-finite entries")
         return self.f(xa) + np.einsum("...ij,...j->...i", self.g(xa), ua)
+
+    def velocity_point(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Evaluate :math:`f(x) + g(x) u` at ONE point, ``x`` (n,) and ``u`` (m,) float arrays,
+        without the input checks of :meth:`velocity` (for integrators' right-hand sides; the
+        caller checks finiteness of the result)."""
+        return np.array(self._vel_raw(*x, *u), dtype=np.float64)
 
     def linearize(self, x_e: object) -> AffineModel:
         """Return the centre linearization of the paper at ``x_e`` (with :math:`u_e = 0`).

@@ -433,10 +433,14 @@ class ODEWorld:
             raise SimulationDivergedError(f"ODEWorld: the state became non-finite ({x}) at t ~ {self._t:g}")
         try:
             with np.errstate(over="ignore", invalid="ignore"):
-                v = (
-                    np.asarray(self._system.f(x), dtype=np.float64)
-                    + np.asarray(self._system.g(x), dtype=np.float64) @ u
-                )
+                fast = getattr(self._system, "velocity_point", None)
+                if fast is not None:
+                    v = fast(x, u)
+                else:
+                    v = (
+                        np.asarray(self._system.f(x), dtype=np.float64)
+                        + np.asarray(self._system.g(x), dtype=np.float64) @ u
+                    )
         except (NonFiniteError, OverflowError, FloatingPointError) as e:
             raise SimulationDivergedError(f"ODEWorld: f or g not finite at x = {x}: {e}") from e
         if not np.all(np.isfinite(v)) or np.max(np.abs(v)) > self._max_speed:

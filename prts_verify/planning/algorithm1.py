@@ -273,9 +273,10 @@ def run_mission(
     elif ground_truth_edges is not None:
         log.ground_truth = [[cell_key(s), cell_key(t)] for s, t in ground_truth_edges]
 
+    centers = {c: part.center_float(c) for c in part.cells}
     graph = PredictiveGraph(
         part.candidate_edges(),
-        {c: part.center_float(c) for c in part.cells},
+        centers,
         cell_width=_cell_width(part),
         certain_weight=cfg.certain_weight,
         gamma=cfg.gamma,
@@ -349,14 +350,14 @@ def run_mission(
         graph.update_own(cell, {t: _edge_info(v, len(graph.explored)) for (_s, t), v in own.items()})
         # Predict only what can still change: unexplored sources near the new reference that
         # still have an uncertain edge (Prop. 1-2 weaken with the distance d to the reference).
-        c_r = part.center_float(cell)
+        c_r = centers[cell]
         sources = list(
             dict.fromkeys(
                 s
                 for (s, t) in graph.candidate_edges
                 if s not in models
                 and graph.edge_class(s, t) is EdgeClass.UNCERTAIN
-                and (cfg.predict_radius is None or np.linalg.norm(part.center_float(s) - c_r) <= cfg.predict_radius)
+                and (cfg.predict_radius is None or np.linalg.norm(centers[s] - c_r) <= cfg.predict_radius)
             )
         )
         if sources:

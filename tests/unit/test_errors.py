@@ -24,6 +24,9 @@ BUILTIN_BASE = {
     "SimulationDivergedError": RuntimeError,
     "InexactInputError": TypeError,
     "MissingDependencyError": ImportError,
+    "GraphError": ValueError,
+    "UnsupportedExpressionError": NotImplementedError,
+    "ResetNeededError": RuntimeError,
 }
 
 
