@@ -15,6 +15,7 @@ __all__ = [
     "DegeneratePolytopeError",
     "DimensionError",
     "EmptyPolytopeError",
+    "GraphError",
     "IdentificationError",
     "InexactInputError",
     "MissingDependencyError",
@@ -23,9 +24,11 @@ __all__ = [
     "PartitionError",
     "ProblemFileError",
     "PrtsError",
+    "ResetNeededError",
     "SimulationDivergedError",
     "SolverError",
     "UnboundedError",
+    "UnsupportedExpressionError",
 ]
 
 
