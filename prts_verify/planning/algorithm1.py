@@ -105,6 +105,9 @@ class PlannerConfig:
     balanced_controls : bool
         Interpolate re-centred certified vertex controls (:mod:`prts_verify.reach.robust`)
         instead of the classification LP's, whose invariance rows sit at equality.
+    lp_backend : str
+        LP backend of the reach layer (``"enumeration"``: batched; ``"clarabel"``: one solver
+        call per LP, the naive baseline of ``benchmarks/bench_mission.py``).
     settle_time : float
         On entering an unexplored cell, steer toward its centre for this long with the
         model of the cell the state came from, before identifying (0 disables).
@@ -141,6 +144,7 @@ class PlannerConfig:
     predict_radius: float | None = 6.0
     balanced_controls: bool = True
     settle_time: float = 0.3
+    lp_backend: str = "enumeration"
 
     @classmethod
     def from_problem(cls, problem: Problem, **overrides: Any) -> PlannerConfig:
@@ -344,7 +348,8 @@ def run_mission(
         graph.mark_explored(cell)
         own_edges = [(cell, t) for t in part.neighbors(cell).values()]
         own = classify_edges(
-            part, {cell: ident.model}, P_u, soundness=cfg.soundness, L_df=L_df, L_g=L_g, edges=own_edges
+            part, {cell: ident.model}, P_u, soundness=cfg.soundness, L_df=L_df, L_g=L_g, edges=own_edges,
+            backend=cfg.lp_backend,
         )
         own_verdicts[cell] = own
         graph.update_own(cell, {t: _edge_info(v, len(graph.explored)) for (_s, t), v in own.items()})
@@ -370,6 +375,7 @@ def run_mission(
                 L_g=L_g,
                 bounds=cfg.bounds,
                 soundness=cfg.soundness,
+                backend=cfg.lp_backend,
             )
             by_source: dict[Any, dict[Any, EdgeInfo]] = {}
             for (_r, s, t), v in pred.items():
