@@ -195,6 +195,10 @@ class _BatchMember:
         p, sh = self._pts(x)
         return self.batch.g(p).reshape(*sh, self.n, self.m)
 
+    def grad_f(self, x: np.ndarray) -> np.ndarray:
+        p, sh = self._pts(x)
+        return self.batch.grad_f(p).reshape(*sh, self.n, self.n)
+
     def linearize(self, x_e: np.ndarray) -> AffineModel:
         xe = np.asarray(x_e, dtype=np.float64).reshape(1, 1, self.n)
         A = self.batch.grad_f(xe)[0, 0]
