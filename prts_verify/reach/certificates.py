@@ -36,7 +36,7 @@ import numpy as np
 
 from prts_verify.errors import CertificateError
 from prts_verify.reach.conditions import ControlSet, EdgeProblem, Side
-from prts_verify.reach.rigorous import is_float_exact, rigorous_sum
+from prts_verify.reach.rigorous import is_float_exact, rigorous_sum, vertex_error_bound
 from prts_verify.reach.rows import VertexRows, flatten, row_terms
 
 __all__ = [
@@ -74,6 +74,9 @@ def check_controls_float(rows: VertexRows, u: np.ndarray, P_u: ControlSet) -> tu
     extras = [rows.delta, rows.rho]
     t = row_terms(rows.ne, rows.nbe, -1.0, rows.v, rows.A, rows.B, rows.c, u, au, rows.eps, extras)
     val, err = rigorous_sum(t, 3)
+    inexact = bool(np.any(rows.dv))
+    if inexact:  # exact vertices off the float grid: add the representation error
+        err = err + vertex_error_bound(rows.ne, rows.A, rows.dv)
     lower = np.nextafter(val - err, -np.inf)
     ok = (val - err > 0) & finite & rows.exact
     if rows.R:
@@ -82,6 +85,8 @@ def check_controls_float(rows: VertexRows, u: np.ndarray, P_u: ControlSet) -> tu
             u[:, None], au[:, None], rows.eps[:, None], [rows.delta[:, None], rows.rho[:, None]],
         )
         vn, en = rigorous_sum(tn, 3)
+        if inexact:
+            en = en + vertex_error_bound(rows.ns, rows.A[:, None], rows.dv[:, None])
         ok &= np.all(vn + en <= 0, axis=1)
     if not P_u.float_exact:
         ok &= False
@@ -139,6 +144,12 @@ def check_farkas_float(
         parts.append(tn.reshape(Q, W.shape[0], -1))
     t = np.concatenate(parts, axis=-1)
     val, err = rigorous_sum(t, 4)
+    if np.any(rows.dv):  # exact vertices off the float grid: add the representation error
+        ev = vertex_error_bound(rows.ne, rows.A, rows.dv)  # (Q,)
+        if R:
+            en = vertex_error_bound(rows.ns, rows.A[:, None], rows.dv[:, None])  # (Q, R)
+            ev = ev + 2.0 * (y * en).sum(axis=1)
+        err = err + ev[:, None]
     upper = np.nextafter(val + err, np.inf).max(axis=1)
     ok = good & np.all(val + err <= 0, axis=1)
     return ok, upper
@@ -254,13 +265,14 @@ class Certificate:
 
     def verify(self, *, exact: bool = True) -> bool:
         """Re-verify from the certificate alone: exactly in rationals (``exact=True``) or
-        through the rigorous float path (which may only be more conservative; it defers to the
-        exact check when the geometry is not exactly representable in floats)."""
+        through the rigorous float path (which may only be more conservative; it adds the
+        rounding error of inexact vertices to its bound and defers to the exact check when the
+        normals or ``P_u`` are not exactly representable in floats)."""
         if exact:
             if self.kind is CertificateKind.VERTEX_CONTROLS:
                 return verify_controls_exact(self.problem, self.controls)
             return verify_farkas_exact(self.problem, self.vertex, self.pieces)
-        if not (self.problem.cell.float_exact and self.problem.P_u.float_exact):
+        if not (self.problem.cell.normals_exact and self.problem.P_u.float_exact):
             # The float views differ from the exact data: only the exact check is rigorous.
             return self.verify(exact=True)
         blocks = flatten([self.problem])

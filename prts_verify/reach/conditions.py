@@ -288,6 +288,20 @@ class CellGeometry:
         return is_float_exact(self.polytope.vertices) and is_float_exact(self.polytope.A)
 
     @cached_property
+    def normals_exact(self) -> bool:
+        """Whether the float normals equal the exact ones (needed by the rigorous float path;
+        the vertices may be inexact, their rounding error is bounded by :attr:`vertex_error`)."""
+        return is_float_exact(self.polytope.A)
+
+    @cached_property
+    def vertex_error(self) -> np.ndarray:
+        """Rigorous float upper bounds of :math:`|v_{j,l} - \\mathrm{fl}(v_{j,l})|` (M, n); zero
+        where the float view is exact (e.g. grid lines at multiples of 1/5 are not floats)."""
+        V, Vf = self.polytope.vertices, self.vertices_float.tolist()
+        return readonly(np.array([[float_up(abs(x - Fraction(f))) for x, f in zip(v, vf)]
+                                  for v, vf in zip(V, Vf)], dtype=np.float64).reshape(self.M, self.n))
+
+    @cached_property
     def structure(self) -> int:
         """A small int: cells with equal keys share ``W`` and the normals (e.g. grid cells)."""
         key = (self.M, self.K, self.W, self.polytope.A)

@@ -41,6 +41,7 @@ from prts_verify.reach.certificates import (
 )
 from prts_verify.reach.conditions import ControlSet, EdgeProblem, Side
 from prts_verify.reach.lp import LPBackend, LPBatch, LPResult, LPStatus, get_backend
+from prts_verify.reach.rigorous import is_float_exact
 from prts_verify.reach.rows import VertexRows, flatten
 
 __all__ = ["BatchOutcome", "Decision", "decide", "decide_rows"]
@@ -450,6 +451,9 @@ def _refute_piece(sub: VertexRows, sigma: tuple[int, ...] | None, P_u: ControlSe
     Q, R = sub.Q, sub.R
     Wx = P_u.piece_vertices(sigma)
     Wf = np.array([[float(x) for x in w] for w in Wx])
+    # the float check evaluates the bound at the float piece vertices: rigorous only when they
+    # are the exact ones (else every proposal goes to the exact check below)
+    w_exact = is_float_exact(Wx)
     sarr = None if sigma is None else np.asarray(sigma, dtype=float)
     ok = np.zeros(Q, dtype=bool)
     up = np.full(Q, np.inf)
@@ -473,6 +477,7 @@ def _refute_piece(sub: VertexRows, sigma: tuple[int, ...] | None, P_u: ControlSe
     if try_k.any():
         idx = np.nonzero(try_k)[0]
         okk, upk = check_farkas_float(_select(sub, idx), sigma, Wf, yk[idx])
+        okk &= w_exact
         ok[idx] = okk
         up[idx] = upk
         y[idx] = yk[idx]
@@ -481,6 +486,7 @@ def _refute_piece(sub: VertexRows, sigma: tuple[int, ...] | None, P_u: ControlSe
         sv = _select(sub, rest)
         y2, claimed, bad2 = _propose_farkas(sv, sigma, Wf, be)
         ok2, up2 = check_farkas_float(sv, sigma, Wf, y2)
+        ok2 &= w_exact
         if exact_fallback:
             for q in np.nonzero(~ok2 & (claimed <= 0) & ~bad2)[0]:
                 if farkas_piece_exact(problem_of(int(sv.job[q])), int(sv.j[q]), sigma, y2[q]):

@@ -29,6 +29,7 @@ __all__ = [
     "norm_upper",
     "rigorous_sum",
     "sqrt_upper",
+    "vertex_error_bound",
 ]
 
 # Each product of floats can lose at most one subnormal ulp (2**-1074) per multiplication
@@ -92,3 +93,20 @@ def rigorous_sum(terms: np.ndarray, factors: int) -> tuple[np.ndarray, np.ndarra
     value = terms.sum(axis=-1)
     err = 2.0 * gamma_bound(T + factors) * np.abs(terms).sum(axis=-1) + T * _UNDERFLOW_PER_TERM
     return value, err
+
+
+def vertex_error_bound(nrm: np.ndarray, A: np.ndarray, dv: np.ndarray) -> np.ndarray:
+    """Rigorous upper bound of :math:`|\\sum_{k,l} n_k A_{kl} (v_l - \\hat v_l)|` given
+    :math:`|v_l - \\hat v_l| \\le dv_l`: the part of a row that changes when the exact vertex
+    ``v`` (e.g. on a grid line ``i/5``) is replaced by its float ``\\hat v``.
+
+    .. math::  \\sum_l \\Bigl(\\sum_k |n_k|\\,|A_{kl}|\\Bigr) dv_l
+
+    All terms are non-negative, so the computed sum is below the exact one by a relative
+    :math:`\\gamma_{n^2+2}` at most; doubling it (plus an underflow term per product) makes it
+    an upper bound. Leading axes of ``nrm`` (..., n), ``A`` (..., n, n), ``dv`` (..., n)
+    broadcast.
+    """
+    n = nrm.shape[-1]
+    w = np.einsum("...k,...kl->...l", np.abs(nrm), np.abs(A))
+    return 2.0 * np.einsum("...l,...l->...", w, dv) + (n * n + n) * _UNDERFLOW_PER_TERM

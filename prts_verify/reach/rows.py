@@ -26,7 +26,9 @@ class VertexRows:
     Geometry: ``v`` (Q,n), strict normal ``ne`` (Q,n) with norm bound ``nbe`` (Q,), non-strict
     normals ``ns`` (Q,R,n) with bounds ``nbs`` (Q,R). Model ``A`` (Q,n,n), ``B`` (Q,n,m),
     ``c`` (Q,n). Perturbations ``eps`` (Q,), ``delta`` (Q,), ``rho`` (Q,). ``exact`` (Q,) says
-    whether the float data equal the exact geometry (else only the exact check is rigorous).
+    whether the rigorous float path applies: the float normals equal the exact ones and every
+    exact vertex coordinate lies within ``dv`` (Q,n) of the float one (``dv = 0``: the float
+    vertex is exact; else only the exact check or the error term of ``dv`` is rigorous).
     """
 
     job: np.ndarray
@@ -43,6 +45,7 @@ class VertexRows:
     delta: np.ndarray
     rho: np.ndarray
     exact: np.ndarray
+    dv: np.ndarray
 
     @property
     def Q(self) -> int:
@@ -94,7 +97,8 @@ def flatten(problems: Sequence[EdgeProblem]) -> dict[int, VertexRows]:
         Dg = np.stack([problems[q].delta for q in idx])
         epsg = np.array([problems[q].eps_B for q in idx])
         rhog = np.array([problems[q].rho for q in idx])
-        exg = np.array([problems[q].cell.float_exact for q in idx])
+        exg = np.array([problems[q].cell.normals_exact for q in idx])
+        DVg = np.stack([problems[q].cell.vertex_error for q in idx])  # (G, M, n)
         N = cell0.normals_float
         nb = cell0.norm_ub
         G = len(idx)
@@ -116,6 +120,7 @@ def flatten(problems: Sequence[EdgeProblem]) -> dict[int, VertexRows]:
                     "delta": Dg[:, j],
                     "rho": rhog,
                     "exact": exg,
+                    "dv": DVg[:, j],
                 }
             )
     out = {}

@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from prts_verify.reach.conditions import CellGeometry
+from prts_verify.reach.rigorous import float_up
 from prts_verify.reach.rows import VertexRows
 
 __all__ = ["CHUNK_JOBS", "CellTable", "bulk_objects", "cell_table", "rows_from_table", "run_jobs"]
@@ -60,7 +61,9 @@ class CellTable:
     of each cell; ``geoms[k]`` a representative :class:`CellGeometry` of structure ``k`` (its
     normals, norm bounds and incidence are those of every cell of the structure);
     ``vertices[k]`` (N_k, M_k, n) float vertices of the structure's cells and ``local`` (N,)
-    each cell's row there; ``exact`` (N,) whether the float vertices equal the exact ones.
+    each cell's row there; ``verr[k]`` (N_k, M_k, n) rigorous bounds of the rounding error
+    ``|v - fl(v)|`` of those vertices (zero on float grid lines); ``exact`` (N,) whether the
+    rigorous float path applies (exact float normals; inexact vertices are covered by ``verr``).
     """
 
     cells: tuple
@@ -72,6 +75,7 @@ class CellTable:
     exact: np.ndarray
     M: np.ndarray
     centers: np.ndarray
+    verr: tuple
 
 
 _TABLES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
@@ -96,21 +100,26 @@ def _grid_table(G: Any) -> CellTable:
     lo0 = [Fraction(x) for x in G.lower]
     # vertex pattern of the representative: offsets in {0, 1} per axis, in its vertex order
     off = np.array([[int((v[k] - lo0[k]) / h[k]) for k in range(n)] for v in rep.vertices], dtype=np.intp)
-    coords, exact_ax, mids = [], [], []
+    coords, errs, mids = [], [], []
     for k in range(n):
         mids.append(np.array([float(lo0[k] + (i + Fraction(1, 2)) * h[k]) for i in range(G.shape[k])]))
         exact_line = [lo0[k] + i * h[k] for i in range(G.shape[k] + 1)]
         fl = np.array([float(x) for x in exact_line])
         coords.append(fl)
-        exact_ax.append(all(Fraction(f) == x for f, x in zip(fl.tolist(), exact_line)))
+        # rigorous |x - fl(x)| per grid line: the float path adds it to its error bound, so
+        # non-float widths (1/5, 2/7) stay on the fast path
+        errs.append(np.array([float_up(abs(x - Fraction(f))) for f, x in zip(fl.tolist(), exact_line)]))
     idx = np.array(cells, dtype=np.intp).reshape(N, n)
     V = np.empty((N, rep.M, n))
+    E = np.zeros((N, rep.M, n))
     for k in range(n):
         V[:, :, k] = coords[k][idx[:, k, None] + off[None, :, k]]
-    exact = np.full(N, all(exact_ax))
+        if errs[k].any():
+            E[:, :, k] = errs[k][idx[:, k, None] + off[None, :, k]]
+    exact = np.full(N, rep.normals_exact)
     X = np.stack([mids[k][idx[:, k]] for k in range(n)], axis=1)  # float of the exact centres
     return CellTable(tuple(cells), {c: i for i, c in enumerate(cells)}, np.zeros(N, dtype=np.intp),
-                     np.arange(N, dtype=np.intp), (rep,), (V,), exact, np.full(N, rep.M, dtype=np.intp), X)
+                     np.arange(N, dtype=np.intp), (rep,), (V,), exact, np.full(N, rep.M, dtype=np.intp), X, (E,))
 
 
 def _generic_table(partition: Any) -> CellTable:
@@ -118,6 +127,7 @@ def _generic_table(partition: Any) -> CellTable:
     geoms: list[CellGeometry] = []
     keys: dict[int, int] = {}
     verts: list[list[np.ndarray]] = []
+    verrs: list[list[np.ndarray]] = []
     struct = np.empty(len(cells), dtype=np.intp)
     local = np.empty(len(cells), dtype=np.intp)
     exact = np.empty(len(cells), dtype=bool)
@@ -129,14 +139,17 @@ def _generic_table(partition: Any) -> CellTable:
             k = keys[g.structure] = len(geoms)
             geoms.append(g)
             verts.append([])
+            verrs.append([])
         struct[i] = k
         local[i] = len(verts[k])
         verts[k].append(g.vertices_float)
-        exact[i] = g.float_exact and geoms[k].float_exact
+        verrs[k].append(g.vertex_error)
+        exact[i] = g.normals_exact and geoms[k].normals_exact
         Ms[i] = g.M
     V = tuple(np.stack(v) for v in verts)
+    E = tuple(np.stack(v) for v in verrs)
     X = np.stack([partition.center_float(c) for c in cells]) if cells else np.zeros((0, partition.n))
-    return CellTable(cells, {c: i for i, c in enumerate(cells)}, struct, local, tuple(geoms), V, exact, Ms, X)
+    return CellTable(cells, {c: i for i, c in enumerate(cells)}, struct, local, tuple(geoms), V, exact, Ms, X, E)
 
 
 def rows_from_table(
@@ -161,10 +174,11 @@ def rows_from_table(
         ids = np.nonzero(key == kv)[0]
         geom = table.geoms[s]
         Vg = table.vertices[s][table.local[cell[ids]]]  # (G, M, n)
+        Eg = table.verr[s][table.local[cell[ids]]]
         Gn = ids.size
         N = geom.normals_float
         nb = geom.norm_ub
-        exg = table.exact[cell[ids]] & geom.float_exact
+        exg = table.exact[cell[ids]] & geom.normals_exact
         Ag, Bg, cg = A[ids], B[ids], c[ids]
         epsg, rhog = eps[ids], rho[ids]
         for j in range(geom.M):
@@ -184,6 +198,7 @@ def rows_from_table(
                 "delta": np.zeros(Gn) if delta is None else delta[ids, j],
                 "rho": rhog,
                 "exact": exg,
+                "dv": Eg[:, j],
             })
     out = {}
     for R, blocks in parts.items():

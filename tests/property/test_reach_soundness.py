@@ -26,6 +26,7 @@ from prts_verify.reach.certificates import (
     check_farkas_float,
     farkas_piece_exact,
     verify_controls_exact,
+    vertex_control_exact,
 )
 from prts_verify.reach.conditions import ControlSet, Side, edge_problem
 from prts_verify.reach.engine import decide
@@ -119,3 +120,78 @@ def test_float_path_never_accepts_what_exact_rejects(seed, scale, shift):
         ok, _ = check_farkas_float(r, sig, Wf, y)
         for q in np.nonzero(ok)[0]:
             assert farkas_piece_exact(prob, int(r.j[q]), sig, y[q])
+
+
+@settings(max_examples=60)
+@given(seed=st.integers(0, 2**31 - 1), width=st.sampled_from([Fraction(1, 3), Fraction(1, 5), Fraction(2, 7),
+                                                              Fraction(4, 5), Fraction(10, 3)]),
+       start=st.integers(-40, 40), scale=st.sampled_from([1.0, 1e-6, 1e6]), shift=st.integers(-4, 4),
+       n=st.sampled_from([2, 2, 3]))
+def test_float_path_never_accepts_what_exact_rejects_on_non_dyadic_cells(seed, width, start, scale, shift, n):
+    # Vertices on grid lines i*w with w = 1/3, 1/5, 2/7, ... are not floats: the float path sees
+    # fl(v) and must cover |v - fl(v)| by its error bound (vertex_error_bound).
+    rng = np.random.default_rng(seed)
+    lo = [start * width + int(rng.integers(-3, 3)) * width for _ in range(n)]
+    cell = Polytope.box(lo, [x + width * int(rng.integers(1, 3)) for x in lo])
+    m = 2
+    A = rng.normal(0, 1, (n, n)) * scale
+    B = rng.normal(0, 1, (n, m)) * scale
+    U = ControlSet.box([-1] * m, [1] * m)
+    M = len(cell.vertices)
+    u = rng.uniform(-1, 1, (M, m))
+    e = int(rng.integers(2 * n))
+    c = rng.normal(0, 1, n) * scale
+    # Put the exit row of one vertex (exactly, in rationals) within a few ulps of zero.
+    j0 = int(rng.integers(M))
+    k = e // 2
+    v0 = cell.vertices[j0]
+    nrm = cell.A[e]
+    Aq = [[Fraction(x) for x in row] for row in A.tolist()]
+    Bq = [[Fraction(x) for x in row] for row in B.tolist()]
+    uq = [Fraction(x) for x in u[j0].tolist()]
+    val = sum(nrm[i] * (sum(Aq[i][l] * v0[l] for l in range(n)) + sum(Bq[i][l] * uq[l] for l in range(m))
+                        + Fraction(c[i])) for i in range(n))
+    c2 = c.copy()
+    c2[k] = float(Fraction(c[k]) - nrm[k] * val)
+    for _ in range(abs(shift)):
+        c2[k] = np.nextafter(c2[k], np.inf if shift > 0 else -np.inf)
+    eps = float(rng.choice([0.0, 1e-3]))
+    delta = rng.choice([0.0, 1e-3], M)
+    prob = edge_problem(cell, e, AffineModel(A, B, c2), U, eps_B=eps, delta=delta)
+    assert prob.cell.vertex_error.any() or all(x.denominator == 1 for v in cell.vertices for x in v)
+    rows = flatten([prob])
+    for r in rows.values():
+        ok, lower = check_controls_float(r, u[r.j], U)
+        for q in np.nonzero(ok)[0]:
+            exact = vertex_control_exact(prob, int(r.j[q]), u[r.j[q]])
+            assert exact is not None, "float path accepted a vertex control the exact check rejects"
+            assert Fraction(float(lower[q])) <= exact, "slack lower bound above the exact slack"
+    for r in rows.values():
+        y = np.abs(rng.normal(0, 1, (r.Q, r.R)))
+        sig = (1, 1) if eps else None
+        W = U.piece_vertices(sig)
+        Wf = np.array([[float(x) for x in w] for w in W])
+        ok, _ = check_farkas_float(r, sig, Wf, y)
+        for q in np.nonzero(ok)[0]:
+            assert farkas_piece_exact(prob, int(r.j[q]), sig, y[q]), "float Farkas check accepted an invalid bound"
+
+
+@settings(max_examples=60)
+@given(num=st.lists(st.integers(-10**6, 10**6), min_size=3, max_size=3),
+       den=st.sampled_from([3, 5, 7, 15, 49, 3 * 2**40]), seed=st.integers(0, 2**31 - 1))
+def test_vertex_error_bound_covers_the_exact_representation_error(num, den, seed):
+    rng = np.random.default_rng(seed)
+    v = [Fraction(a, den) for a in num]
+    cell = Polytope.box(v, [x + Fraction(1, den) for x in v])
+    from prts_verify.reach.conditions import CellGeometry
+    from prts_verify.reach.rigorous import vertex_error_bound
+
+    g = CellGeometry(cell)
+    A = rng.normal(0, 1, (3, 3)) * 10.0 ** rng.integers(-8, 8)
+    for j, vj in enumerate(cell.vertices):
+        vf = g.vertices_float[j]
+        assert all(abs(x - Fraction(f)) <= Fraction(d) for x, f, d in zip(vj, vf.tolist(), g.vertex_error[j].tolist()))
+        for i, nrm in enumerate(cell.A):
+            exact = sum(nrm[k] * Fraction(A[k, l]) * (vj[l] - Fraction(vf[l])) for k in range(3) for l in range(3))
+            bound = vertex_error_bound(g.normals_float[i], A, g.vertex_error[j])
+            assert abs(exact) <= Fraction(float(bound))

@@ -78,10 +78,12 @@ def test_bulk_linearization_and_table_match_the_partition(paper):
     assert tab.exact.all()
 
 
-def test_non_float_grid_goes_exact_and_agrees():
-    # h = 2/3 is not a float: the float path must not decide, the exact fallback does.
+def test_non_float_grid_stays_fast_and_agrees():
+    # h = 2/3 is not a float: the float path adds the vertex rounding error to its bound (so the
+    # grid stays on it) and must decide exactly as the per-edge path; certificates verify exactly.
     G = GridPartition([0, 0], [2, 2], [3, 3])
-    assert not cell_table(G).exact.any()
+    tab = cell_table(G)
+    assert tab.exact.all() and tab.verr[0].any()
     system = _paper()
     Us = ControlSet.box([-1, -1], [1, 1])
     models = {c: system.linearize(G.center_float(c)) for c in G.cells}
@@ -153,3 +155,29 @@ def test_affine_feedback_lp(paper):
             assert prob.row_value_exact(j, prob.exit_facet, uq) > 0
         assert law.slack_lower > 0
     assert synthesize_affine_feedback(absent.certificate.problem) is None
+
+
+def test_non_dyadic_grid_ground_truth_on_the_float_path(monkeypatch):
+    # h = 4/3 (15x15 on [-10, 10]^2): the float path decides (no exact re-check needed) exactly
+    # as the per-edge reference path, and every certificate verifies exactly in rationals.
+    import prts_verify.reach.engine as eng
+
+    calls = []
+    orig = eng.vertex_control_exact
+    monkeypatch.setattr(eng, "vertex_control_exact", lambda *a: calls.append(1) or orig(*a))
+    G = GridPartition([-10, -10], [10, 10], [15, 15])
+    system = _paper()
+    gt = ground_truth(G, system, U)
+    assert not calls and cell_table(G).verr[0].any()
+    probs = [edge_problem(G.cell(s), i, system.linearize(G.center_float(s)), U) for s, t, i in G.candidate_edges()]
+    ref = decide(probs)
+    counts = {c: 0 for c in EdgeClass}
+    for (s, t, _i), d in zip(G.candidate_edges(), ref):
+        v = gt.verdicts[(s, t)]
+        assert v.edge_class is d.edge_class
+        counts[v.edge_class] += 1
+    assert counts[EdgeClass.CERTAIN] > 0 and counts[EdgeClass.ABSENT] > 0
+    rng = np.random.default_rng(3)
+    vals = [v for v in gt.verdicts.values() if v.certificate is not None]
+    for q in rng.choice(len(vals), 150, replace=False):
+        assert vals[q].certificate.verify(exact=True) and vals[q].certificate.verify(exact=False)
