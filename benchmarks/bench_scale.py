@@ -105,10 +105,10 @@ def main() -> None:
                     f"{'skipped':>16s} {f'(est. {est:.0f} s)':>10s}")
             print(f"{size:>12s} {gt['cells']:7d} {gt['edges']:7d} {gt['seconds']:15.3f} {gt['peak_rss_mb']:7.0f} "
                   + ptxt, flush=True)
-            if first:
+            if first and list(shape) == naive["shape"]:
                 print(f"{'':>12s} naive baseline (clarabel per vertex LP) on {size}: {naive['seconds']:.2f} s, "
                       f"ratio {naive['seconds'] / gt['seconds']:.0f}x", flush=True)
-                first = False
+            first = False
 
 
 if __name__ == "__main__":
