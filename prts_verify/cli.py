@@ -299,12 +299,100 @@ def _add_mission(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_cmd_figures)
 
 
+# ----------------------------------------------------------------------------- campaigns, sweeps
+def _csv(value: str, allowed: tuple[str, ...], name: str) -> tuple[str, ...]:
+    items = tuple(v.strip() for v in value.split(",") if v.strip())
+    bad = [v for v in items if v not in allowed]
+    if bad or not items:
+        raise argparse.ArgumentTypeError(f"--{name}: expected a comma-separated subset of {', '.join(allowed)}, got {value!r}")
+    return items
+
+
+def _cmd_soundness(args: argparse.Namespace) -> int:
+    from prts_verify.campaigns import run_soundness_campaign
+
+    res = run_soundness_campaign(
+        args.systems,
+        args.cases,
+        seed=args.seed,
+        dims=tuple(args.dim),
+        bounds=args.bounds,
+        soundness=args.soundness,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        out=args.json,
+        resume=args.resume,
+    )
+    print(res.summary())
+    if args.json:
+        print(f"wrote {args.json}")
+    return 0 if res.to_json()["violations"] == 0 else 1
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from prts_verify.campaigns.sweep import run_sweep
+    from prts_verify.viz.sweep import plot_sweep
+
+    res = run_sweep(
+        args.file,
+        pairs=args.pairs,
+        seeds=args.seeds,
+        seed=args.seed,
+        bounds=args.bounds,
+        soundness=args.soundness,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        out=args.out,
+    )
+    print(res.table())
+    if args.out:
+        plot_sweep(res, Path(args.out) / "sweep.png")
+        print(f"wrote {Path(args.out) / 'sweep.json'} and {Path(args.out) / 'sweep.png'}")
+    return 0
+
+
+def _add_campaigns(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "soundness",
+        help="soundness campaign: every verdict on random systems checked against the truth",
+        description="Random control-affine systems with Lipschitz constants known by construction, random grids "
+        "and P_u; each CERTAIN/ABSENT verdict is checked against the true centre linearization (pwa) or by "
+        "closed-loop simulation of the true dynamics (nonlinear). Exit code 1 on any violation.",
+    )
+    p.add_argument("--systems", type=int, default=20, help="random systems")
+    p.add_argument("--cases", type=int, default=4, help="cases (grids, references) per system")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--dim", type=int, nargs="+", choices=[2, 3, 4], default=[2, 3, 4], help="state dimensions")
+    p.add_argument("--bounds", type=lambda v: _csv(v, ("paper", "tight"), "bounds"), default=("paper", "tight"))
+    p.add_argument("--soundness", type=lambda v: _csv(v, ("pwa", "nonlinear"), "soundness"), default=("pwa", "nonlinear"))
+    p.add_argument("--workers", type=int, default=None, help="run on a local Dask cluster of K workers")
+    p.add_argument("--scheduler", default=None, help="run on the Dask scheduler at ADDRESS")
+    p.add_argument("--resume", action="store_true", help="continue an interrupted campaign from its checkpoint")
+    p.add_argument("--json", metavar="OUT", help="result JSON (SPEC section 4); checkpoint and reproducers beside it")
+    p.set_defaults(func=_cmd_soundness)
+    p = sub.add_parser("sweep", help="mission sweep: many reachable (start, target) pairs and seeds, a table and a plot")
+    p.add_argument("file", help="problem file or shipped problem name")
+    p.add_argument("--pairs", type=int, default=20)
+    p.add_argument("--seeds", type=int, default=1)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--bounds", type=lambda v: _csv(v, ("paper", "tight"), "bounds"), default=("paper", "tight"))
+    p.add_argument("--soundness", type=lambda v: _csv(v, ("pwa", "nonlinear"), "soundness"), default=("pwa",))
+    p.add_argument("--workers", type=int, default=None)
+    p.add_argument("--scheduler", default=None)
+    p.add_argument("--out", default=None, help="directory for sweep.json, the mission logs and sweep.png")
+    p.set_defaults(func=_cmd_sweep)
+
+
 # One entry per subcommand; each adds its own parser.
 _COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
     _add_problem,
     _add_lipschitz,
     _add_reach,
     _add_mission,
+    _add_campaigns,
 ]
 
 

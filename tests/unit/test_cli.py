@@ -81,3 +81,23 @@ sysid_samples = 30
     (out / "fig1.png").unlink()
     assert main(["figures", "--log", str(out)]) == 0
     assert (out / "fig1.png").exists()
+
+
+def test_soundness_and_sweep_commands(tmp_path, capsys):
+    import json
+
+    out = tmp_path / "camp.json"
+    assert main(["soundness", "--systems", "2", "--cases", "1", "--dim", "2", "--soundness", "pwa", "--json", str(out)]) == 0
+    d = json.loads(out.read_text())
+    assert {"cases", "verdicts", "violations", "violation_cases"} <= set(d) and d["violations"] == 0
+    assert main(["sweep", "paper", "--pairs", "1", "--bounds", "tight", "--out", str(tmp_path / "sw")]) == 0
+    assert (tmp_path / "sw" / "sweep.json").exists() and (tmp_path / "sw" / "sweep.png").exists()
+    assert "success" in capsys.readouterr().out
+
+
+def test_bad_campaign_option_is_a_usage_error(capsys):
+    import pytest as _pytest
+
+    with _pytest.raises(SystemExit) as e:
+        main(["soundness", "--bounds", "loose"])
+    assert e.value.code == 2 and "--bounds" in capsys.readouterr().err
