@@ -96,8 +96,6 @@ def test_soundness_and_sweep_commands(tmp_path, capsys):
 
 
 def test_bad_campaign_option_is_a_usage_error(capsys):
-    import pytest as _pytest
-
-    with _pytest.raises(SystemExit) as e:
+    with pytest.raises(SystemExit) as e:
         main(["soundness", "--bounds", "loose"])
     assert e.value.code == 2 and "--bounds" in capsys.readouterr().err
