@@ -205,6 +205,58 @@ def _propose_farkas(rows: VertexRows, sigma: tuple[int, ...] | None, W: np.ndarr
     return y, claimed, bad
 
 
+def _phase1_farkas(g: np.ndarray, rg: np.ndarray, a: np.ndarray, r: np.ndarray, D: np.ndarray, d: np.ndarray,
+                   W: np.ndarray, backend: LPBackend) -> np.ndarray:
+    """Farkas multipliers where the expanded non-strict part is infeasible on the piece.
+
+    The phase-1 LP :math:`\\min_{u \\in D,\\,t} t` s.t. :math:`\\hat g_i^\\top u + \\hat r_i \\le t`
+    (rows scaled to max-abs 1) has optimum :math:`t^* > 0`; its KKT multipliers ``y`` on the
+    rows (``sum y = 1``) give :math:`y^\\top(\\hat g u + \\hat r) \\ge t^*` on all of ``D``, so
+    ``Y y`` with :math:`Y t^* > \\max_{w} a^\\top w + r` refutes the strict row: the ABSENT
+    bound is at most :math:`\\max_w (a^\\top w + r) - Y t^* < 0`. A closed-form replacement of
+    the capped dual LP (whose enumeration is combinatorial in ``m``). NaN where it does not
+    apply (``t^*`` not clearly positive, degenerate vertex): those go to the dual LP. A
+    proposal only -- :func:`check_farkas_float` decides."""
+    Q, R, m = g.shape[0], g.shape[1], g.shape[2]
+    y = np.full((Q, R), np.nan)
+    if Q == 0 or R == 0:
+        return y
+    scale = np.maximum(np.maximum(np.abs(g).max(axis=-1), np.abs(rg)), 1e-300)  # (Q, R)
+    gt = g / scale[..., None]
+    rt = rg / scale
+    Gp = np.concatenate([np.concatenate([gt, -np.ones((Q, R, 1))], axis=2),
+                         np.broadcast_to(np.concatenate([D, np.zeros((D.shape[0], 1))], axis=1),
+                                         (Q, D.shape[0], m + 1))], axis=1)
+    hp = np.concatenate([-rt, np.broadcast_to(d, (Q, d.shape[0]))], axis=1)
+    cp = np.zeros((Q, m + 1))
+    cp[:, m] = -1.0
+    res = backend.solve(LPBatch(cp, Gp, hp))
+    if res.active is None:
+        return y
+    tstar = -res.value
+    okst = (res.status == int(LPStatus.OPTIMAL)) & (tstar > 1e-9) & np.all(res.active >= 0, axis=1)
+    if not okst.any():
+        return y
+    idx = np.nonzero(okst)[0]
+    S = res.active[idx]
+    GS = np.take_along_axis(Gp[idx], S[:, :, None], axis=1)
+    from prts_verify.reach.lp import _solve_small
+
+    lam, ok = _solve_small(np.swapaxes(GS, 1, 2), cp[idx], tol=1e-13)
+    ok &= np.all(np.isfinite(lam), axis=1) & np.all(lam >= -1e-12, axis=1)
+    lam = np.maximum(lam, 0.0)
+    yy = np.zeros((idx.size, R))
+    for k in range(S.shape[1]):
+        on = S[:, k] < R
+        yy[np.nonzero(on)[0], S[on, k]] = lam[on, k]
+    amax = (a[idx] @ W.T).max(axis=1) + r[idx]
+    Y = (2.0 * np.maximum(amax, 0.0) + 1e-6 * (1.0 + np.abs(r[idx]))) / tstar[idx]
+    yy = yy * Y[:, None] / scale[idx]
+    ok &= np.all(np.isfinite(yy), axis=1)
+    y[idx[ok]] = yy[ok]
+    return y
+
+
 def _kkt_farkas(rows: VertexRows, res: LPResult, G: np.ndarray, a: np.ndarray) -> np.ndarray:
     """Farkas multipliers from the optimal vertex of the expanded primal LP (KKT).
 
@@ -470,6 +522,10 @@ def _refute_piece(sub: VertexRows, sigma: tuple[int, ...] | None, P_u: ControlSe
     res = be.solve(LPBatch(a, G, h))
     clear = (res.status == int(LPStatus.OPTIMAL)) & (res.value + r > LP_MARGIN_TOL * (1.0 + np.abs(r)))
     yk = _kkt_farkas(sub, res, G, a)
+    infeas = (res.status == int(LPStatus.INFEASIBLE)) & ~np.all(np.isfinite(yk), axis=1)
+    if R and infeas.any() and res.active is not None:
+        fi = np.nonzero(infeas)[0]
+        yk[fi] = _phase1_farkas(g[fi], rg[fi], a[fi], r[fi], D, d, Wf, be)
     try_k = ~clear & np.all(np.isfinite(yk), axis=1)
     if R == 0:
         try_k = ~clear
@@ -484,7 +540,7 @@ def _refute_piece(sub: VertexRows, sigma: tuple[int, ...] | None, P_u: ControlSe
     rest = np.nonzero(~clear & ~ok)[0]
     if rest.size:
         sv = _select(sub, rest)
-        y2, claimed, bad2 = _propose_farkas(sv, sigma, Wf, be)
+        y2, claimed, bad2 = _propose_farkas(sv, sigma, Wf, _dual_backend(be, Wf.shape[0], R))
         ok2, up2 = check_farkas_float(sv, sigma, Wf, y2)
         ok2 &= w_exact
         if exact_fallback:
@@ -497,6 +553,31 @@ def _refute_piece(sub: VertexRows, sigma: tuple[int, ...] | None, P_u: ControlSe
         y[rest] = y2
         bad[rest] = bad2
     return ok, up, y, bad
+
+
+#: Largest number of row subsets per dual LP for which the enumeration backend solves the
+#: capped dual LPs itself; above it (m >= 3 with 2^m piece vertices) they are solved in one
+#: block-diagonal Clarabel call (:func:`prts_verify.reach.lp.solve_block_diagonal`).
+_DUAL_ENUM_MAX_SUBSETS = 3000
+
+
+class _BlockDual:
+    name = "clarabel-block"
+
+    def solve(self, batch: LPBatch) -> LPResult:
+        from prts_verify.reach.lp import solve_block_diagonal
+
+        return solve_block_diagonal(batch)
+
+
+def _dual_backend(be: LPBackend, Nw: int, R: int) -> LPBackend:
+    from math import comb
+
+    from prts_verify.reach.lp import EnumerationBackend
+
+    if isinstance(be, EnumerationBackend) and comb(Nw + 2 * R, R + 1) > _DUAL_ENUM_MAX_SUBSETS:
+        return _BlockDual()
+    return be
 
 
 def _select(rows: VertexRows, sel: np.ndarray) -> VertexRows:

@@ -41,6 +41,7 @@ __all__ = [
     "LPResult",
     "LPStatus",
     "get_backend",
+    "solve_block_diagonal",
 ]
 
 # Largest number of row subsets x LPs handled in one numpy chunk (memory ~ 8 bytes * R * p).
@@ -256,6 +257,48 @@ class ClarabelBackend:
                 x_out[l] = np.asarray(sol.x)
                 v_out[l] = float(batch.c[l] @ x_out[l])
         return LPResult(status, x_out, v_out)
+
+
+def solve_block_diagonal(batch: LPBatch) -> LPResult:
+    """Solve all LPs of a batch in ONE Clarabel call on the block-diagonal LP.
+
+    The blocks share no variable, so the stacked LP is feasible and bounded exactly when every
+    block is, and its optimum is the optimum of every block. Meant for LPs known to be feasible
+    and bounded (the capped dual LPs of the ABSENT side) whose enumeration would be
+    combinatorial (``C(R, p)`` large): one sparse interior-point solve instead of ``L`` Python
+    calls. If the stacked solve is not OPTIMAL every block gets its status (a proposal only).
+    """
+    try:
+        import clarabel
+        from scipy import sparse
+    except ImportError as e:  # pragma: no cover - clarabel is a core dependency
+        raise MissingDependencyError("clarabel", purpose="the Clarabel LP backend") from e
+    L, R, p = batch.L, batch.R, batch.p
+    status = np.full(L, int(LPStatus.ERROR), dtype=np.int8)
+    x_out = np.full((L, p), np.nan)
+    v_out = np.full(L, np.nan)
+    if L == 0:
+        return LPResult(status, x_out, v_out)
+    rows = (np.arange(L)[:, None, None] * R + np.arange(R)[None, :, None]) + np.zeros((1, 1, p), dtype=np.intp)
+    cols = (np.arange(L)[:, None, None] * p + np.arange(p)[None, None, :]) + np.zeros((1, R, 1), dtype=np.intp)
+    nz = batch.G != 0
+    A = sparse.csc_matrix((batch.G[nz], (rows[nz], cols[nz])), shape=(L * R, L * p))
+    st = clarabel.DefaultSettings()
+    st.verbose = False
+    S = clarabel.SolverStatus
+    smap = {S.Solved: LPStatus.OPTIMAL, S.PrimalInfeasible: LPStatus.INFEASIBLE,
+            S.DualInfeasible: LPStatus.UNBOUNDED, S.AlmostSolved: LPStatus.INACCURATE}
+    try:
+        sol = clarabel.DefaultSolver(sparse.csc_matrix((L * p, L * p)), -batch.c.reshape(-1), A,
+                                     batch.h.reshape(-1), [clarabel.NonnegativeConeT(L * R)], st).solve()
+    except Exception:  # noqa: BLE001 - any solver failure is an ERROR status, never a verdict
+        return LPResult(status, x_out, v_out)
+    code = smap.get(sol.status, LPStatus.ERROR)
+    status[:] = int(code)
+    if code is LPStatus.OPTIMAL:
+        x_out = np.asarray(sol.x, dtype=np.float64).reshape(L, p)
+        v_out = np.einsum("lp,lp->l", batch.c, x_out)
+    return LPResult(status, x_out, v_out)
 
 
 # ----------------------------------------------------------------------------- cvxpy

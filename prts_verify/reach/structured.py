@@ -301,6 +301,9 @@ def run_jobs(
     marg = np.empty(N)
     slack = np.empty(N)
     reasons: list[str] = []
+    # bound the vertex systems per chunk (not only the jobs): a 4-D cell has 16 vertices
+    Mmax = int(table.M[rowsel].max()) if N else 1
+    chunk = max(1, min(chunk, chunk * 4 // max(4, Mmax)))
     for s0 in range(0, N, chunk):
         sl = slice(s0, min(N, s0 + chunk))
         mi = model_idx[sl]

@@ -181,3 +181,43 @@ def test_non_dyadic_grid_ground_truth_on_the_float_path(monkeypatch):
     vals = [v for v in gt.verdicts.values() if v.certificate is not None]
     for q in rng.choice(len(vals), 150, replace=False):
         assert vals[q].certificate.verify(exact=True) and vals[q].certificate.verify(exact=False)
+
+
+@pytest.mark.parametrize("n,m", [(3, 3), (3, 2), (2, 4)])
+def test_phase1_and_block_dual_decide_as_the_enumerated_dual(monkeypatch, n, m):
+    # ABSENT multipliers from the phase-1 KKT (infeasible non-strict part) and from the
+    # block-diagonal Clarabel dual must give the same classes as the enumerated capped dual LP
+    # (the reference path), own models and Prop. 1-2 alike; every certificate verifies exactly.
+    import prts_verify.reach.engine as eng
+    from prts_verify.dynamics.random_systems import random_system
+
+    system, L_df, L_g = random_system(np.random.default_rng(7 + n + m), n, m)
+    G = GridPartition([-5] * n, [5] * n, [4] * n if n == 3 else [6] * n)
+    w = 3 if m < 4 else 0.125  # small enough that some edges are ABSENT
+    Us = ControlSet.box([-w] * m, [w] * m)
+
+    def run():
+        gt = ground_truth(G, system, Us)
+        pairs = [(r, s) for r in [G.cells[q] for q in rng.choice(len(G.cells), 6, replace=False)]
+                 for s in G.neighbors(r).values()]
+        pr = predict_edges(G, pairs, gt.models, Us, L_df=L_df, L_g=L_g)
+        return gt, {k: v.edge_class for k, v in gt.verdicts.items()}, {k: v.edge_class for k, v in pr.items()}, pr
+
+    rng = np.random.default_rng(5)
+    gt, fast_gt, fast_pr, pr = run()
+    for v in [*gt.verdicts.values(), *pr.values()]:
+        if v.edge_class is EdgeClass.ABSENT:
+            assert v.certificate.verify(exact=True)
+    assert EdgeClass.ABSENT in fast_gt.values()
+    with monkeypatch.context() as mp:
+        mp.setattr(eng, "_phase1_farkas", lambda g, *a: np.full(g.shape[:2], np.nan))
+        mp.setattr(eng, "_DUAL_ENUM_MAX_SUBSETS", 10**9)
+        rng = np.random.default_rng(5)
+        _g, ref_gt, ref_pr, _p = run()
+    assert fast_gt == ref_gt and fast_pr == ref_pr
+    with monkeypatch.context() as mp:
+        mp.setattr(eng, "_phase1_farkas", lambda g, *a: np.full(g.shape[:2], np.nan))
+        mp.setattr(eng, "_DUAL_ENUM_MAX_SUBSETS", 0)
+        rng = np.random.default_rng(5)
+        _g, blk_gt, blk_pr, _p = run()
+    assert blk_gt == ref_gt and blk_pr == ref_pr
