@@ -634,9 +634,19 @@ class CampaignResult:
 
 
 def _command(s: CampaignSettings) -> str:
+    """The CLI line of these settings; settings without a CLI flag follow as ``--name value``
+    (``python -c`` with :func:`run_soundness_campaign` accepts them all as keywords)."""
     dims = " ".join(str(d) for d in s.dims)
-    return (f"prts-verify soundness --systems {s.systems} --cases {s.cases} --seed {s.seed} --dim {dims} "
-            f"--bounds {' '.join(s.bounds)} --soundness {' '.join(s.soundness)} --json OUT")
+    line = (f"prts-verify soundness --systems {s.systems} --cases {s.cases} --seed {s.seed} --dim {dims} "
+            f"--bounds {','.join(s.bounds)} --soundness {','.join(s.soundness)}")
+    default = CampaignSettings()
+    for f in dataclasses.fields(s):
+        if f.name in ("systems", "cases", "seed", "dims", "bounds", "soundness"):
+            continue
+        val = getattr(s, f.name)
+        if val != getattr(default, f.name):
+            line += f" --{f.name.replace('_', '-')} {','.join(map(str, val)) if isinstance(val, tuple) else val}"
+    return line + " --json OUT"
 
 
 def _aggregate(settings: CampaignSettings, chunks: dict[int, dict[str, Any]]) -> tuple[int, dict, dict, list]:
