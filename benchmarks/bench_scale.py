@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import multiprocessing as mp
 import os
+import queue
 import resource
 import time
 
@@ -74,7 +75,13 @@ def run(kind, shape):
     q = ctx.Queue()
     p = ctx.Process(target=_measure, args=(kind, shape, q))
     p.start()
-    res = q.get()
+    while True:  # a child that dies (an exception) must not leave the parent waiting forever
+        try:
+            res = q.get(timeout=2.0)
+            break
+        except queue.Empty:
+            if not p.is_alive():
+                raise RuntimeError(f"{kind} {shape}: the measuring process died (exit code {p.exitcode})") from None
     p.join()
     return res
 
