@@ -153,8 +153,13 @@ class DifferenceBound:
     def n(self) -> int:
         return int(self.x_s.shape[0])
 
-    def delta(self, v: object) -> np.ndarray:
+    def delta(self, v: object, *, v_err: float = 0.0) -> np.ndarray:
         """Bound :math:`\\|(A_s v + c_s) - (A_r v + c_r)\\|` at points ``v`` of shape (..., n).
+
+        ``v_err`` bounds the distance from each given (float) point to the exact point it
+        stands for (a vertex with a non-float coordinate): both bounds are Lipschitz in ``v``
+        with constant ``eps_A`` (paper) or ``L_df d`` (tight), so that much times ``v_err`` is
+        added before rounding up.
 
         Returns
         -------
@@ -170,10 +175,12 @@ class DifferenceBound:
             raise DimensionError(f"DifferenceBound.delta: v must have shape (..., {self.n}), got {va.shape}")
         if not np.all(np.isfinite(va)):
             raise NonFiniteError("DifferenceBound.delta: v has non-finite entries")
+        if not (math.isfinite(v_err) and v_err >= 0):
+            raise NonFiniteError(f"DifferenceBound.delta: v_err must be finite and >= 0, got {v_err!r}")
         if self.kind is BoundKind.PAPER:
-            raw = self.eps_A * np.linalg.norm(va, axis=-1) + self.eps_c
+            raw = self.eps_A * (np.linalg.norm(va, axis=-1) + v_err) + self.eps_c
         else:
-            raw = 0.5 * self.L_df * self.d**2 + self.L_df * self.d * np.linalg.norm(va - self.x_s, axis=-1)
+            raw = 0.5 * self.L_df * self.d**2 + self.L_df * self.d * (np.linalg.norm(va - self.x_s, axis=-1) + v_err)
         return np.asarray(round_up(raw))
 
     def __repr__(self) -> str:

@@ -20,6 +20,7 @@ it, ABSENT if any proves absence; both at once is a bug, reported as a conflict.
 from __future__ import annotations
 
 import json
+import math
 from collections import defaultdict
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
@@ -40,6 +41,24 @@ from prts_verify.reach.verdict import EdgeVerdict
 __all__ = ["PredictionReport", "combine_verdicts", "predict_all", "predict_edge", "predict_edges"]
 
 BoundFn = Callable[[CellId, CellId], Any]
+
+
+def _delta(bound: Any, geom: CellGeometry) -> np.ndarray:
+    """``bound.delta`` at the cell's vertices, covering their float representation error.
+
+    The float vertices may differ from the exact ones by rounding (cells with coordinates
+    like 1/5); the bounds are Lipschitz in ``v``, so a rigorous upper bound of the Euclidean
+    rounding error is passed on (0 for float-exact geometry).
+    """
+    V = geom.vertices_float
+    if geom.float_exact:
+        return bound.delta(V)
+    err = math.sqrt(V.shape[1]) * float(np.max(np.abs(V))) * 2.0**-52
+    try:
+        return bound.delta(V, v_err=err)
+    except TypeError:
+        # A user-supplied bound without v_err: inflate by the worst Lipschitz slope it can have.
+        return bound.delta(V) + err * float(getattr(bound, "eps_A", 0.0) or 0.0)
 
 
 def predict_edge(
@@ -78,7 +97,7 @@ def predict_edge(
     Paper: Prop. 1 eq. (narrow ineq), Prop. 2 eq. (expand ineq); SPEC errata 5, 6.
     """
     geom = cell_s if isinstance(cell_s, CellGeometry) else CellGeometry(cell_s)
-    delta = np.asarray(bound.delta(geom.vertices_float), dtype=float)
+    delta = np.asarray(_delta(bound, geom), dtype=float)
     prob = edge_problem(geom, exit_facet, model_r, P_u, eps_B=float(bound.eps_B), delta=delta, rho=rho)
     dec = decide([prob], backend=backend, formulation=formulation)[0]
     return _verdict(dec, None, None, int(exit_facet), "Prop. 1-2")
@@ -158,7 +177,7 @@ def predict_edges(
             bd = difference_bound(x_r, x_s, mdl.A, L_df, L_g, bounds=bounds)
         if s not in rhos:
             rhos[s] = _rho(sound, gs, x_s, U, L_df, L_g)
-        delta = np.asarray(bd.delta(gs.vertices_float), dtype=float).reshape(-1)
+        delta = np.asarray(_delta(bd, gs), dtype=float).reshape(-1)
         eps_B = float(bd.eps_B)
         if delta.shape != (gs.M,) or not np.all(np.isfinite(delta)) or np.any(delta < 0) or not eps_B >= 0:
             raise DimensionError(f"bound for ({r!r}, {s!r}): need eps_B >= 0 and one delta >= 0 per vertex")
