@@ -490,8 +490,13 @@ class PredictiveGraph:
         self._check_cell(t, "t")
         return self._uncertain_weights(self.w_bar())[self._index[t]]
 
-    def shortest_path(self, start: CellId, target: CellId) -> list[CellId] | None:
+    def shortest_path(
+        self, start: CellId, target: CellId, *, avoid: Iterable[tuple[CellId, CellId]] = ()
+    ) -> list[CellId] | None:
         """Shortest path ``start -> ... -> target`` by Dijkstra, never through ABSENT edges.
+
+        ``avoid`` lists further edges not to use (the planner's record of edges that failed
+        in the world repeatedly); it changes no edge's class.
 
         Returns
         -------
@@ -509,6 +514,7 @@ class PredictiveGraph:
         self._check_cell(start, "start")
         self._check_cell(target, "target")
         weights = self._all_weights()
+        banned = set(avoid)
         dist: dict[CellId, float] = {start: 0.0}
         pred: dict[CellId, CellId] = {}
         done: set[CellId] = set()
@@ -522,7 +528,7 @@ class PredictiveGraph:
                 break
             for v in self._out[u]:
                 w = weights[(u, v)]
-                if v in done or math.isinf(w):
+                if v in done or math.isinf(w) or (u, v) in banned:
                     continue
                 nd = d + w
                 if nd < dist.get(v, math.inf):

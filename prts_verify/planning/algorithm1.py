@@ -105,6 +105,10 @@ class PlannerConfig:
     balanced_controls : bool
         Interpolate re-centred certified vertex controls (:mod:`prts_verify.reach.robust`)
         instead of the classification LP's, whose invariance rows sit at equality.
+    bounce_limit : int
+        After the state has entered a cell and come straight back this many times over one
+        edge, the search avoids that edge (SPEC erratum 11: an edge of the model that the true
+        system cannot follow; without this the mission chatters until its budget is spent).
     lp_backend : str
         LP backend of the reach layer (``"enumeration"``: batched; ``"clarabel"``: one solver
         call per LP, the naive baseline of ``benchmarks/bench_mission.py``).
@@ -145,6 +149,7 @@ class PlannerConfig:
     balanced_controls: bool = True
     settle_time: float = 0.3
     lp_backend: str = "enumeration"
+    bounce_limit: int = 3
 
     @classmethod
     def from_problem(cls, problem: Problem, **overrides: Any) -> PlannerConfig:
@@ -293,6 +298,22 @@ def run_mission(
     env.reset(x0, seed=cfg.seed)
     current = start_cell
     prev_cell = None
+    just_entered = False
+    # Bounces: the state entered b from a and came straight back to a. An edge that bounces
+    # `bounce_limit` times is avoided in the search (its class is untouched): it exists for
+    # the model, but the state cannot stay in b (e.g. a drift the true system cannot resist).
+    bounces: dict[tuple[Any, Any], int] = {}
+    avoided: set[tuple[Any, Any]] = set()
+
+    def note_move(a: Any, b: Any) -> None:
+        cells = log.cells
+        if len(cells) >= 3 and cells[-3] == b and cells[-2] == a:
+            key = (b, a)
+            bounces[key] = bounces.get(key, 0) + 1
+            if bounces[key] >= cfg.bounce_limit and key not in avoided:
+                avoided.add(key)
+                log.notes.append(f"edge {key[0]} -> {key[1]} bounced back {bounces[key]} times: avoided from now on")
+
     log.cells.append(current)
     failures = 0
     status = "budget_exhausted"
@@ -392,23 +413,33 @@ def run_mission(
                 status = "budget_exhausted"
                 break
             t_it = time.perf_counter()
+            P = part.cell(current)
+            region = (np.asarray(P.A_float), np.asarray(P.b_float))
+            settle_model = models.get(current, models.get(prev_cell))
+            if just_entered and settle_model is not None and cfg.settle_time > 0:
+                # The state entered on a facet. Leaving from there at once is possible (the drift
+                # may carry it straight back out during identification, and a certified law only
+                # keeps n^T xdot <= 0 on the facet, which the true system may violate by a hair,
+                # bouncing the state between two cells at zero time): steer it inward first, with
+                # the cell's own model, or the neighbour's it came from.
+                law = approach_law(settle_model, problem.P_u, centers[current], gain=cfg.final_gain)
+                roll = env.run_feedback(law, t_max=cfg.settle_time, region=region)
+                _append_rollout(roll, ts, xs, us)
+                just_entered = False
+                if roll.reason in ("left_domain", "diverged", "fell"):
+                    status = roll.reason
+                    break
+                if roll.exited:
+                    moved = _entered_cell(part, current, roll)
+                    log.unintended_transitions += 1
+                    log.notes.append(f"iteration {it}: settling in {current} left it into {moved}")
+                    prev_cell, current = current, moved
+                    log.cells.append(current)
+                    note_move(prev_cell, current)
+                    just_entered = True
+                    continue
+            just_entered = False
             if current not in models:
-                P = part.cell(current)
-                region = (np.asarray(P.A_float), np.asarray(P.b_float))
-                if prev_cell in models and cfg.settle_time > 0:
-                    # The state entered on a facet, where the drift may carry it straight back
-                    # out during identification: first steer it inward with the model of the
-                    # cell it came from (a neighbour, so its dynamics are close).
-                    law = approach_law(models[prev_cell], problem.P_u, part.center_float(current), gain=cfg.final_gain)
-                    roll = env.run_feedback(law, t_max=cfg.settle_time, region=region)
-                    _append_rollout(roll, ts, xs, us)
-                    if roll.exited:
-                        moved = _entered_cell(part, current, roll)
-                        log.unintended_transitions += 1
-                        log.notes.append(f"iteration {it}: settling in {current} left it into {moved}")
-                        prev_cell, current = current, moved
-                        log.cells.append(current)
-                        continue
                 try:
                     identify_here(current)
                 except IdentificationError as e:
@@ -427,9 +458,11 @@ def run_mission(
                     log.notes.append(f"iteration {it}: identification in {current} drifted into {moved}")
                     prev_cell, current = current, moved
                     log.cells.append(current)
+                    note_move(prev_cell, current)
+                    just_entered = True
                     continue
             t_upd = time.perf_counter()
-            path = graph.shortest_path(current, target_cell)
+            path = graph.shortest_path(current, target_cell, avoid=avoided)
             t_search = time.perf_counter()
             if path is None or len(path) < 2:
                 status = "no_path"
@@ -484,6 +517,8 @@ def run_mission(
             if entered is not None:
                 prev_cell, current = current, entered
                 log.cells.append(current)
+                note_move(prev_cell, current)
+                just_entered = True
         else:
             status = "reached" if current == target_cell else "budget_exhausted"
     except SimulationDivergedError as e:

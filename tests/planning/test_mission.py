@@ -173,3 +173,22 @@ def test_exact_models_never_flip_a_verified_verdict(paper):
         cls = graph.edge_class(s, t)
         if cls is not EdgeClass.UNCERTAIN:
             assert cls is v.edge_class, (s, t)
+
+
+@pytest.mark.slow
+def test_a_two_cell_bounce_ends_the_mission_instead_of_its_budget(paper):
+    # Found by the mission sweep: (8, 16) -> (8, 17) is certain, but in (8, 17) the true drift
+    # beats every control in P_u, so the state fell back and the planner retried until its
+    # 800-iteration budget ran out. The planner now avoids an edge after three bounces.
+    problem, system = paper
+    env = ODEWorld(system, domain=([-10, -10], [10, 10]))
+    res = run_mission(
+        problem,
+        env,
+        PlannerConfig.from_problem(problem, bounds="tight", ground_truth=False),
+        start=[7.312008880389234, -2.2852078321974005],
+        target=[-1.5158810724124963, 8.34179150733978],
+    )
+    assert res.status in ("reached", "no_path", "stuck")
+    assert len(res.log.iterations) < 100
+    assert any("bounced back" in n for n in res.log.notes)
