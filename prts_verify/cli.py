@@ -322,6 +322,11 @@ def _cmd_soundness(args: argparse.Namespace) -> int:
         scheduler=args.scheduler,
         out=args.json,
         resume=args.resume,
+        max_chunks=args.max_chunks,
+        pairs=args.pairs,
+        starts=args.starts,
+        max_trajectories=args.max_trajectories,
+        chunk_size=args.chunk_size,
     )
     print(res.summary())
     if args.json:
@@ -371,6 +376,11 @@ def _add_campaigns(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--workers", type=int, default=None, help="run on a local Dask cluster of K workers")
     p.add_argument("--scheduler", default=None, help="run on the Dask scheduler at ADDRESS")
     p.add_argument("--resume", action="store_true", help="continue an interrupted campaign from its checkpoint")
+    p.add_argument("--pairs", type=int, default=24, help="(reference, source) pairs per case")
+    p.add_argument("--starts", type=int, default=2, help="nonlinear: closed-loop starts per CERTAIN edge")
+    p.add_argument("--max-trajectories", type=int, default=8, help="nonlinear: closed loops per case at most")
+    p.add_argument("--chunk-size", type=int, default=1, help="systems per task (checkpoint granularity)")
+    p.add_argument("--max-chunks", type=int, default=None, help="stop after this many chunks (resume later)")
     p.add_argument("--json", metavar="OUT", help="result JSON (SPEC section 4); checkpoint and reproducers beside it")
     p.set_defaults(func=_cmd_soundness)
     p = sub.add_parser("sweep", help="mission sweep: many reachable (start, target) pairs and seeds, a table and a plot")
