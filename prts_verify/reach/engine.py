@@ -474,8 +474,25 @@ def decide_rows(
     why = np.zeros(N, dtype=np.int8)
     cls[certain] = 0
     rest = np.nonzero(~certain)[0]
-    if rest.size:
-        # refuting vertex: the one with the most negative rigorous bound
+    if rest.size and np.all(Ms > 0):
+        # refuting vertex: the one with the most negative rigorous bound (first one on ties,
+        # as np.argmin), vectorized over the vertex segments
+        ub = np.where(refuted, upper, np.inf)
+        seg = np.repeat(np.arange(N), Ms)
+        segmin = np.minimum.reduceat(ub, off[:-1])
+        hit = np.flatnonzero((ub == segmin[seg]) & ~certain[seg])
+        sh = seg[hit]
+        first = hit[np.concatenate([[True], sh[1:] != sh[:-1]])] if hit.size else hit
+        jpos = np.full(N, -1, dtype=np.intp)
+        jpos[seg[first]] = first
+        isab = ~certain & (jpos >= 0) & np.isfinite(segmin) & refuted[np.maximum(jpos, 0)]
+        cls[isab] = 1
+        ref[isab] = jpos[isab] - off[:-1][isab]
+        unc = ~certain & ~isab
+        anybad = np.logical_or.reduceat(vbad | fbad, off[:-1])
+        allpos = np.logical_and.reduceat(marg > 0, off[:-1])
+        why[unc] = np.where(anybad[unc], 0, np.where(allpos[unc], 1, 2))
+    elif rest.size:
         ub = np.where(refuted, upper, np.inf)
         for k in rest.tolist():
             sl = ub[off[k]:off[k + 1]]

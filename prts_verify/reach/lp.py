@@ -13,7 +13,8 @@ Backends
     Exact in exact arithmetic for a *pointed* feasible set with a bounded objective (the
     optimum is attained at a vertex) -- true for every LP the reach layer builds (the
     controls live in the bounded ``P_u``). It cannot detect unboundedness. Cost grows like
-    ``C(R, p)``, so it is meant for the small ``m`` of this toolbox.
+    ``C(R, p)``, so it is meant for the small ``m`` of this toolbox. For ``p = 2`` a
+    closed-form kernel (:meth:`EnumerationBackend._solve_p2`) gives the same answers faster.
 :class:`ClarabelBackend`
     One direct Clarabel call per LP (the honest naive baseline).
 :class:`CvxpyBackend`
@@ -46,6 +47,8 @@ __all__ = [
 
 # Largest number of row subsets x LPs handled in one numpy chunk (memory ~ 8 bytes * R * p).
 _CHUNK_ELEMS = 2_000_000
+# Elements of one (LPs, row pairs) plane of the p = 2 kernel (8 bytes each: ~L2-cache sized).
+_P2_CHUNK_PLANE = 16_384
 
 
 class LPStatus(enum.IntEnum):
@@ -160,12 +163,16 @@ class EnumerationBackend:
     ----------
     feas_tol : float
         Relative feasibility tolerance of a candidate vertex (a proposal tolerance only).
+    specialize : bool
+        Use the closed-form ``p = 2`` kernel (:meth:`_solve_p2`, the paper's ``m = 2``
+        LPs); ``False`` forces the general path (the reference of the tests).
     """
 
     name = "enumeration"
 
-    def __init__(self, *, feas_tol: float = LP_FEAS_TOL) -> None:
+    def __init__(self, *, feas_tol: float = LP_FEAS_TOL, specialize: bool = True) -> None:
         self.feas_tol = feas_tol
+        self.specialize = specialize
         self._combos: dict[tuple[int, int], np.ndarray] = {}
 
     def _subsets(self, R: int, p: int) -> np.ndarray:
@@ -175,6 +182,56 @@ class EnumerationBackend:
         return self._combos[key]
 
     def solve(self, batch: LPBatch) -> LPResult:
+        if self.specialize and batch.p == 2 and batch.R >= 2 and batch.L > 0:
+            return self._solve_p2(batch)
+        return self._solve_general(batch)
+
+    def _solve_p2(self, batch: LPBatch) -> LPResult:
+        """Closed-form path for ``p = 2``: the same enumeration as :meth:`_solve_general`
+        (same row pairs in the same order, same singularity and feasibility tests, same
+        tie-breaking), written on ``(L, C)`` planes with 2x2 Cramer solves and one fused
+        feasibility pass per row instead of ``(L, C, 2, 2)`` gathers, einsums and small-axis
+        reductions. Same answers up to the rounding of the 2-term dot products."""
+        L, R = batch.L, batch.R
+        S = self._subsets(R, 2)
+        I, J = S[:, 0], S[:, 1]
+        C = S.shape[0]
+        status = np.empty(L, dtype=np.int8)
+        x_out = np.empty((L, 2))
+        v_out = np.empty(L)
+        act = np.empty((L, 2), dtype=np.intp)
+        step = max(1, _P2_CHUNK_PLANE // C)  # (step, C) planes stay cache-resident
+        ar = np.arange(min(L, step))
+        for s0 in range(0, L, step):
+            sl = slice(s0, min(L, s0 + step))
+            n = sl.stop - sl.start
+            G, h, c = batch.G[sl], batch.h[sl], batch.c[sl]
+            g0, g1 = G[:, :, 0], G[:, :, 1]  # (n, R)
+            rmax = np.maximum(np.maximum(np.abs(g0), np.abs(g1)), 1e-300)
+            a, b, hi = g0[:, I], g1[:, I], h[:, I]  # (n, C): first row of each pair
+            cc, d, hj = g0[:, J], g1[:, J], h[:, J]  # second row
+            det = a * d - b * cc
+            ok = np.abs(det) > 1e-13 * (rmax[:, I] * rmax[:, J])
+            dd = np.where(ok, det, 1.0)
+            x0 = (d * hi - b * hj) / dd
+            x1 = (a * hj - cc * hi) / dd
+            feas = ok & np.isfinite(x0) & np.isfinite(x1)
+            bound = h + self.feas_tol * (1.0 + np.abs(h))  # (n, R)
+            for k in range(R):
+                feas &= g0[:, k, None] * x0 + g1[:, k, None] * x1 <= bound[:, k, None]
+            obj = c[:, 0, None] * x0 + c[:, 1, None] * x1
+            obj = np.where(feas, obj, -np.inf)
+            best = np.argmax(obj, axis=1)
+            idx = ar[:n]
+            any_feas = feas.any(axis=1)
+            status[sl] = np.where(any_feas, int(LPStatus.OPTIMAL), int(LPStatus.INFEASIBLE))
+            x_out[sl, 0] = np.where(any_feas, x0[idx, best], np.nan)
+            x_out[sl, 1] = np.where(any_feas, x1[idx, best], np.nan)
+            v_out[sl] = np.where(any_feas, obj[idx, best], np.nan)
+            act[sl] = np.where(any_feas[:, None], S[best], -1)
+        return LPResult(status, x_out, v_out, act)
+
+    def _solve_general(self, batch: LPBatch) -> LPResult:
         L, R, p = batch.L, batch.R, batch.p
         status = np.full(L, int(LPStatus.INFEASIBLE), dtype=np.int8)
         x_out = np.full((L, p), np.nan)
