@@ -58,7 +58,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from prts_verify.errors import DimensionError, NonFiniteError
-from prts_verify.numeric import NORM_ROUND_REL, readonly, round_up
+from prts_verify.numeric import NORM_ROUND_REL, nonnegative_constant, readonly, round_up
 
 __all__ = ["BoundKind", "DifferenceBound", "difference_bound", "nonlinear_margin", "matrix_norm_upper"]
 
@@ -71,15 +71,7 @@ class BoundKind(enum.StrEnum):
 
 
 def _nonneg(value: object, name: str) -> float:
-    try:
-        val = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError) as e:
-        raise DimensionError(f"{name} must be a real number, got {value!r}") from e
-    if not math.isfinite(val):
-        raise NonFiniteError(f"{name} must be finite, got {val!r}")
-    if val < 0:
-        raise NonFiniteError(f"{name} must be non-negative (a Lipschitz constant or a norm), got {val!r}")
-    return val
+    return nonnegative_constant(value, name)
 
 
 def _vector(value: object, name: str, n: int | None = None) -> np.ndarray:

@@ -30,6 +30,7 @@ __all__ = [
     "UNIT_ROUNDOFF",
     "Rational",
     "fractions_to_float",
+    "nonnegative_constant",
     "from_float_exact",
     "gamma_bound",
     "readonly",
@@ -128,6 +129,19 @@ def to_fraction_matrix(rows: object, *, name: str = "matrix", ncols: int | None 
     if ncols is not None and out and len(out[0]) != ncols:
         raise DimensionError(f"{name}: expected {ncols} columns, got {len(out[0])}")
     return out
+
+
+def nonnegative_constant(value: object, name: str) -> float:
+    """A finite real ``>= 0`` (a Lipschitz constant, a norm) as a float, else a typed error."""
+    try:
+        val = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError) as e:
+        raise DimensionError(f"{name} must be a real number, got {value!r}") from e
+    if not math.isfinite(val):
+        raise NonFiniteError(f"{name} must be finite, got {val!r}")
+    if val < 0:
+        raise NonFiniteError(f"{name} must be non-negative (a Lipschitz constant or a norm), got {val!r}")
+    return val
 
 
 def fractions_to_float(values: object) -> np.ndarray:

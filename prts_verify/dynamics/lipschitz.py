@@ -44,7 +44,7 @@ import numpy as np
 from prts_verify.dynamics.interval import Interval, UnsupportedExpressionError, evaluate_interval
 from prts_verify.dynamics.system import ControlAffineSystem
 from prts_verify.errors import DimensionError, NonFiniteError
-from prts_verify.numeric import LIPSCHITZ_SAMPLE_RTOL, gamma_bound, readonly, round_up
+from prts_verify.numeric import LIPSCHITZ_SAMPLE_RTOL, gamma_bound, nonnegative_constant, readonly, round_up
 
 __all__ = [
     "UnsupportedExpressionError",
@@ -72,15 +72,7 @@ def _box(system: ControlAffineSystem, lower: object, upper: object) -> tuple[np.
 
 
 def _constant(value: object, name: str) -> float:
-    try:
-        val = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError) as e:
-        raise DimensionError(f"{name} must be a real number, got {value!r}") from e
-    if not math.isfinite(val):
-        raise NonFiniteError(f"{name} must be finite, got {val!r}")
-    if val < 0:
-        raise NonFiniteError(f"{name} must be non-negative, got {val!r}")
-    return val
+    return nonnegative_constant(value, name)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -305,6 +305,16 @@ def run_mission(
     bounces: dict[tuple[Any, Any], int] = {}
     avoided: set[tuple[Any, Any]] = set()
 
+    def drift_into(cell: Any, why: str) -> None:
+        """Record an unintended move of the state (not a planned segment) into ``cell``."""
+        nonlocal prev_cell, current, just_entered
+        log.unintended_transitions += 1
+        log.notes.append(why)
+        prev_cell, current = current, cell
+        log.cells.append(current)
+        note_move(prev_cell, current)
+        just_entered = True
+
     def note_move(a: Any, b: Any) -> None:
         cells = log.cells
         if len(cells) >= 3 and cells[-3] == b and cells[-2] == a:
@@ -431,12 +441,7 @@ def run_mission(
                     break
                 if roll.exited:
                     moved = _entered_cell(part, current, roll)
-                    log.unintended_transitions += 1
-                    log.notes.append(f"iteration {it}: settling in {current} left it into {moved}")
-                    prev_cell, current = current, moved
-                    log.cells.append(current)
-                    note_move(prev_cell, current)
-                    just_entered = True
+                    drift_into(moved, f"iteration {it}: settling in {current} left it into {moved}")
                     continue
             just_entered = False
             if current not in models:
@@ -454,12 +459,7 @@ def run_mission(
                     # Identification let the state drift out; carry on from where it is (the
                     # model of `current` stays valid for `current`).
                     moved = _locate_state(part, env.state)
-                    log.unintended_transitions += 1
-                    log.notes.append(f"iteration {it}: identification in {current} drifted into {moved}")
-                    prev_cell, current = current, moved
-                    log.cells.append(current)
-                    note_move(prev_cell, current)
-                    just_entered = True
+                    drift_into(moved, f"iteration {it}: identification in {current} drifted into {moved}")
                     continue
             t_upd = time.perf_counter()
             path = graph.shortest_path(current, target_cell, avoid=avoided)
