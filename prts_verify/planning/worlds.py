@@ -132,7 +132,11 @@ def identified_ground_truth(
     P_u = ControlSet.from_polytope(problem.P_u)
     V = np.asarray(problem.P_u.vertices_float)
     models = {}
-    for k, cid in enumerate(part.cells):
+    import sys
+
+    from tqdm import tqdm
+
+    for k, cid in enumerate(tqdm(part.cells, desc="ground truth", unit="cell", disable=not sys.stderr.isatty())):
         center = part.center_float(cid)
         P = part.cell(cid)
         world.reset(center, seed=seed + k)

@@ -103,7 +103,10 @@ def draw_edges(ax, partition, edges: Iterable[tuple[Any, Any]], *, color: str, s
         return 0
     S = np.array(starts)
     D = np.array(vecs)
-    ax.quiver(S[:, 0], S[:, 1], D[:, 0], D[:, 1], color=color, angles="xy", scale_units="xy", scale=1, width=width, zorder=2)
+    ax.quiver(
+        S[:, 0], S[:, 1], D[:, 0], D[:, 1], color=color, angles="xy", scale_units="xy", scale=1,
+        width=width, headwidth=3.5, headlength=4.5, headaxislength=4.0, zorder=2,
+    )
     return len(starts)
 
 
@@ -123,7 +126,10 @@ def figure1(log: MissionLog, *, iteration: int = -1, ground_truth_caption: str |
     draw_partition(ax, part, start_cell=start_cell, target_cell=target_cell)
     gt = [(parse_cell(s), parse_cell(t)) for s, t in (log.ground_truth or [])]
     k = draw_edges(ax, part, gt, color=COLORS["certain"])
-    ax.set_title(ground_truth_caption or "ground truth (true centre linearizations)", fontsize=9)
+    if log.ground_truth is None:
+        ax.set_title("ground truth not recorded for this mission", fontsize=9)
+    else:
+        ax.set_title(ground_truth_caption or "ground truth (true centre linearizations)", fontsize=9)
     _legend(ax, [Line2D([], [], color=COLORS["certain"], marker=">", lw=1, label=f"edge exists ({k})")])
 
     ax = axes[1]
