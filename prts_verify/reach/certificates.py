@@ -35,9 +35,10 @@ from fractions import Fraction
 import numpy as np
 
 from prts_verify.errors import CertificateError
+from prts_verify.numeric import gamma_bound
 from prts_verify.reach.conditions import ControlSet, EdgeProblem, Side
-from prts_verify.reach.rigorous import is_float_exact, rigorous_sum, vertex_error_bound
-from prts_verify.reach.rows import VertexRows, flatten, row_terms
+from prts_verify.reach.rigorous import _UNDERFLOW_PER_TERM, is_float_exact, rigorous_sum, vertex_error_bound
+from prts_verify.reach.rows import VertexRows, flatten, row_terms, row_terms_planar
 
 __all__ = [
     "Certificate",
@@ -66,7 +67,86 @@ def check_controls_float(rows: VertexRows, u: np.ndarray, P_u: ControlSet) -> tu
         True only where the exact check would pass too.
     lower : (Q,) float
         A rigorous lower bound of the narrowed strict-row value (the vertex slack).
+
+    Notes
+    -----
+    The strict row (sign -1) and the ``R`` non-strict rows (sign +1) are evaluated as one
+    (Q, 1 + R, T) product array; row ``i`` of it is bit for bit the (Q, T) array of that row
+    alone (:func:`row_terms`), and each row's sum and bound are the same reductions over its
+    ``T`` contiguous products, so the values and bounds equal those of separate evaluation
+    (:func:`check_controls_float_reference`, compared bitwise in tests/unit/test_reach_speed.py).
     """
+    u = np.asarray(u, dtype=np.float64)
+    finite = np.all(np.isfinite(u), axis=-1)
+    u = np.where(finite[:, None], u, 0.0)
+    au = np.abs(u)
+    R = rows.R
+    if R:
+        nrm = np.concatenate([rows.ne[:, None], rows.ns], axis=1)  # (Q, 1+R, n)
+        nb = np.concatenate([rows.nbe[:, None], rows.nbs], axis=1)  # (Q, 1+R)
+        sgn = _SIGNS.get(R)
+        if sgn is None:
+            sgn = _SIGNS[R] = np.concatenate([[-1.0], np.ones(R)])[:, None]
+    else:
+        nrm, nb, sgn = rows.ne[:, None], rows.nbe[:, None], _SIGNS[0]
+    # products planar (T, 1+R, Q) -- one numpy call per product over all vertex systems -- then
+    # laid out as the C-contiguous (Q, 1+R, T) array that row_terms would return
+    tp_ = row_terms_planar(nrm.transpose(1, 0, 2), nb.T, sgn, rows.v, rows.A, rows.B, rows.c, u, au, rows.eps,
+                           [rows.delta, rows.rho])
+    t = np.ascontiguousarray(tp_.transpose(2, 1, 0))
+    vals, errs = rigorous_sum(t, 3)  # (Q, 1+R)
+    inexact = bool(np.any(rows.dv))
+    if inexact:  # exact vertices off the float grid: add the representation error
+        errs = errs + vertex_error_bound(nrm, rows.A[:, None], rows.dv[:, None])
+    val, err = vals[:, 0], errs[:, 0]
+    lower = np.nextafter(val - err, -np.inf)
+    ok = (val - err > 0) & finite & rows.exact
+    if R:
+        ok &= np.all(vals[:, 1:] + errs[:, 1:] <= 0, axis=1)
+    if not P_u.float_exact:
+        ok &= False
+    else:
+        ok &= _in_P_u(P_u, u)
+    return ok, lower
+
+
+def _in_P_u(P_u: ControlSet, u: np.ndarray) -> np.ndarray:
+    """Rigorous float check of ``H u - h <= 0`` per row of ``u`` (Q, m): the row sums
+    ``sum_l H_il u_l + (-h_i)`` with the :func:`rigorous_sum` bound (T = m + 1, 2 factors).
+
+    For ``m + 1 < 8`` numpy sums a contiguous axis of that length left to right (its pairwise
+    sum is sequential below 8 terms), so the planar (rows, Q) form below, which adds the same
+    products in the same order, gives the very values and bounds of
+    ``rigorous_sum(concat(H u, -h))`` (tests/unit/test_reach_speed.py compares them bitwise);
+    the bound is rigorous for any summation order in any case (Higham)."""
+    H, h = P_u.H_float, P_u.h_float
+    m = u.shape[1]
+    T = m + 1
+    if T >= 8:
+        tp = np.concatenate([H[None] * u[:, None, :], np.broadcast_to(-h, (u.shape[0], h.shape[0]))[..., None]],
+                            axis=-1)
+        vp, ep = rigorous_sum(tp, 2)
+        return np.all(vp + ep <= 0, axis=1)
+    uT = u.T
+    val = H[:, 0, None] * uT[0]  # (rows, Q)
+    ab = np.abs(val)
+    for l in range(1, m):
+        p = H[:, l, None] * uT[l]
+        val += p
+        ab += np.abs(p)
+    nh = -h[:, None]
+    val += nh
+    ab += np.abs(nh)
+    err = 2.0 * gamma_bound(T + 2) * ab + T * _UNDERFLOW_PER_TERM
+    return np.all(val + err <= 0, axis=0)
+
+
+_SIGNS: dict[int, np.ndarray] = {0: np.array([[-1.0]])}
+
+
+def check_controls_float_reference(rows: VertexRows, u: np.ndarray, P_u: ControlSet
+                                   ) -> tuple[np.ndarray, np.ndarray]:
+    """The row-by-row form of :func:`check_controls_float` (kept as its test oracle)."""
     u = np.asarray(u, dtype=np.float64)
     finite = np.all(np.isfinite(u), axis=-1)
     u = np.where(finite[:, None], u, 0.0)
@@ -75,7 +155,7 @@ def check_controls_float(rows: VertexRows, u: np.ndarray, P_u: ControlSet) -> tu
     t = row_terms(rows.ne, rows.nbe, -1.0, rows.v, rows.A, rows.B, rows.c, u, au, rows.eps, extras)
     val, err = rigorous_sum(t, 3)
     inexact = bool(np.any(rows.dv))
-    if inexact:  # exact vertices off the float grid: add the representation error
+    if inexact:
         err = err + vertex_error_bound(rows.ne, rows.A, rows.dv)
     lower = np.nextafter(val - err, -np.inf)
     ok = (val - err > 0) & finite & rows.exact

@@ -37,7 +37,7 @@ from prts_verify.reach.structured import (
     cell_table,
     run_jobs,
 )
-from prts_verify.reach.verdict import EdgeVerdict, deferred
+from prts_verify.reach.verdict import EdgeVerdict, _Deferred, new_verdict
 
 __all__ = ["GroundTruth", "classify_edge", "classify_edges", "ground_truth"]
 
@@ -204,13 +204,17 @@ def _verdicts(todo: list, res: JobResults, cls: np.ndarray, marg: np.ndarray, sl
 
 def _fill(out: dict, todo: list, cls: np.ndarray, marg: np.ndarray, slack: np.ndarray, reasons: list[str],
           prefix: str, refs: list | None, cert: Any, pre: dict) -> None:
+    # The verdicts are built without the frozen-dataclass __init__ (one object.__setattr__ per
+    # field): ``new_verdict`` fills the instance dict with exactly the entries __init__ makes
+    # (tests/unit/test_reach_speed.py compares them), in the same order.
+    new = new_verdict
     for k, ((s, t, i), c, mg, sl, why) in enumerate(zip(todo, cls.tolist(), marg.tolist(), slack.tolist(), reasons)):
         ref = None if refs is None else refs[k]
         r = pre.get((ref, why))
         if r is None:
             r = pre[(ref, why)] = f"{prefix}: {why}" if refs is None else f"{prefix} from {ref}: {why}"
         key = (s, t) if refs is None else (ref, s, t)
-        out[key] = EdgeVerdict(s, t, i, _CLASS[c], deferred(cert, k) if c != 2 else None, mg, r, ref, sl)
+        out[key] = new(s, t, i, _CLASS[c], _Deferred(cert, (k,)) if c != 2 else None, mg, r, ref, sl)
 
 
 @dataclass(frozen=True, eq=False)

@@ -354,6 +354,19 @@ class BatchOutcome:
             return f"expanded system infeasible at vertex {int(self.ref[k])}"
         return _WHY[int(self.why[k])]
 
+    def reasons(self) -> list[str]:
+        """``[self.reason(k) for k in range(len(self))]`` (one string per distinct reason)."""
+        memo: dict[tuple[int, int], str] = {}
+        out = []
+        for c, j, w in zip(self.cls.tolist(), self.ref.tolist(), self.why.tolist()):
+            key = (c, j if c == 1 else w)
+            r = memo.get(key)
+            if r is None:
+                r = memo[key] = ("vertex controls verified" if c == 0 else
+                                 f"expanded system infeasible at vertex {j}" if c == 1 else _WHY[w])
+            out.append(r)
+        return out
+
     def certificate(self, k: int, problem: EdgeProblem) -> Certificate | None:
         c = int(self.cls[k])
         sl = slice(int(self.off[k]), int(self.off[k + 1]))

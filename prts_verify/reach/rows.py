@@ -15,7 +15,7 @@ import numpy as np
 
 from prts_verify.reach.conditions import EdgeProblem, Side
 
-__all__ = ["VertexRows", "flatten", "row_terms"]
+__all__ = ["VertexRows", "flatten", "row_terms", "row_terms_planar"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -165,3 +165,57 @@ def row_terms(
     for x in extras:
         pieces.append(np.broadcast_to((sgn * (nb * x))[..., None], (*lead, 1)))
     return np.concatenate(pieces, axis=-1)
+
+
+def row_terms_planar(
+    nrm: np.ndarray,
+    nb: np.ndarray,
+    sgn: float | np.ndarray,
+    v: np.ndarray,
+    A: np.ndarray,
+    B: np.ndarray,
+    c: np.ndarray,
+    u: np.ndarray,
+    wt: np.ndarray,
+    eps: np.ndarray,
+    extras: Sequence[np.ndarray],
+) -> np.ndarray:
+    """:func:`row_terms` with the term axis first: returns ``P`` of shape (T, ...) with
+    ``P[t] == row_terms(...)[..., t]`` bit for bit.
+
+    Every product is the same IEEE operation sequence as in :func:`row_terms` (``(n_k A_kl) v_l``,
+    ``n_k c_k``, ``(n_k B_kl) u_l``, ``s ((|n| eps) wt_l)``, ``s (|n| x)``; ``sgn`` may be an
+    array of +-1 broadcasting against the leading axes), but each is one numpy call over the
+    whole leading shape (put the long axis last) instead of a loop over tiny trailing axes.
+    """
+    n = nrm.shape[-1]
+    m = u.shape[-1]
+    ne = nb * eps
+    lead = np.broadcast_shapes(nrm.shape[:-1], A.shape[:-2], v.shape[:-1], c.shape[:-1], B.shape[:-2],
+                               u.shape[:-1], ne.shape, wt.shape[:-1], np.shape(sgn))
+    T = n * n + n + n * m + m + len(extras)
+    out = np.empty((T, *lead))
+    mul = np.multiply
+    for k in range(n):
+        nk = nrm[..., k]
+        for l in range(n):
+            o = out[k * n + l]
+            mul(nk, A[..., k, l], out=o)
+            mul(o, v[..., l], out=o)
+        mul(nk, c[..., k], out=out[n * n + k])
+        for l in range(m):
+            o = out[n * n + n + k * m + l]
+            mul(nk, B[..., k, l], out=o)
+            mul(o, u[..., l], out=o)
+    t = n * n + n + n * m
+    for l in range(m):
+        o = out[t + l]
+        mul(ne, wt[..., l], out=o)
+        mul(sgn, o, out=o)
+    t += m
+    for x in extras:
+        o = out[t]
+        mul(nb, x, out=o)
+        mul(sgn, o, out=o)
+        t += 1
+    return out

@@ -315,7 +315,7 @@ def run_jobs(
         cls[sl] = out.cls
         marg[sl] = out.margins()
         slack[sl] = out.slack_lowers()
-        reasons.extend(out.reason(k) for k in range(len(out)))
+        reasons.extend(out.reasons())
     return res, cls, marg, slack, reasons
 
 

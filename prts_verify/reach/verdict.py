@@ -9,7 +9,7 @@ from typing import Any
 from prts_verify.graph import CellId, EdgeClass
 from prts_verify.reach.certificates import Certificate
 
-__all__ = ["EdgeVerdict", "deferred"]
+__all__ = ["EdgeVerdict", "deferred", "new_verdict"]
 
 
 class _Deferred:
@@ -101,3 +101,18 @@ class EdgeVerdict:
         ref = f", ref={self.reference}" if self.reference is not None else ""
         return (f"EdgeVerdict({self.source}->{self.target} via {self.facet}: {self.edge_class.name}, "
                 f"margin={self.margin:.4g}{ref})")
+
+
+_new = object.__new__
+
+
+def new_verdict(source: CellId, target: CellId, facet: int, edge_class: EdgeClass, certificate: Any,
+                margin: float, reason: str, reference: CellId | None, slack_lower: float) -> EdgeVerdict:
+    """``EdgeVerdict(source, ..., slack_lower)`` for bulk construction: the same instance dict
+    (same entries, same order; the certificate under the descriptor's key) without the nine
+    ``object.__setattr__`` calls of the frozen ``__init__``. The arguments are taken as they are
+    (the batch callers pass plain ints, floats, strings and ``deferred`` values)."""
+    v = _new(EdgeVerdict)
+    v.__dict__.update(source=source, target=target, facet=facet, edge_class=edge_class, _certificate=certificate,
+                      margin=margin, reason=reason, reference=reference, slack_lower=slack_lower)
+    return v

@@ -1,0 +1,63 @@
+"""The fused rigorous float checks equal the row-by-row reference bit for bit, and the bulk
+verdict constructor builds the same instance as EdgeVerdict.__init__."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from prts_verify.graph import EdgeClass
+from prts_verify.reach.certificates import check_controls_float, check_controls_float_reference
+from prts_verify.reach.conditions import ControlSet
+from prts_verify.reach.rows import VertexRows, row_terms, row_terms_planar
+from prts_verify.reach.verdict import EdgeVerdict, deferred, new_verdict
+
+
+def _rows(rng, Q, R, n, m, dv):
+    wide = lambda *s: rng.standard_normal(s) * np.exp(rng.uniform(-20, 20, s))  # noqa: E731
+    return VertexRows(
+        job=np.arange(Q), j=np.zeros(Q, dtype=np.intp), v=wide(Q, n), ne=wide(Q, n), nbe=np.abs(wide(Q)),
+        ns=wide(Q, R, n), nbs=np.abs(wide(Q, R)), A=wide(Q, n, n), B=wide(Q, n, m), c=wide(Q, n),
+        eps=np.abs(wide(Q)) * (rng.random(Q) < 0.5), delta=np.abs(wide(Q)), rho=np.abs(wide(Q)),
+        exact=rng.random(Q) < 0.9, dv=np.abs(wide(Q, n)) * dv,
+    )
+
+
+@pytest.mark.parametrize("R,n,m,dv", [(0, 2, 2, 0), (1, 2, 2, 0), (2, 2, 2, 1), (2, 3, 1, 0), (3, 3, 3, 1),
+                                      (1, 4, 7, 0)])
+def test_fused_controls_check_equals_reference(R, n, m, dv):
+    rng = np.random.default_rng(R * 100 + n * 10 + m)
+    rows = _rows(rng, 3000, R, n, m, dv)
+    U = ControlSet.box([-5] * m, [5] * m)
+    for scale in (1e-3, 1.0, 5.0):
+        u = rng.uniform(-1, 1, (rows.Q, m)) * scale
+        u[rng.random(rows.Q) < 0.02] = np.nan
+        ok, lo = check_controls_float(rows, u, U)
+        ok0, lo0 = check_controls_float_reference(rows, u, U)
+        assert np.array_equal(ok, ok0) and np.array_equal(lo, lo0, equal_nan=True)
+    # near the P_u boundary (the box rows decide)
+    u = rng.choice([-5.0, 5.0, np.nextafter(5.0, 6), 4.999999999999999], (rows.Q, m))
+    assert all(np.array_equal(a, b) for a, b in zip(check_controls_float(rows, u, U),
+                                                     check_controls_float_reference(rows, u, U)))
+
+
+def test_planar_terms_equal_row_terms():
+    rng = np.random.default_rng(5)
+    rows = _rows(rng, 500, 2, 2, 2, 0)
+    u = rng.standard_normal((500, 2))
+    sg = np.array([[-1.0], [1.0]])
+    P = row_terms_planar(rows.ns.transpose(1, 0, 2), rows.nbs.T, sg, rows.v, rows.A, rows.B, rows.c, u, np.abs(u),
+                         rows.eps, [rows.delta, rows.rho])
+    for k, s in enumerate((-1.0, 1.0)):
+        t = row_terms(rows.ns[:, k], rows.nbs[:, k], s, rows.v, rows.A, rows.B, rows.c, u, np.abs(u), rows.eps,
+                      [rows.delta, rows.rho])
+        assert np.array_equal(P[:, k].T, t)
+
+
+def test_new_verdict_is_the_init_instance():
+    d = deferred(print, 3)
+    a = EdgeVerdict((1, 2), (1, 3), 2, EdgeClass.CERTAIN, d, 0.5, "own model: x", None, 0.25)
+    b = new_verdict((1, 2), (1, 3), 2, EdgeClass.CERTAIN, d, 0.5, "own model: x", None, 0.25)
+    assert type(a) is type(b) and list(vars(a).items()) == list(vars(b).items())
+    c = new_verdict((1, 2), (1, 3), 2, EdgeClass.UNCERTAIN, None, 0.5, "r", (0, 0), float("nan"))
+    assert c.certificate is None and c.reference == (0, 0)
