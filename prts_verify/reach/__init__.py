@@ -23,6 +23,7 @@ from prts_verify.reach.predict import (
     predict_edge,
     predict_edges,
 )
+from prts_verify.reach.socp import SocpCertificate, predict_edge_socp
 from prts_verify.reach.timing import time_bound
 from prts_verify.reach.verdict import EdgeVerdict
 
@@ -41,6 +42,7 @@ __all__ = [
     "GroundTruth",
     "LPStatus",
     "PredictionReport",
+    "SocpCertificate",
     "Side",
     "Soundness",
     "classify_edge",
@@ -51,6 +53,7 @@ __all__ = [
     "ground_truth",
     "predict_all",
     "predict_edge",
+    "predict_edge_socp",
     "predict_edges",
     "synthesize_affine_feedback",
     "synthesize_feedback",
