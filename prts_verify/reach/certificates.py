@@ -37,7 +37,13 @@ import numpy as np
 from prts_verify.errors import CertificateError
 from prts_verify.numeric import gamma_bound
 from prts_verify.reach.conditions import ControlSet, EdgeProblem, Side
-from prts_verify.reach.rigorous import _UNDERFLOW_PER_TERM, is_float_exact, rigorous_sum, vertex_error_bound
+from prts_verify.reach.rigorous import (
+    _UNDERFLOW_PER_TERM,
+    is_float_exact,
+    rigorous_sum,
+    rigorous_sum_planar,
+    vertex_error_bound,
+)
 from prts_verify.reach.rows import VertexRows, flatten, row_terms, row_terms_planar
 
 __all__ = [
@@ -70,10 +76,12 @@ def check_controls_float(rows: VertexRows, u: np.ndarray, P_u: ControlSet) -> tu
 
     Notes
     -----
-    The strict row (sign -1) and the ``R`` non-strict rows (sign +1) are evaluated as one
-    (Q, 1 + R, T) product array; row ``i`` of it is bit for bit the (Q, T) array of that row
-    alone (:func:`row_terms`), and each row's sum and bound are the same reductions over its
-    ``T`` contiguous products, so the values and bounds equal those of separate evaluation
+    The strict row (sign -1) and the ``R`` non-strict rows (sign +1) are evaluated together as
+    planar (T, 1 + R, Q) products (:func:`~prts_verify.reach.rows.row_terms_planar`: each
+    product the same IEEE operations as in :func:`row_terms`) and summed with
+    :func:`~prts_verify.reach.rigorous.rigorous_sum_planar` (the same Higham bound -- rigorous
+    for any order -- with the sums in numpy's own order), so values, bounds, ``ok`` and
+    ``lower`` equal those of the row-by-row evaluation
     (:func:`check_controls_float_reference`, compared bitwise in tests/unit/test_reach_speed.py).
     """
     u = np.asarray(u, dtype=np.float64)
@@ -89,12 +97,12 @@ def check_controls_float(rows: VertexRows, u: np.ndarray, P_u: ControlSet) -> tu
             sgn = _SIGNS[R] = np.concatenate([[-1.0], np.ones(R)])[:, None]
     else:
         nrm, nb, sgn = rows.ne[:, None], rows.nbe[:, None], _SIGNS[0]
-    # products planar (T, 1+R, Q) -- one numpy call per product over all vertex systems -- then
-    # laid out as the C-contiguous (Q, 1+R, T) array that row_terms would return
+    # products planar (T, 1+R, Q) -- one numpy call per product over all vertex systems -- and
+    # summed planar in the order numpy's reduce uses on the (Q, 1+R, T) array of row_terms
     tp_ = row_terms_planar(nrm.transpose(1, 0, 2), nb.T, sgn, rows.v, rows.A, rows.B, rows.c, u, au, rows.eps,
                            [rows.delta, rows.rho])
-    t = np.ascontiguousarray(tp_.transpose(2, 1, 0))
-    vals, errs = rigorous_sum(t, 3)  # (Q, 1+R)
+    vals, errs = rigorous_sum_planar(tp_, 3)  # (1+R, Q), numpy's summation order
+    vals, errs = vals.T, errs.T  # (Q, 1+R)
     inexact = bool(np.any(rows.dv))
     if inexact:  # exact vertices off the float grid: add the representation error
         errs = errs + vertex_error_bound(nrm, rows.A[:, None], rows.dv[:, None])

@@ -28,6 +28,7 @@ __all__ = [
     "is_float_exact",
     "norm_upper",
     "rigorous_sum",
+    "rigorous_sum_planar",
     "sqrt_upper",
     "vertex_error_bound",
 ]
@@ -92,6 +93,46 @@ def rigorous_sum(terms: np.ndarray, factors: int) -> tuple[np.ndarray, np.ndarra
     T = terms.shape[-1]
     value = terms.sum(axis=-1)
     err = 2.0 * gamma_bound(T + factors) * np.abs(terms).sum(axis=-1) + T * _UNDERFLOW_PER_TERM
+    return value, err
+
+
+def _pairwise_planar(P: np.ndarray) -> np.ndarray:
+    """Sum over the first axis (length ``T <= 128``) in the order of numpy's pairwise sum of a
+    contiguous axis: sequential below 8 terms, else 8 running partial sums combined as
+    ``((r0+r1)+(r2+r3))+((r4+r5)+(r6+r7))`` and the tail added in order."""
+    T = P.shape[0]
+    if T < 8:
+        acc = P[0].copy()
+        for i in range(1, T):
+            acc += P[i]
+        return acc
+    r = [P[j].copy() for j in range(8)]
+    i = 8
+    while i < T - T % 8:
+        for j in range(8):
+            r[j] += P[i + j]
+        i += 8
+    acc = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]))
+    while i < T:
+        acc += P[i]
+        i += 1
+    return acc
+
+
+def rigorous_sum_planar(terms: np.ndarray, factors: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`rigorous_sum` with the term axis FIRST: ``terms`` (T, ...) -> ``(value, err)`` (...).
+
+    The same bound (``2 gamma_{T+F}`` times the computed absolute sum plus the underflow term),
+    which is rigorous for any summation order (Higham, eqs. (3.4)-(3.5)); the sums are taken in
+    numpy's own order for a contiguous axis, so the results equal
+    ``rigorous_sum(np.moveaxis(terms, 0, -1).copy(), factors)`` bit for bit (tests compare them);
+    each addition is one numpy call over all rows instead of a reduce over a tiny axis.
+    """
+    T = terms.shape[0]
+    if T > 128:  # numpy recurses above its pairwise block size: use its reduce
+        return rigorous_sum(np.ascontiguousarray(np.moveaxis(terms, 0, -1)), factors)
+    value = _pairwise_planar(terms)
+    err = 2.0 * gamma_bound(T + factors) * _pairwise_planar(np.abs(terms)) + T * _UNDERFLOW_PER_TERM
     return value, err
 
 

@@ -61,3 +61,15 @@ def test_new_verdict_is_the_init_instance():
     assert type(a) is type(b) and list(vars(a).items()) == list(vars(b).items())
     c = new_verdict((1, 2), (1, 3), 2, EdgeClass.UNCERTAIN, None, 0.5, "r", (0, 0), float("nan"))
     assert c.certificate is None and c.reference == (0, 0)
+
+
+@pytest.mark.parametrize("T", [1, 2, 3, 7, 8, 9, 14, 15, 16, 17, 24, 31, 130])
+def test_planar_rigorous_sum_equals_rigorous_sum(T):
+    from prts_verify.reach.rigorous import rigorous_sum, rigorous_sum_planar
+
+    rng = np.random.default_rng(T)
+    P = rng.standard_normal((T, 3, 4000)) * np.exp(rng.uniform(-40, 40, (T, 3, 4000)))
+    P[:, 0, :10] = 0.0
+    v, e = rigorous_sum_planar(P, 3)
+    v0, e0 = rigorous_sum(np.ascontiguousarray(np.moveaxis(P, 0, -1)), 3)
+    assert np.array_equal(v, v0) and np.array_equal(e, e0)
