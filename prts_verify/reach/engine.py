@@ -51,6 +51,10 @@ __all__ = ["BatchOutcome", "Decision", "decide", "decide_rows"]
 # keep the dual LP well conditioned; the cap only limits what can be proved, never soundness.
 _DUAL_CAP = 1e6
 
+# Reuse the narrowed LP's optimal vertex on the ABSENT side where eps_B = delta = rho = 0
+# (decide_rows, _refute_piece). Off: the expanded primal LP is solved as before (tests compare).
+_REUSE_NARROWED = True
+
 
 @dataclass(frozen=True, eq=False)
 class Decision:
@@ -103,8 +107,10 @@ def _tightening(g: np.ndarray, rg: np.ndarray, tighten: float) -> np.ndarray:
 
 
 def _propose_narrowed(rows: VertexRows, P_u: ControlSet, backend: LPBackend, formulation: str,
-                      tighten: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Best narrowed proposal per vertex system: ``(u, margin, bad_status)``."""
+                      tighten: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple | None]:
+    """Best narrowed proposal per vertex system: ``(u, margin, bad_status, lp)``; ``lp`` is the
+    one narrowed LP's result and its coefficients ``(res, (a, r, g, rg))`` when the block has
+    no B-perturbation (else None)."""
     Q, m = rows.Q, P_u.m
     best_u = np.full((Q, m), np.nan)
     best = np.full(Q, -np.inf)
@@ -136,8 +142,9 @@ def _propose_narrowed(rows: VertexRows, P_u: ControlSet, backend: LPBackend, for
         bad |= np.isin(res.status, [int(LPStatus.INACCURATE), int(LPStatus.ERROR), int(LPStatus.UNBOUNDED)])
         marg = np.where(okst, res.value + r, -np.inf)
         best_u = np.where(okst[:, None], res.x[:, :m], np.nan)
-        return best_u, marg, bad
+        return best_u, marg, bad, None
     sigmas = list(P_u.signs) if perturbed else [None]
+    single = None
     for sigma in sigmas:
         sarr = None if sigma is None else np.asarray(sigma, dtype=float)
         dom = _domain_rows(P_u, sigma, tighten)
@@ -154,7 +161,8 @@ def _propose_narrowed(rows: VertexRows, P_u: ControlSet, backend: LPBackend, for
         upd = marg > best
         best = np.where(upd, marg, best)
         best_u = np.where(upd[:, None], res.x, best_u)
-    return best_u, best, bad
+        single = (res, (a, r, g, rg)) if sigma is None else None
+    return best_u, best, bad, single
 
 
 def _expanded_may_be_infeasible(rows: VertexRows, sigma: tuple[int, ...] | None, P_u: ControlSet,
@@ -265,12 +273,19 @@ def _kkt_farkas(rows: VertexRows, res: LPResult, G: np.ndarray, a: np.ndarray) -
     ABSENT bound :math:`\\max_w (a - G^\\top y)^\\top w - y^\\top r_G + r` equals the primal
     optimum (Lagrangian duality with the piece kept). NaN where the active set is unknown,
     singular or the multipliers are negative: those go to the dual LP. A proposal only."""
-    Q, R = rows.Q, rows.R
+    if res.active is None:
+        return np.full((rows.Q, rows.R), np.nan)
+    return _kkt_multipliers(res.status, res.active, G, a, rows.R)
+
+
+def _kkt_multipliers(status: np.ndarray, act: np.ndarray, G: np.ndarray, a: np.ndarray, R: int) -> np.ndarray:
+    """The non-strict-row entries of the KKT multipliers :math:`G_S^\\top \\lambda = a` at the
+    optimal vertices with active rows ``act`` (see :func:`_kkt_farkas`)."""
+    Q = status.shape[0]
     y = np.full((Q, R), np.nan)
-    if res.active is None or Q == 0:
+    if Q == 0:
         return y
-    act = res.active
-    okst = (res.status == int(LPStatus.OPTIMAL)) & np.all(act >= 0, axis=1)
+    okst = (status == int(LPStatus.OPTIMAL)) & np.all(act >= 0, axis=1)
     if not okst.any():
         return y
     idx = np.nonzero(okst)[0]
@@ -424,9 +439,15 @@ def decide_rows(
     vok = np.zeros(Ntot, dtype=bool)
     vbad = np.zeros(Ntot, dtype=bool)
     eps_pos = np.zeros(N, dtype=bool)
-    for rows in blocks.values():
+    # own-model reuse: where eps_B = delta = rho = 0 the narrowed and expanded rows have the same
+    # coefficients (only the LP_TIGHTEN right-hand sides differ), so the narrowed LP's optimal
+    # vertex proposes the Farkas multipliers of the ABSENT side (see _refute_piece)
+    nar: dict[int, tuple] = {}
+    for R_b, rows in blocks.items():
         eps_pos[rows.job] = rows.eps > 0
-        u, mg, bad = _propose_narrowed(rows, P_u, be, formulation, tighten)
+        u, mg, bad, nres = _propose_narrowed(rows, P_u, be, formulation, tighten)
+        if _REUSE_NARROWED and nres is not None and nres[0].active is not None:
+            nar[R_b] = (*nres, mg, (rows.eps == 0) & (rows.delta == 0) & (rows.rho == 0))
         ok, lo = check_controls_float(rows, u, P_u)
         pos = off[rows.job] + rows.j
         if exact_fallback:
@@ -473,7 +494,13 @@ def decide_rows(
                     if live.size == 0:
                         break
                     sv = _select(sub, live) if live.size < sub.Q else sub
-                    ok, up, y, bad = _refute_piece(sv, sigma, P_u, be, problem_of, exact_fallback)
+                    pre = None
+                    if sigma is None and R_b in nar:
+                        nres, coef, nmg, nmask = nar[R_b]
+                        bi = np.nonzero(s2)[0][live]
+                        if nmask[bi].any():
+                            pre = (nres.status[bi], nres.active[bi], nmg[bi], nmask[bi], tuple(x[bi] for x in coef))
+                    ok, up, y, bad = _refute_piece(sv, sigma, P_u, be, problem_of, exact_fallback, pre)
                     fbad[pos[live]] |= bad
                     all_ok[live] = ok
                     worst[live] = np.maximum(worst[live], np.where(ok, up, np.inf))
@@ -526,10 +553,22 @@ def decide_rows(
 
 def _refute_piece(sub: VertexRows, sigma: tuple[int, ...] | None, P_u: ControlSet, be: LPBackend,
                   problem_of: Callable[[int], EdgeProblem], exact_fallback: bool,
+                  pre: tuple | None = None,
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Try to refute the expanded strict row on one piece for every vertex system of ``sub``:
     KKT multipliers of the primal LP first, the capped dual LP for the rest; every proposal is
-    checked rigorously (exactly near zero). Returns ``(ok, upper, y, bad)``."""
+    checked rigorously (exactly near zero). Returns ``(ok, upper, y, bad)``.
+
+    ``pre = (status, active, margin, same, (a, r, g, rg))``: the narrowed LP of these vertex
+    systems (``sigma`` None) and its coefficients, ``same`` where they equal the expanded ones
+    (no perturbation: equal values, only the LP's right-hand sides were tightened). There the
+    narrowed answer replaces the expanded primal LP: a margin above the screen tolerance skips
+    the vertex (its expanded system is feasible), an optimal vertex's active set gives the KKT
+    multipliers (the same ``G`` and ``a``, so the same ``y`` whenever the expanded optimum has
+    the same active set), an infeasible one goes straight to the phase-1 LP. Whatever does not
+    verify this way takes the path below unchanged."""
+    if pre is not None and sub.R > 0:
+        return _refute_reused(sub, sigma, P_u, be, problem_of, exact_fallback, pre)
     Q, R = sub.Q, sub.R
     Wx = P_u.piece_vertices(sigma)
     Wf = np.array([[float(x) for x in w] for w in Wx])
@@ -578,6 +617,51 @@ def _refute_piece(sub: VertexRows, sigma: tuple[int, ...] | None, P_u: ControlSe
                 if farkas_piece_exact(problem_of(int(sv.job[q])), int(sv.j[q]), sigma, y2[q]):
                     ok2[q] = True
                     up2[q] = min(0.0, float(claimed[q]))
+        ok[rest] = ok2
+        up[rest] = up2
+        y[rest] = y2
+        bad[rest] = bad2
+    return ok, up, y, bad
+
+
+def _refute_reused(sub: VertexRows, sigma: None, P_u: ControlSet, be: LPBackend,
+                   problem_of: Callable[[int], EdgeProblem], exact_fallback: bool,
+                   pre: tuple,
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_refute_piece` with the narrowed LP's answer reused (its docstring)."""
+    Q, R = sub.Q, sub.R
+    st, act, nmg, same, (a, r, g, rg) = pre
+    ok = np.zeros(Q, dtype=bool)
+    up = np.full(Q, np.inf)
+    y = np.full((Q, R), np.nan)
+    bad = np.zeros(Q, dtype=bool)
+    dom = _domain_rows(P_u, sigma, 0.0)
+    if dom is None:
+        return _refute_piece(sub, sigma, P_u, be, problem_of, exact_fallback)
+    D, d = dom
+    Wx = P_u.piece_vertices(sigma)
+    Wf = np.array([[float(x) for x in w] for w in Wx])
+    w_exact = is_float_exact(Wx)
+    opt = same & (st == int(LPStatus.OPTIMAL))
+    clear = opt & (nmg > LP_MARGIN_TOL * (1.0 + np.abs(r)))
+    yk = np.full((Q, R), np.nan)
+    kk = np.nonzero(opt & ~clear & np.all(act >= 0, axis=1))[0]
+    if kk.size:
+        G = np.concatenate([g[kk], np.broadcast_to(D, (kk.size, *D.shape))], axis=1)
+        yk[kk] = _kkt_multipliers(st[kk], act[kk], G, a[kk], R)
+    ph = np.nonzero(same & (st == int(LPStatus.INFEASIBLE)))[0]
+    if ph.size:
+        yk[ph] = _phase1_farkas(g[ph], rg[ph], a[ph], r[ph], D, d, Wf, be)
+    tr = np.nonzero(np.all(np.isfinite(yk), axis=1))[0]
+    if tr.size:
+        okk, upk = check_farkas_float(_select(sub, tr), sigma, Wf, yk[tr])
+        okk &= w_exact
+        ok[tr] = okk
+        up[tr] = upk
+        y[tr] = yk[tr]
+    rest = np.nonzero(~clear & ~ok)[0]
+    if rest.size:
+        ok2, up2, y2, bad2 = _refute_piece(_select(sub, rest), sigma, P_u, be, problem_of, exact_fallback)
         ok[rest] = ok2
         up[rest] = up2
         y[rest] = y2
