@@ -28,6 +28,12 @@ def main() -> None:
             print(f"{dims[0]:>5d} {sound:>10s} {j['total_verdicts']:9d} {j['decided_fraction']:8.1%} "
                   f"{j['checks']['trajectories']:6d} {r.wall_time:7.1f} {j['throughput']['verdicts_per_s']:11.0f} "
                   f"{j['throughput']['trajectories_per_s']:7.1f} {j['violations']:10d}", flush=True)
+    # the pwa 2-D soundness campaign at the settings of docs/campaigns.md (target: 10^6 in 10 min)
+    r = run_soundness_campaign(args.systems * 4, 4, seed=2026, dims=(2,), bounds=("paper", "tight"), soundness=("pwa",),
+                               pairs=48, chunk_size=5, workers=args.workers, progress=False)
+    print(f"pwa 2-D campaign, {args.workers} workers: {r.total_verdicts} verdicts, {r.wall_time:.1f} s, "
+          f"{r.total_verdicts / r.wall_time:.0f} verdicts/s total, {r.total_verdicts / r.compute_time:.0f} per busy "
+          f"core, 10^6 in {1e6 / (r.total_verdicts / r.wall_time) / 60:.1f} min", flush=True)
     ref = run_soundness_campaign(args.systems, 2, seed=7, dims=(2,), progress=False, problems=())
     par = run_soundness_campaign(args.systems, 2, seed=7, dims=(2,), progress=False, problems=(), workers=args.workers)
     same = ref.deterministic_json() == par.deterministic_json()
