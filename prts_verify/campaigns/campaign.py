@@ -451,24 +451,14 @@ def _oracle_vertex_margin(cell: Polytope, facet: int, model: AffineModel, U: Con
     non-strict rows and ``P_u`` of the TRUE model, relative to the row size (NaN if it failed)."""
     from scipy.optimize import linprog
 
-    v = cell.vertices_float[j]
-    N = cell.A_float
-    A, B, c = np.asarray(model.A), np.asarray(model.B), np.asarray(model.c)
-    drift = A @ v + c
-    rows = [i for i in cell.W[j] if i != facet]
-    A_ub = [N[i] @ B for i in rows]
-    b_ub = [-(N[i] @ drift) for i in rows]
-    H, h = U.H_float, U.h_float
-    A_ub = np.vstack([np.asarray(A_ub).reshape(-1, B.shape[1]), H])
-    b_ub = np.concatenate([np.asarray(b_ub, dtype=float), h])
-    obj = N[facet] @ B
-    res = linprog(-obj, A_ub=A_ub, b_ub=b_ub, bounds=[(None, None)] * B.shape[1], method="highs")
+    obj, A_ub, b_ub, const = _oracle_lp(cell, facet, model, U, j)
+    res = linprog(-obj, A_ub=A_ub, b_ub=b_ub, bounds=[(None, None)] * obj.shape[0], method="highs")
     if res.status == 2:  # the non-strict rows and P_u are infeasible: the vertex system is too
         return -math.inf
     if res.status != 0:
         return math.nan
-    val = float(obj @ res.x + N[facet] @ drift)
-    scale = 1.0 + float(np.abs(obj).sum() * np.abs(res.x).max(initial=0.0) + abs(N[facet] @ drift))
+    val = float(obj @ res.x + const)
+    scale = 1.0 + float(np.abs(obj).sum() * np.abs(res.x).max(initial=0.0) + abs(const))
     return val / scale
 
 
