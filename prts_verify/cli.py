@@ -249,12 +249,13 @@ def _draw_figures(log, out: Path, world=None) -> list[Path]:
     caption = None
     if log.env == "mujoco":
         caption = "ground truth (models identified at each cell centre)"
-    paths = save_figure(figure1(log, ground_truth_caption=caption), out, "fig1")
-    paths += save_figure(figure2(log), out, "fig2")
+    problem = log.problem()  # parsed once for every figure
+    paths = save_figure(figure1(log, ground_truth_caption=caption, problem=problem), out, "fig1")
+    paths += save_figure(figure2(log, problem=problem), out, "fig2")
     if world is not None:
         from prts_verify.viz.terrain import render_frame, save_terrain_figure
 
-        shape = tuple(log.problem().partition.shape) if hasattr(log.problem().partition, "shape") else None
+        shape = tuple(problem.partition.shape) if hasattr(problem.partition, "shape") else None
         paths += list(
             save_terrain_figure(world, out / "fig2_terrain", log.x, start=log.start, target=log.target, grid_shape=shape)
         )

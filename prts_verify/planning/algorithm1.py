@@ -485,8 +485,7 @@ def run_mission(
                 t0 = math.inf
                 certified = False
             budget = float(np.clip(cfg.segment_factor * (t0 if np.isfinite(t0) else cfg.segment_cap), cfg.segment_floor, cfg.segment_cap))
-            P = part.cell(current)
-            roll = env.run_feedback(law, t_max=budget, region=(np.asarray(P.A_float), np.asarray(P.b_float)))
+            roll = env.run_feedback(law, t_max=budget, region=region)
             _append_rollout(roll, ts, xs, us)
             entered = None
             if roll.reason in ("left_domain", "diverged", "fell"):

@@ -114,9 +114,11 @@ def _legend(ax, handles) -> None:
     ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2, fontsize=7, frameon=False)
 
 
-def figure1(log: MissionLog, *, iteration: int = -1, ground_truth_caption: str | None = None):
-    """Fig. 1: ground truth (left), predictive graph and planned path (centre), trajectory (right)."""
-    problem = log.problem()
+def figure1(log: MissionLog, *, iteration: int = -1, ground_truth_caption: str | None = None, problem=None):
+    """Fig. 1: ground truth (left), predictive graph and planned path (centre), trajectory (right).
+
+    ``problem`` defaults to the log's saved copy (pass it to avoid reparsing)."""
+    problem = problem or log.problem()
     part = problem.partition
     start_cell = part.locate(problem.mission.start) if problem.mission else None
     target_cell = part.locate(problem.mission.target) if problem.mission else None
@@ -177,9 +179,9 @@ def _trajectory(ax, log: MissionLog) -> None:
     ax.plot(*log.target[:2], "*", color=COLORS["target_marker"], ms=12, zorder=4, mec="k", mew=0.5)
 
 
-def figure2(log: MissionLog):
+def figure2(log: MissionLog, *, problem=None):
     """Fig. 2: the trajectory of the robot, green start and purple target markers."""
-    problem = log.problem()
+    problem = problem or log.problem()
     fig, ax = plt.subplots(figsize=(4.2, 4.2), constrained_layout=True)
     draw_partition(ax, problem.partition)
     _trajectory(ax, log)
