@@ -190,6 +190,8 @@ def difference_bound(
     L_g: float,
     *,
     bounds: str | BoundKind = "paper",
+    center_err: float = 0.0,
+    A_r_err: float = 0.0,
 ) -> DifferenceBound:
     """Compute the Appendix A bounds between the reference's and the source's centre models.
 
@@ -207,6 +209,13 @@ def difference_bound(
         Lipschitz constants of :math:`\\nabla f` and :math:`g` (Assumption 2), >= 0.
     bounds : {"paper", "tight"}
         How :meth:`DifferenceBound.delta` bounds the vertex term (module docstring).
+    center_err : float
+        Upper bound on how far the given float centres may lie from the exact centres the
+        linearizations are taken at (sum of both distances); added to ``d``.
+    A_r_err : float
+        Upper bound on :math:`\\|A_r^* - A_r\\|_2`, the distance from the given float ``A_r`` to
+        the exact Jacobian (e.g. the Frobenius norm of its enclosure radius); added to
+        :math:`\\|A_r\\|` in :math:`\\varepsilon_c`.
 
     Returns
     -------
@@ -223,7 +232,8 @@ def difference_bound(
     -----
     Paper: Appendix A (erratum 3 on the integrand); SPEC erratum 4 for ``"tight"``. The bound
     on :math:`\\|c_s - c_r\\|` uses :math:`\\|A_r\\|` of the *given* ``A_r``; when ``A_r`` is the
-    float Jacobian its rounding (a few ulps per entry) is far below the rounding-up margin.
+    float Jacobian its rounding error is NOT covered by the rounding-up margin (it scales with
+    :math:`|x|`, not with the bound): pass it as ``A_r_err``.
     """
     try:
         kind = BoundKind(bounds)
@@ -239,8 +249,14 @@ def difference_bound(
         raise NonFiniteError("difference_bound: A_r has non-finite entries")
     Ldf = _nonneg(L_df, "difference_bound: L_df")
     Lg = _nonneg(L_g, "difference_bound: L_g")
+    cerr = _nonneg(center_err, "difference_bound: center_err")
+    aerr = _nonneg(A_r_err, "difference_bound: A_r_err")
     d = float(round_up(float(np.linalg.norm(xs - xr))))
+    if cerr:
+        d = float(round_up(d + cerr))
     A_norm = matrix_norm_upper(A)
+    if aerr:
+        A_norm = float(round_up(A_norm + aerr))
     xs_norm = float(round_up(float(np.linalg.norm(xs))))
     eps_A = round_up(Ldf * d)
     eps_B = round_up(Lg * d)

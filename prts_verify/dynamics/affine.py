@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -29,6 +30,10 @@ class AffineModel:
         :math:`\\dot x = f(x_e) + A (x - x_e) + B u`.
     source : str
         Provenance: ``"linearization"``, ``"identified"``, ...
+    enclosure : ModelEnclosure, optional
+        Rigorous radii of the difference between these float numbers and the exact centre
+        linearization they stand for (:mod:`prts_verify.dynamics.enclosure`). ``None`` for
+        identified models: those are data, and guarantees about them are relative to them.
 
     Notes
     -----
@@ -44,6 +49,7 @@ class AffineModel:
     x_e: np.ndarray | None = None
     source: str = "linearization"
     diagnostics: dict = field(default_factory=dict, compare=False)
+    enclosure: Any = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
         A = np.array(self.A, dtype=np.float64)

@@ -16,14 +16,14 @@ two-float enclosures. Supported: numbers (integers, rationals, floats, pi, E), s
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 import sympy as sp
 
 from prts_verify.errors import UnsupportedExpressionError
 
-__all__ = ["UnsupportedExpressionError", "Interval", "evaluate_interval"]
+__all__ = ["UnsupportedExpressionError", "Interval", "evaluate_interval", "evaluate_intervals"]
 
 _ULPS = 2
 
@@ -168,6 +168,12 @@ def evaluate_interval(expr: sp.Expr, env: Mapping[sp.Symbol, Interval]) -> Inter
     UnsupportedExpressionError
         A function without an interval extension here, or one undefined on the box.
     """
+    return evaluate_intervals([expr], env)[0]
+
+
+def evaluate_intervals(exprs: Sequence[sp.Expr], env: Mapping[sp.Symbol, Interval]) -> list[Interval]:
+    """:func:`evaluate_interval` of several expressions on the same boxes, with common
+    subexpressions evaluated once (a Jacobian shares most of its tree with ``f``)."""
     cache: dict[sp.Expr, Interval] = {}
 
     def ev(e: sp.Expr) -> Interval:
@@ -233,4 +239,4 @@ def evaluate_interval(expr: sp.Expr, env: Mapping[sp.Symbol, Interval]) -> Inter
         cache[e] = out
         return out
 
-    return ev(sp.sympify(expr))
+    return [ev(sp.sympify(e)) for e in exprs]

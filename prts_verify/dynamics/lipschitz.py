@@ -133,6 +133,14 @@ def sampled_lipschitz(
     norms :math:`\\|D^2 f(\\xi)[h]\\|_2` and :math:`\\|Dg(\\xi)[h]\\|_2` maximized over unit ``h`` by
     a tensor power iteration.
     """
+    est_df, est_g, _w = _sampled_with_witnesses(system, lower, upper, samples=samples, seed=seed)
+    return est_df, est_g
+
+
+def _sampled_with_witnesses(system: ControlAffineSystem, lower: object, upper: object, *, samples: int,
+                            seed: int) -> tuple[float, float, dict[str, tuple[np.ndarray, np.ndarray]]]:
+    """:func:`sampled_lipschitz` plus, per constant, the pairs with the largest difference
+    quotients (candidates for a *proved* refutation, :func:`_proved_lower`)."""
     lo, hi = _box(system, lower, upper)
     if int(samples) != samples or samples < 1:
         raise DimensionError(f"sampled_lipschitz: samples must be a positive integer, got {samples!r}")
@@ -152,14 +160,78 @@ def sampled_lipschitz(
     xa, xb, dist = xa[keep], xb[keep], dist[keep]
     dJ = system.grad_f(xa) - system.grad_f(xb)
     dG = system.g(xa) - system.g(xb)
-    est_df = float(np.max(np.linalg.norm(dJ, ord=2, axis=(-2, -1)) / dist, initial=0.0))
-    est_g = float(np.max(np.linalg.norm(dG, ord=2, axis=(-2, -1)) / dist, initial=0.0))
+    q_df = np.linalg.norm(dJ, ord=2, axis=(-2, -1)) / dist
+    q_g = np.linalg.norm(dG, ord=2, axis=(-2, -1)) / dist
+    est_df = float(np.max(q_df, initial=0.0))
+    est_g = float(np.max(q_g, initial=0.0))
+    top = min(_WITNESSES, xa.shape[0])
+    wit = {}
+    for key, q in (("df", q_df), ("g", q_g)):
+        idx = np.argsort(q)[::-1][:top] if q.size else np.zeros(0, dtype=np.intp)
+        wit[key] = (xa[idx], xb[idx])
     xi = rng.uniform(lo, hi, size=(N, n))
     H = system.hessian_f(xi)  # (N, i, j, k)
     dg = system.grad_g(xi)  # (N, i, j, k)
     est_df = max(est_df, float(np.max(_local_tensor_norm(H))))
     est_g = max(est_g, float(np.max(_local_tensor_norm(dg))))
-    return est_df, est_g
+    return est_df, est_g, wit
+
+
+#: Sampled pairs per constant whose difference quotients are bounded from below rigorously.
+_WITNESSES = 16
+
+
+def _proved_lower(system: ControlAffineSystem, exprs: list, shape: tuple[int, int], xa: np.ndarray,
+                  xb: np.ndarray) -> float:
+    """A rigorous LOWER bound of :math:`\\max_k \\|M(x_a^k) - M(x_b^k)\\|_2 / \\|x_a^k - x_b^k\\|`.
+
+    ``M`` is the matrix of ``exprs`` (row-major, ``shape``), evaluated in outward-rounded
+    interval arithmetic at the float points (so the true difference matrix lies in an interval
+    matrix ``D``); :math:`\\|D\\|_2 \\ge \\|D h\\|_2` for the unit vector ``h`` of the float
+    difference's top singular direction, bounded below with every rounding downward. Any
+    constant below the result is proved wrong. 0 when nothing can be proved (e.g. the
+    expressions have no interval extension)."""
+    from prts_verify.dynamics.interval import Interval, evaluate_intervals
+
+    if xa.shape[0] == 0:
+        return 0.0
+    r, c = shape
+
+    def at(x: np.ndarray) -> list:
+        env = {sym: Interval(x[:, k], x[:, k]) for k, sym in enumerate(system.state)}
+        return evaluate_intervals(exprs, env)
+
+    try:
+        Ia, Ib = at(xa), at(xb)
+    except UnsupportedExpressionError:
+        return 0.0
+    K = xa.shape[0]
+    dlo = np.empty((K, r, c))
+    dhi = np.empty((K, r, c))
+    for q in range(r * c):
+        i, j = divmod(q, c)
+        d = Ia[q] + (-Ib[q])
+        dlo[:, i, j], dhi[:, i, j] = d.lo, d.hi
+    mid = 0.5 * (dlo + dhi)
+    best = 0.0
+    with np.errstate(all="ignore"):
+        for k in range(K):
+            if not (np.all(np.isfinite(dlo[k])) and np.all(np.isfinite(dhi[k]))):
+                continue
+            _u, _s, vt = np.linalg.svd(mid[k])
+            h = vt[0]
+            hn_up = np.nextafter(float(np.sqrt(np.sum(h * h))) * (1 + 1e-15), np.inf)
+            # interval of D h, entrywise; its smallest magnitude bounds |(D h)_i| below
+            plo = np.minimum(dlo[k] * h, dhi[k] * h)
+            phi = np.maximum(dlo[k] * h, dhi[k] * h)
+            slo = np.nextafter(plo.sum(axis=1) - np.abs(plo).sum(axis=1) * 1e-15 * c, -np.inf)
+            shi = np.nextafter(phi.sum(axis=1) + np.abs(phi).sum(axis=1) * 1e-15 * c, np.inf)
+            mig = np.where((slo <= 0) & (shi >= 0), 0.0, np.minimum(np.abs(slo), np.abs(shi)))
+            num = float(np.sqrt(np.sum(mig * mig))) * (1 - 1e-14)
+            dist_up = float(np.linalg.norm(xa[k] - xb[k])) * (1 + 1e-14)
+            if dist_up > 0:
+                best = max(best, num / hn_up / dist_up * (1 - 1e-14))
+    return float(best)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -280,7 +352,12 @@ class LipschitzReport:
         Upper bounds (:func:`rigorous_lipschitz`); None when not available (the reason is in
         ``warnings``).
     ok_L_df, ok_L_g : bool
-        The stated constant is not below the sampled estimate (not refuted).
+        The stated constant is not refuted: no *rigorous lower bound* of the constant (a
+        sampled difference quotient bounded below in interval arithmetic) exceeds it. A sampled
+        estimate above the stated value alone is float noise until proved, and says
+        "not proved".
+    proved_lower_L_df, proved_lower_L_g : float
+        The rigorous lower bounds (0 when none could be formed).
     proven_L_df, proven_L_g : bool
         The stated constant is at least the rigorous upper bound (valid, proved).
     warnings : tuple of str
@@ -301,6 +378,8 @@ class LipschitzReport:
     warnings: tuple[str, ...]
     lower: np.ndarray
     upper: np.ndarray
+    proved_lower_L_df: float = 0.0
+    proved_lower_L_g: float = 0.0
 
     @property
     def ok(self) -> bool:
@@ -318,9 +397,9 @@ class LipschitzReport:
         def fmt(v: float | None) -> str:
             return "n/a" if v is None else f"{v:.6g}"
 
-        def verdict(ok: bool, proven: bool) -> str:
+        def verdict(ok: bool, proven: bool, lower: float) -> str:
             if not ok:
-                return "REFUTED (below a sampled lower estimate)"
+                return f"REFUTED (below the rigorous lower bound {lower:.6g})"
             return "PROVED" if proven else "not refuted, not proved"
 
         box = ", ".join(f"[{a:g}, {b:g}]" for a, b in zip(self.lower, self.upper))
@@ -328,9 +407,9 @@ class LipschitzReport:
             f"Lipschitz constants on the box {box} (operator 2-norm)",
             f"  {'':6s} {'stated':>12s} {'sampled >=':>12s} {'rigorous <=':>12s}  verdict",
             f"  {'L_df':6s} {fmt(self.stated_L_df):>12s} {fmt(self.sampled_L_df):>12s} "
-            f"{fmt(self.rigorous_L_df):>12s}  {verdict(self.ok_L_df, self.proven_L_df)}",
+            f"{fmt(self.rigorous_L_df):>12s}  {verdict(self.ok_L_df, self.proven_L_df, self.proved_lower_L_df)}",
             f"  {'L_g':6s} {fmt(self.stated_L_g):>12s} {fmt(self.sampled_L_g):>12s} "
-            f"{fmt(self.rigorous_L_g):>12s}  {verdict(self.ok_L_g, self.proven_L_g)}",
+            f"{fmt(self.rigorous_L_g):>12s}  {verdict(self.ok_L_g, self.proven_L_g, self.proved_lower_L_g)}",
         ]
         lines += [f"  WARNING: {w}" for w in self.warnings]
         return "\n".join(lines)
@@ -361,9 +440,10 @@ def check_lipschitz(
     divisions : int, optional
         For :func:`rigorous_lipschitz`.
     tol : float
-        Relative slack for the comparison with the sampled estimate (rounding of the
-        estimate itself): a constant is refuted when ``stated < sampled * (1 - tol)``. The
-        comparison with the rigorous bound has no slack (that bound is already rounded up).
+        Relative slack below which a sampled estimate above the stated constant is not even
+        mentioned (float noise). A constant is REFUTED only when a rigorous lower bound exceeds
+        it (:func:`_proved_lower`); the comparison with the rigorous upper bound has no slack
+        (that bound is already rounded up).
 
     Returns
     -------
@@ -372,21 +452,33 @@ def check_lipschitz(
     Ldf = _constant(L_df, "check_lipschitz: L_df")
     Lg = _constant(L_g, "check_lipschitz: L_g")
     lo, hi = _box(system, lower, upper)
-    s_df, s_g = sampled_lipschitz(system, lo, hi, samples=samples, seed=seed)
+    s_df, s_g, wit = _sampled_with_witnesses(system, lo, hi, samples=samples, seed=seed)
     warnings: list[str] = []
     try:
         r_df, r_g = rigorous_lipschitz(system, lo, hi, divisions=divisions)
     except (UnsupportedExpressionError, NonFiniteError) as e:
         r_df = r_g = None
         warnings.append(f"no rigorous bound: {e}")
-    ok_df = Ldf >= s_df * (1.0 - tol)
-    ok_g = Lg >= s_g * (1.0 - tol)
-    for name, stated, est, ok in (("L_df", Ldf, s_df, ok_df), ("L_g", Lg, s_g, ok_g)):
+    n, m = system.n, system.m
+    lb_df = lb_g = 0.0
+    if Ldf < s_df * (1.0 - tol):
+        lb_df = _proved_lower(system, list(system.jacobian_expr), (n, n), *wit["df"])
+    if Lg < s_g * (1.0 - tol):
+        lb_g = _proved_lower(system, list(system.g_expr), (n, m), *wit["g"])
+    ok_df = not Ldf < lb_df
+    ok_g = not Lg < lb_g
+    for name, stated, est, lb, ok in (("L_df", Ldf, s_df, lb_df, ok_df), ("L_g", Lg, s_g, lb_g, ok_g)):
         if not ok:
             warnings.append(
-                f"!!! stated {name} = {stated:.6g} is BELOW the sampled lower estimate {est:.6g}: the "
-                f"constant is wrong, and every guarantee built on it (Appendix A bounds, Prop. 1-2 "
-                f"verdicts, nonlinear margins) is VOID !!!"
+                f"!!! stated {name} = {stated:.6g} is BELOW the rigorous lower bound {lb:.6g} (sampled "
+                f"estimate {est:.6g}): the constant is wrong, and every guarantee built on it "
+                f"(Appendix A bounds, Prop. 1-2 verdicts, nonlinear margins) is VOID !!!"
+            )
+        elif stated < est * (1.0 - tol):
+            warnings.append(
+                f"stated {name} = {stated:.6g} is not proved: a sampled estimate {est:.6g} lies above it, "
+                f"but no rigorous lower bound does (float noise in the difference quotients, or a "
+                f"local derivative estimate); treat the constant as unconfirmed"
             )
     proven_df = r_df is not None and Ldf >= r_df
     proven_g = r_g is not None and Lg >= r_g
@@ -394,7 +486,7 @@ def check_lipschitz(
         ("L_df", Ldf, r_df, ok_df, proven_df),
         ("L_g", Lg, r_g, ok_g, proven_g),
     ):
-        if ok and rig is not None and not proven:
+        if ok and rig is not None and not proven and not stated < (s_df if name == "L_df" else s_g) * (1.0 - tol):
             warnings.append(
                 f"stated {name} = {stated:.6g} is not proved: the rigorous upper bound is {rig:.6g} "
                 f"(the bound may be loose; refine with more divisions)"
@@ -413,4 +505,6 @@ def check_lipschitz(
         warnings=tuple(warnings),
         lower=readonly(lo.copy()),
         upper=readonly(hi.copy()),
+        proved_lower_L_df=float(lb_df),
+        proved_lower_L_g=float(lb_g),
     )

@@ -340,7 +340,9 @@ class ControlAffineSystem:
         Returns
         -------
         AffineModel
-            ``source="linearization"``, ``x_e`` set.
+            ``source="linearization"``, ``x_e`` set, and its rigorous ``enclosure`` (the float
+            numbers differ from the exact linearization by rounding, which grows with ``|x_e|``;
+            :mod:`prts_verify.dynamics.enclosure`).
 
         Raises
         ------
@@ -361,4 +363,19 @@ class ControlAffineSystem:
         A = self.grad_f(xe)
         B = self.g(xe)
         c = self.f(xe) - A @ xe
-        return AffineModel(A=A, B=B, c=c, x_e=xe, source="linearization")
+        return AffineModel(A=A, B=B, c=c, x_e=xe, source="linearization", enclosure=self.enclose(xe, A, B, c))
+
+    def enclose(self, x_e: np.ndarray, A: np.ndarray, B: np.ndarray, c: np.ndarray,
+                x_err: np.ndarray | None = None) -> Any:
+        """Rigorous :class:`~prts_verify.dynamics.enclosure.ModelEnclosure` of the float model
+        ``(A, B, c)`` around the exact linearization at ``x_e`` (within ``x_err``), or None when
+        an expression has no interval extension (then no rigour is claimed for the model)."""
+        from prts_verify.dynamics.enclosure import enclose_linearizations, model_enclosure
+
+        xe = np.asarray(x_e, dtype=np.float64).reshape(1, self.n)
+        xr = None if x_err is None else np.asarray(x_err, dtype=np.float64).reshape(1, self.n)
+        radii = enclose_linearizations(self, xe, np.asarray(A)[None], np.asarray(B)[None], np.asarray(c)[None], xr)
+        if radii is None:
+            return None
+        EA, EB, Ec = radii
+        return model_enclosure(EA[0], EB[0], Ec[0], xe[0], None if xr is None else xr[0])

@@ -51,6 +51,7 @@ __all__ = [
     "CertificateKind",
     "check_controls_float",
     "check_farkas_float",
+    "farkas_piece_bound_exact",
     "farkas_piece_exact",
     "vertex_control_exact",
     "verify_controls_exact",
@@ -265,15 +266,26 @@ def verify_farkas_exact(problem: EdgeProblem, vertex: int, pieces: tuple) -> boo
 
 def farkas_piece_exact(problem: EdgeProblem, vertex: int, sigma: tuple[int, ...] | None, y: object) -> bool:
     """Exact check that multipliers ``y`` refute the expanded strict row on one piece."""
+    if problem.P_u.piece_vertices(sigma) is None:
+        return True  # an empty / lower-dimensional piece needs no multiplier
+    bound = farkas_piece_bound_exact(problem, vertex, sigma, y)
+    return bound is not None and bound <= 0
+
+
+def farkas_piece_bound_exact(problem: EdgeProblem, vertex: int, sigma: tuple[int, ...] | None,
+                             y: object) -> Fraction | None:
+    """The exact ABSENT bound :math:`\\max_w (a - G^\\top y)^\\top w - y^\\top r_G + r` of
+    multipliers ``y`` on one (full-dimensional) piece, or None where ``y`` is not admissible
+    (wrong shape, negative, non-finite, a whole-``P_u`` piece with a B-term, an empty piece)."""
     W = problem.P_u.piece_vertices(sigma)
     if W is None:
-        return True  # an empty / lower-dimensional piece needs no multiplier
+        return None
     if sigma is None and problem.eps_B > 0:
-        return False
+        return None
     ns = problem.nonstrict_facets(vertex)
     ya = np.asarray(y, dtype=np.float64).reshape(-1)
     if ya.shape != (len(ns),) or not np.all(np.isfinite(ya)) or np.any(ya < 0):
-        return False
+        return None
     yq = _frac_vec(ya)
     a, r = problem.row_affine_exact(vertex, problem.exit_facet, Side.EXPANDED, sigma)
     rows = [problem.row_affine_exact(vertex, i, Side.EXPANDED, sigma) for i in ns]
@@ -282,7 +294,7 @@ def farkas_piece_exact(problem: EdgeProblem, vertex: int, sigma: tuple[int, ...]
     for yi, (g, ri) in zip(yq, rows):
         coef = [ck - yi * gk for ck, gk in zip(coef, g)]
         const -= yi * ri
-    return all(sum((ck * wk for ck, wk in zip(coef, w)), Fraction(0)) + const <= 0 for w in W)
+    return max(sum((ck * wk for ck, wk in zip(coef, w)), Fraction(0)) + const for w in W)
 
 
 def vertex_control_exact(problem: EdgeProblem, j: int, u: object) -> Fraction | None:

@@ -176,6 +176,15 @@ class ControlSet:
         return float_up(sqrt_upper(best))
 
     @cached_property
+    def abs_max_upper(self) -> np.ndarray:
+        """Rigorous entrywise upper bound :math:`\\bar u_k \\ge \\max_{u \\in P_u} |u_k|` (read-only),
+        the control size in the model-enclosure radius (:mod:`prts_verify.dynamics.enclosure`)."""
+        V = self.polytope.vertices
+        out = np.array([float_up(max(abs(w[k]) for w in V)) for k in range(self.m)])
+        out.setflags(write=False)
+        return out
+
+    @cached_property
     def signs(self) -> tuple[tuple[int, ...], ...]:
         """All ``2^m`` sign vectors, in a fixed order."""
         return tuple(itertools.product((1, -1), repeat=self.m))
@@ -316,17 +325,22 @@ _STRUCTURES: dict[tuple, int] = {}
 _GEOMS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
-def nonlinear_rho(cell: CellGeometry, x_e: np.ndarray, P_u: ControlSet, L_df: float, L_g: float) -> float:
+def nonlinear_rho(cell: CellGeometry, x_e: np.ndarray, P_u: ControlSet, L_df: float, L_g: float,
+                  *, x_err: float = 0.0) -> float:
     """Rigorous :math:`\\rho = L_{df} R^2/2 + L_g R \\max_{P_u}\\|u\\|` for one cell (SPEC section 1).
 
     ``R`` is the largest distance from the centre ``x_e`` to the cell's vertices, bounded above
     exactly in rationals before :func:`prts_verify.bounds.nonlinear_margin` rounds the formula up.
+    ``x_err`` bounds the distance from the float ``x_e`` to the exact centre the linearization
+    stands for (the cell centre when it is not a float); it is added to ``R``.
     """
     from prts_verify.bounds import nonlinear_margin
 
     xe = [Fraction(float(x)) for x in np.asarray(x_e, dtype=float).reshape(-1)]
     R2 = max(sum(((a - b) ** 2 for a, b in zip(v, xe)), Fraction(0)) for v in cell.vertices)
     R = float_up(sqrt_upper(R2))
+    if x_err:
+        R = float_up(Fraction(R) + Fraction(float(x_err)))
     return nonlinear_margin(R, L_df, L_g, P_u.norm_max_upper)
 
 
@@ -432,6 +446,11 @@ def edge_problem(
 ) -> EdgeProblem:
     """Build a validated :class:`EdgeProblem` (the per-edge entry for notebooks and tests).
 
+    When ``model`` carries an ``enclosure`` (a float true linearization,
+    :mod:`prts_verify.dynamics.enclosure`), its radius :math:`\\mu(v_j)` at the cell's
+    vertices is added to ``delta``: the conditions then hold (or fail) for the exact
+    linearization, not only for its rounded numbers. Identified models carry none.
+
     Raises
     ------
     PartitionError
@@ -459,4 +478,7 @@ def edge_problem(
     for name, val in (("eps_B", np.asarray(eps_B, dtype=float)), ("delta", d), ("rho", np.asarray(rho, dtype=float))):
         if not np.all(np.isfinite(val)) or np.any(val < 0):
             raise NonFiniteError(f"{name} must be finite and non-negative, got {val}")
+    enc = getattr(model, "enclosure", None)
+    if enc is not None:
+        d = d + enc.radius(geom.vertices_float, U.abs_max_upper, v_err=geom.vertex_error)
     return EdgeProblem(geom, int(exit_facet), model, U, float(eps_B), readonly(d.copy()), float(rho))

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from prts_verify.dynamics.affine import AffineModel
-from prts_verify.errors import DimensionError, PartitionError
+from prts_verify.errors import DimensionError, PartitionError, UnsupportedExpressionError
 from prts_verify.geometry import Polytope
 from prts_verify.graph import CellId, EdgeClass
 from prts_verify.reach.conditions import (
@@ -36,6 +36,7 @@ from prts_verify.reach.structured import (
     candidate_edges,
     cell_table,
     run_jobs,
+    table_radii,
 )
 from prts_verify.reach.verdict import EdgeVerdict, _Deferred, new_verdict
 
@@ -43,12 +44,12 @@ __all__ = ["GroundTruth", "classify_edge", "classify_edges", "ground_truth"]
 
 
 def _rho(soundness: Soundness, geom: CellGeometry, x_e: np.ndarray, U: ControlSet,
-         L_df: float | None, L_g: float | None) -> float:
+         L_df: float | None, L_g: float | None, x_err: float = 0.0) -> float:
     if soundness is Soundness.PWA:
         return 0.0
     if L_df is None or L_g is None:
         raise DimensionError("soundness='nonlinear' needs the Lipschitz constants L_df and L_g")
-    return nonlinear_rho(geom, x_e, U, L_df, L_g)
+    return nonlinear_rho(geom, x_e, U, L_df, L_g, x_err=x_err)
 
 
 def _verdict(dec: Decision, s: CellId, t: CellId, facet: int, reason: str, reference: CellId | None = None
@@ -166,6 +167,7 @@ def classify_edges(
     src_index: dict[CellId, int] = {}
     mlist: list[AffineModel] = []
     rho_s: list[float] = []
+    mu_s: list[np.ndarray | None] = []
     for s, _t, _i in todo:
         if s in src_index:
             continue
@@ -174,17 +176,31 @@ def classify_edges(
             raise DimensionError(f"model of cell {s!r}: expected an AffineModel with n={n}, m={U.m}, got {mdl!r}")
         src_index[s] = len(mlist)
         mlist.append(mdl)
+        enc = mdl.enclosure
+        geom = CellGeometry.of(partition.cell(s)) if (enc is not None or sound is not Soundness.PWA) else None
+        # a true linearization's enclosure radius at the cell's vertices is carried like delta
+        mu_s.append(None if enc is None else enc.radius(geom.vertices_float, U.abs_max_upper, v_err=geom.vertex_error))
         if sound is Soundness.PWA:
             rho_s.append(0.0)
         else:
             x_e = mdl.x_e if mdl.x_e is not None else partition.center_float(s)
-            rho_s.append(_rho(sound, CellGeometry.of(partition.cell(s)), x_e, U, L_df, L_g))
+            x_err = 0.0 if enc is None else float(np.linalg.norm(enc.x_err)) * (1.0 + 1e-12)
+            rho_s.append(_rho(sound, geom, x_e, U, L_df, L_g, x_err))
     cells = [s for s, _t, _i in todo]
     midx = np.fromiter((src_index[s] for s in cells), dtype=np.intp, count=len(cells))
     facet = np.fromiter((i for _s, _t, i in todo), dtype=np.intp, count=len(cells))
     rho = np.asarray(rho_s)[midx]
-    res, cls, marg, slack, reasons = run_jobs(partition, cells, facet, mlist, midx, U, np.zeros(len(cells)), None,
-                                              rho, backend=backend, formulation=formulation)
+    delta = mu = None
+    if any(x is not None for x in mu_s):
+        Mmax = max(x.shape[0] for x in mu_s if x is not None)
+        per = np.zeros((len(mlist), Mmax))
+        for k, x in enumerate(mu_s):
+            if x is not None:
+                per[k, : x.shape[0]] = x
+        delta = per[midx]
+        mu = delta.max(axis=1)
+    res, cls, marg, slack, reasons = run_jobs(partition, cells, facet, mlist, midx, U, np.zeros(len(cells)), delta,
+                                              rho, backend=backend, formulation=formulation, mu=mu)
     return _verdicts(todo, res, cls, marg, slack, reasons, "own model", None)
 
 
@@ -277,7 +293,7 @@ def ground_truth(partition: Any, system: Any, P_u: object, *, name: str = "", ba
     Paper: Fig. 1 (left); eq. (piecewise affine) at every cell centre (SPEC section 1).
     """
     table = cell_table(partition)
-    lm = LinearizedModels.of(system, table.cells, table.centers)
+    lm = LinearizedModels.of(system, table.cells, table.centers, table.center_err)
     if lm is None:
         models = {cid: system.linearize(partition.center_float(cid)) for cid in partition.cells}
         verdicts = classify_edges(partition, models, P_u, backend=backend)
@@ -290,8 +306,18 @@ def ground_truth(partition: Any, system: Any, P_u: object, *, name: str = "", ba
     midx = np.fromiter((table.index[s] for s in cells), dtype=np.intp, count=len(cells))
     facet = np.fromiter((i for _s, _t, i in todo), dtype=np.intp, count=len(cells))
     zeros = np.zeros(len(cells))
-    res, cls, marg, slack, reasons = run_jobs(partition, cells, facet, _ModelSeq(lm), midx, U, zeros, None, zeros,
+    # the rows use the float linearization; its rigorous enclosure radius mu(v) at the cell's own
+    # vertices is carried like delta, so the verdicts hold for the exact linearization
+    allrows = np.arange(len(table.cells), dtype=np.intp)
+    u_bar = U.abs_max_upper
+    if lm.enclosure is None:
+        raise UnsupportedExpressionError(
+            "ground_truth: the system's expressions have no interval extension here, so the float "
+            "linearizations cannot be enclosed rigorously (supported: + * pow sin cos exp log sqrt Abs tanh atan)")
+    mu_cell = table_radii(table, allrows, lambda ids, V, dv: lm.radii(allrows[ids], V, dv, u_bar))
+    delta = mu_cell[midx]
+    res, cls, marg, slack, reasons = run_jobs(partition, cells, facet, _ModelSeq(lm), midx, U, zeros, delta, zeros,
                                               backend=backend, formulation="orthant",
-                                              model_arrays=(lm.A, lm.B, lm.c))
+                                              model_arrays=(lm.A, lm.B, lm.c), mu=delta.max(axis=1))
     verdicts = _verdicts(todo, res, cls, marg, slack, reasons, "own model", None)
     return GroundTruth(name, verdicts, len(partition.cells), lm)

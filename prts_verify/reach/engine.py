@@ -36,12 +36,12 @@ from prts_verify.reach.certificates import (
     CertificateKind,
     check_controls_float,
     check_farkas_float,
-    farkas_piece_exact,
+    farkas_piece_bound_exact,
     vertex_control_exact,
 )
 from prts_verify.reach.conditions import ControlSet, EdgeProblem, Side
 from prts_verify.reach.lp import LPBackend, LPBatch, LPResult, LPStatus, get_backend
-from prts_verify.reach.rigorous import is_float_exact
+from prts_verify.reach.rigorous import float_up, is_float_exact
 from prts_verify.reach.rows import VertexRows, flatten
 
 __all__ = ["BatchOutcome", "Decision", "decide", "decide_rows"]
@@ -439,15 +439,16 @@ def decide_rows(
     vok = np.zeros(Ntot, dtype=bool)
     vbad = np.zeros(Ntot, dtype=bool)
     eps_pos = np.zeros(N, dtype=bool)
-    # own-model reuse: where eps_B = delta = rho = 0 the narrowed and expanded rows have the same
-    # coefficients (only the LP_TIGHTEN right-hand sides differ), so the narrowed LP's optimal
+    # own-model reuse: where eps_B = rho = 0 the narrowed and expanded rows have the same
+    # coefficients a, g (only the right-hand sides differ: by LP_TIGHTEN and by 2 ||n|| delta,
+    # delta being the model enclosure of a true linearization), so the narrowed LP's optimal
     # vertex proposes the Farkas multipliers of the ABSENT side (see _refute_piece)
     nar: dict[int, tuple] = {}
     for R_b, rows in blocks.items():
         eps_pos[rows.job] = rows.eps > 0
         u, mg, bad, nres = _propose_narrowed(rows, P_u, be, formulation, tighten)
         if _REUSE_NARROWED and nres is not None and nres[0].active is not None:
-            nar[R_b] = (*nres, mg, (rows.eps == 0) & (rows.delta == 0) & (rows.rho == 0))
+            nar[R_b] = (*nres, mg, (rows.eps == 0) & (rows.rho == 0))
         ok, lo = check_controls_float(rows, u, P_u)
         pos = off[rows.job] + rows.j
         if exact_fallback:
@@ -560,13 +561,18 @@ def _refute_piece(sub: VertexRows, sigma: tuple[int, ...] | None, P_u: ControlSe
     checked rigorously (exactly near zero). Returns ``(ok, upper, y, bad)``.
 
     ``pre = (status, active, margin, same, (a, r, g, rg))``: the narrowed LP of these vertex
-    systems (``sigma`` None) and its coefficients, ``same`` where they equal the expanded ones
-    (no perturbation: equal values, only the LP's right-hand sides were tightened). There the
-    narrowed answer replaces the expanded primal LP: a margin above the screen tolerance skips
-    the vertex (its expanded system is feasible), an optimal vertex's active set gives the KKT
-    multipliers (the same ``G`` and ``a``, so the same ``y`` whenever the expanded optimum has
-    the same active set), an infeasible one goes straight to the phase-1 LP. Whatever does not
-    verify this way takes the path below unchanged."""
+    systems (``sigma`` None) and its coefficients, ``same`` where its ``a`` and ``g`` equal the
+    expanded ones (no B-term: only the right-hand sides ``r, rg`` differ, by the LP tightening
+    and by ``2 ||n|| delta``). There the narrowed answer replaces the expanded primal LP: a margin
+    above the screen tolerance skips the vertex (the expanded system contains the narrowed one,
+    so it is feasible), an optimal vertex's active set gives the KKT multipliers (they depend on
+    ``G`` and ``a`` only, so they are the expanded LP's whenever its optimum has the same active
+    set), an infeasible one goes straight to the phase-1 LP on the expanded right-hand sides.
+    Whatever does not verify this way takes the path below unchanged.
+
+    Where the tightened piece is empty (``_domain_rows`` gives None) nothing is claimed: the
+    callers only pass full-dimensional pieces, so this cannot happen for a valid ``P_u``, and
+    an empty piece is no evidence of absence."""
     if pre is not None and sub.R > 0:
         return _refute_reused(sub, sigma, P_u, be, problem_of, exact_fallback, pre)
     Q, R = sub.Q, sub.R
@@ -583,7 +589,7 @@ def _refute_piece(sub: VertexRows, sigma: tuple[int, ...] | None, P_u: ControlSe
     # primal screen with KKT multipliers
     dom = _domain_rows(P_u, sigma, 0.0)
     if dom is None:
-        return np.ones(Q, dtype=bool), np.full(Q, -np.inf), np.zeros((Q, R)), bad
+        return ok, up, y, bad
     D, d = dom
     a, r, g, rg = sub.coefficients(Side.EXPANDED, sarr)
     G = np.concatenate([g, np.broadcast_to(D, (Q, *D.shape))], axis=1)
@@ -614,9 +620,12 @@ def _refute_piece(sub: VertexRows, sigma: tuple[int, ...] | None, P_u: ControlSe
         ok2 &= w_exact
         if exact_fallback:
             for q in np.nonzero(~ok2 & (claimed <= 0) & ~bad2)[0]:
-                if farkas_piece_exact(problem_of(int(sv.job[q])), int(sv.j[q]), sigma, y2[q]):
+                # the margin reported is the exact bound rounded up (still <= 0), not the
+                # solver's claimed value
+                bound = farkas_piece_bound_exact(problem_of(int(sv.job[q])), int(sv.j[q]), sigma, y2[q])
+                if bound is not None and bound <= 0:
                     ok2[q] = True
-                    up2[q] = min(0.0, float(claimed[q]))
+                    up2[q] = min(0.0, float_up(bound))
         ok[rest] = ok2
         up[rest] = up2
         y[rest] = y2
@@ -630,7 +639,9 @@ def _refute_reused(sub: VertexRows, sigma: None, P_u: ControlSet, be: LPBackend,
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """:func:`_refute_piece` with the narrowed LP's answer reused (its docstring)."""
     Q, R = sub.Q, sub.R
-    st, act, nmg, same, (a, r, g, rg) = pre
+    st, act, nmg, same, (a, _rn, g, _rgn) = pre
+    # the expanded right-hand sides (equal to the narrowed ones where delta = 0, bit for bit)
+    _a, r, _g, rg = sub.coefficients(Side.EXPANDED, None)
     ok = np.zeros(Q, dtype=bool)
     up = np.full(Q, np.inf)
     y = np.full((Q, R), np.nan)

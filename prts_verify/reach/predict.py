@@ -20,7 +20,6 @@ it, ABSENT if any proves absence; both at once is a bug, reported as a conflict.
 from __future__ import annotations
 
 import json
-import math
 from collections import defaultdict
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
@@ -35,12 +34,21 @@ from prts_verify.graph import CellId, EdgeClass
 from prts_verify.reach.conditions import CellGeometry, ControlSet, Soundness, edge_problem
 from prts_verify.reach.decide import _rho, _verdict, _verdicts, ground_truth
 from prts_verify.reach.engine import decide
-from prts_verify.reach.structured import run_jobs
+from prts_verify.numeric import round_up
+from prts_verify.reach.structured import cell_table, run_jobs
 from prts_verify.reach.verdict import EdgeVerdict
 
 __all__ = ["PredictionReport", "combine_verdicts", "predict_all", "predict_edge", "predict_edges"]
 
 BoundFn = Callable[[CellId, CellId], Any]
+
+
+def _norm_up(x: np.ndarray) -> float:
+    """Rigorous upper bound of the Euclidean norm of a non-negative float vector."""
+    x = np.asarray(x, dtype=np.float64)
+    if not np.any(x):
+        return 0.0
+    return float(round_up(np.sqrt(round_up(np.sum(x * x)))))
 
 
 def _delta(bound: Any, geom: CellGeometry) -> np.ndarray:
@@ -53,7 +61,10 @@ def _delta(bound: Any, geom: CellGeometry) -> np.ndarray:
     V = geom.vertices_float
     if geom.float_exact:
         return bound.delta(V)
-    err = math.sqrt(V.shape[1]) * float(np.max(np.abs(V))) * 2.0**-52
+    # the largest Euclidean distance from a float vertex to its exact vertex, from the exact
+    # per-coordinate errors (an absolute bound, so subnormal coordinates are covered too)
+    dv = geom.vertex_error
+    err = float(np.max(round_up(np.sqrt(round_up(np.sum(dv * dv, axis=-1))))))
     try:
         return bound.delta(V, v_err=err)
     except TypeError:
@@ -97,6 +108,7 @@ def predict_edge(
     Paper: Prop. 1 eq. (narrow ineq), Prop. 2 eq. (expand ineq); SPEC errata 5, 6.
     """
     geom = cell_s if isinstance(cell_s, CellGeometry) else CellGeometry(cell_s)
+    # edge_problem adds the reference model's enclosure radius (if any) to delta
     delta = np.asarray(_delta(bound, geom), dtype=float)
     prob = edge_problem(geom, exit_facet, model_r, P_u, eps_B=float(bound.eps_B), delta=delta, rho=rho)
     dec = decide([prob], backend=backend, formulation=formulation)[0]
@@ -162,6 +174,9 @@ def predict_edges(
     jrho: list[float] = []
     mindex: dict[CellId, int] = {}
     mlist: list[AffineModel] = []
+    jmu: list[float] = []
+    jmus: list[float] = []
+    table = cell_table(partition)
     for r, s in pairs:
         if r not in models_r:
             raise DimensionError(f"no model given for the reference cell {r!r}")
@@ -170,14 +185,25 @@ def predict_edges(
         if not isinstance(mdl, AffineModel) or mdl.n != gs.n or mdl.m != U.m:
             raise DimensionError(f"model of reference {r!r}: expected n={gs.n}, m={U.m}, got {mdl!r}")
         x_s = partition.center_float(s)
+        enc = getattr(mdl, "enclosure", None)
         if callable(bounds):
             bd = bounds(r, s)
         else:
             x_r = mdl.x_e if mdl.x_e is not None else partition.center_float(r)
-            bd = difference_bound(x_r, x_s, mdl.A, L_df, L_g, bounds=bounds)
+            # the bounds relate EXACT linearizations at the exact centres: the float centres'
+            # rounding and the float A_r's error (its enclosure) are added
+            cerr = _norm_up(table.center_err[table.index[s]]) + _norm_up(table.center_err[table.index[r]])
+            A_err = 0.0 if enc is None else _norm_up(enc.E_A.reshape(-1))
+            bd = difference_bound(x_r, x_s, mdl.A, L_df, L_g, bounds=bounds, center_err=cerr, A_r_err=A_err)
         if s not in rhos:
-            rhos[s] = _rho(sound, gs, x_s, U, L_df, L_g)
+            rhos[s] = _rho(sound, gs, x_s, U, L_df, L_g, _norm_up(table.center_err[table.index[s]]))
         delta = np.asarray(_delta(bd, gs), dtype=float).reshape(-1)
+        if enc is not None:
+            mu = enc.radius(gs.vertices_float, U.abs_max_upper, v_err=gs.vertex_error)
+            delta = delta + mu
+            jmu.append(float(mu.max()))
+        else:
+            jmu.append(0.0)
         eps_B = float(bd.eps_B)
         if delta.shape != (gs.M,) or not np.all(np.isfinite(delta)) or np.any(delta < 0) or not eps_B >= 0:
             raise DimensionError(f"bound for ({r!r}, {s!r}): need eps_B >= 0 and one delta >= 0 per vertex")
@@ -193,6 +219,7 @@ def predict_edges(
             jeps.append(eps_B)
             jdelta.append(delta)
             jrho.append(rhos[s])
+            jmus.append(jmu[-1])
     if not todo:
         return {}
     Mmax = max(d.shape[0] for d in jdelta)
@@ -201,7 +228,7 @@ def predict_edges(
         D[q, : d.shape[0]] = d
     res, cls, marg, slack, reasons = run_jobs(
         partition, jcell, np.array([i for _s, _t, i in todo], dtype=np.intp), mlist, np.array(jmodel, dtype=np.intp),
-        U, np.array(jeps), D, np.array(jrho), backend=backend, formulation=formulation)
+        U, np.array(jeps), D, np.array(jrho), backend=backend, formulation=formulation, mu=np.array(jmus))
     return _verdicts(todo, res, cls, marg, slack, reasons, "Prop. 1-2", refs)
 
 

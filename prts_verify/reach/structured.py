@@ -30,7 +30,7 @@ from prts_verify.reach.conditions import CellGeometry
 from prts_verify.reach.rigorous import float_up
 from prts_verify.reach.rows import VertexRows
 
-__all__ = ["CHUNK_JOBS", "CellTable", "bulk_objects", "cell_table", "rows_from_table", "run_jobs"]
+__all__ = ["CHUNK_JOBS", "CellTable", "bulk_objects", "cell_table", "rows_from_table", "run_jobs", "table_radii"]
 
 
 @contextmanager
@@ -63,7 +63,9 @@ class CellTable:
     ``vertices[k]`` (N_k, M_k, n) float vertices of the structure's cells and ``local`` (N,)
     each cell's row there; ``verr[k]`` (N_k, M_k, n) rigorous bounds of the rounding error
     ``|v - fl(v)|`` of those vertices (zero on float grid lines); ``exact`` (N,) whether the
-    rigorous float path applies (exact float normals; inexact vertices are covered by ``verr``).
+    rigorous float path applies (exact float normals; inexact vertices are covered by ``verr``);
+    ``centers`` (N, n) the floats of the exact cell centres and ``center_err`` (N, n) rigorous
+    bounds of their rounding error (zero where the centre is a float).
     """
 
     cells: tuple
@@ -76,6 +78,7 @@ class CellTable:
     M: np.ndarray
     centers: np.ndarray
     verr: tuple
+    center_err: np.ndarray
 
 
 _TABLES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
@@ -101,8 +104,11 @@ def _grid_table(G: Any) -> CellTable:
     # vertex pattern of the representative: offsets in {0, 1} per axis, in its vertex order
     off = np.array([[int((v[k] - lo0[k]) / h[k]) for k in range(n)] for v in rep.vertices], dtype=np.intp)
     coords, errs, mids = [], [], []
+    merrs = []
     for k in range(n):
-        mids.append(np.array([float(lo0[k] + (i + Fraction(1, 2)) * h[k]) for i in range(G.shape[k])]))
+        exact_mid = [lo0[k] + (i + Fraction(1, 2)) * h[k] for i in range(G.shape[k])]
+        mids.append(np.array([float(x) for x in exact_mid]))
+        merrs.append(np.array([float_up(abs(x - Fraction(f))) for f, x in zip(mids[-1].tolist(), exact_mid)]))
         exact_line = [lo0[k] + i * h[k] for i in range(G.shape[k] + 1)]
         fl = np.array([float(x) for x in exact_line])
         coords.append(fl)
@@ -118,8 +124,9 @@ def _grid_table(G: Any) -> CellTable:
             E[:, :, k] = errs[k][idx[:, k, None] + off[None, :, k]]
     exact = np.full(N, rep.normals_exact)
     X = np.stack([mids[k][idx[:, k]] for k in range(n)], axis=1)  # float of the exact centres
+    XE = np.stack([merrs[k][idx[:, k]] for k in range(n)], axis=1)
     return CellTable(tuple(cells), {c: i for i, c in enumerate(cells)}, np.zeros(N, dtype=np.intp),
-                     np.arange(N, dtype=np.intp), (rep,), (V,), exact, np.full(N, rep.M, dtype=np.intp), X, (E,))
+                     np.arange(N, dtype=np.intp), (rep,), (V,), exact, np.full(N, rep.M, dtype=np.intp), X, (E,), XE)
 
 
 def _generic_table(partition: Any) -> CellTable:
@@ -149,7 +156,12 @@ def _generic_table(partition: Any) -> CellTable:
     V = tuple(np.stack(v) for v in verts)
     E = tuple(np.stack(v) for v in verrs)
     X = np.stack([partition.center_float(c) for c in cells]) if cells else np.zeros((0, partition.n))
-    return CellTable(cells, {c: i for i, c in enumerate(cells)}, struct, local, tuple(geoms), V, exact, Ms, X, E)
+    XE = np.zeros_like(X)
+    for i, c in enumerate(cells):
+        for k, x in enumerate(partition.center(c)):
+            if Fraction(float(X[i, k])) != x:
+                XE[i, k] = float_up(abs(Fraction(x) - Fraction(float(X[i, k]))))
+    return CellTable(cells, {c: i for i, c in enumerate(cells)}, struct, local, tuple(geoms), V, exact, Ms, X, E, XE)
 
 
 def rows_from_table(
@@ -280,9 +292,15 @@ def run_jobs(
     formulation: str,
     chunk: int = CHUNK_JOBS,
     model_arrays: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+    mu: np.ndarray | None = None,
 ) -> tuple[JobResults, np.ndarray, np.ndarray, np.ndarray, list[str]]:
     """Decide jobs ``k`` (source ``cells[k]``, exit ``facet[k]``, model ``models[model_idx[k]]``,
-    perturbations) in chunks. Returns ``(results, cls, margin, slack_lower, reasons)``."""
+    perturbations) in chunks. Returns ``(results, cls, margin, slack_lower, reasons)``.
+
+    ``mu`` (optional, per job): the largest model-enclosure radius already contained in
+    ``delta``; an UNCERTAIN job whose narrowed margin lies within a few radii of zero gets the
+    reason ``model enclosure`` (the float model alone might have decided it, its exact
+    linearization cannot be told apart within the rounding of its evaluation)."""
     from prts_verify.reach.engine import decide_rows
     from prts_verify.reach.lp import get_backend
 
@@ -316,7 +334,32 @@ def run_jobs(
         marg[sl] = out.margins()
         slack[sl] = out.slack_lowers()
         reasons.extend(out.reasons())
+    if mu is not None and N:
+        near = (cls == 2) & (mu > 0) & np.isfinite(marg) & (np.abs(marg) <= ENCLOSURE_REASON_RADII * mu)
+        for k in np.nonzero(near)[0].tolist():
+            reasons[k] = (f"model enclosure: undecided within {ENCLOSURE_REASON_RADII:g} radii "
+                          f"(mu = {float(mu[k]):.2e}) of the rounded linearization")
     return res, cls, marg, slack, reasons
+
+
+#: An UNCERTAIN verdict whose narrowed margin is within this many (norm-scaled) enclosure radii
+#: of zero is reported with the reason ``model enclosure`` (a label only; never a verdict).
+ENCLOSURE_REASON_RADII = 8.0
+
+
+def table_radii(table: CellTable, rows: np.ndarray, radius_of: Any) -> np.ndarray:
+    """``(len(rows), max M)`` per-vertex radii of the cells ``rows`` of the table:
+    ``radius_of(ids, V, dv)`` gets the positions ``ids`` into ``rows`` of one structure, their
+    float vertices ``V`` (G, M, n) and vertex errors ``dv``, and returns (G, M)."""
+    Mmax = int(table.M[rows].max()) if rows.size else 1
+    out = np.zeros((rows.size, Mmax))
+    st = table.struct[rows]
+    for s in np.unique(st).tolist():
+        ids = np.nonzero(st == s)[0]
+        loc = table.local[rows[ids]]
+        V = table.vertices[s][loc]
+        out[ids, : V.shape[1]] = radius_of(ids, V, table.verr[s][loc])
+    return out
 
 
 class LinearizedModels(Mapping):
@@ -326,15 +369,21 @@ class LinearizedModels(Mapping):
     .. math::  \\bar A = \\nabla_x f(x_e),\\quad \\bar B = g(x_e),\\quad \\bar c = f(x_e) - \\bar A x_e
     """
 
-    def __init__(self, cells: tuple, X: np.ndarray, A: np.ndarray, B: np.ndarray, c: np.ndarray) -> None:
+    def __init__(self, cells: tuple, X: np.ndarray, A: np.ndarray, B: np.ndarray, c: np.ndarray,
+                 enclosure: tuple[np.ndarray, ...] | None = None, X_err: np.ndarray | None = None) -> None:
         self.cells = cells
         self.index = {cid: k for k, cid in enumerate(cells)}
         self.X, self.A, self.B, self.c = X, A, B, c
+        #: ``(E_A, E_B, E_c)`` radii of every model (:mod:`prts_verify.dynamics.enclosure`), or
+        #: None when the system has no interval extension (then nothing is claimed rigorous)
+        self.enclosure = enclosure
+        self.X_err = np.zeros_like(X) if X_err is None else X_err
         self._built: dict = {}
 
     @classmethod
-    def of(cls, system: Any, cells: tuple, X: np.ndarray) -> LinearizedModels | None:
-        """Vectorized linearization (``None`` if ``system`` has no vectorized ``f, g, grad_f``)."""
+    def of(cls, system: Any, cells: tuple, X: np.ndarray, X_err: np.ndarray | None = None) -> LinearizedModels | None:
+        """Vectorized linearization (``None`` if ``system`` has no vectorized ``f, g, grad_f``),
+        with the rigorous enclosure of every model when ``system`` has exact expressions."""
         if not all(hasattr(system, k) for k in ("f", "g", "grad_f")) or len(cells) == 0:
             return None
         A = np.asarray(system.grad_f(X), dtype=np.float64)
@@ -342,15 +391,37 @@ class LinearizedModels(Mapping):
         c = np.asarray(system.f(X), dtype=np.float64) - (A @ X[:, :, None])[:, :, 0]
         if A.shape != (len(cells), X.shape[1], X.shape[1]) or B.ndim != 3 or B.shape[0] != len(cells):
             return None
-        return cls(cells, X, A, B, c)
+        enc = None
+        if all(hasattr(system, k) for k in ("f_expr", "g_expr", "jacobian_expr", "state")):
+            from prts_verify.dynamics.enclosure import enclose_linearizations
+
+            enc = enclose_linearizations(system, X, A, B, c, X_err)
+        return cls(cells, X, A, B, c, enc, X_err)
+
+    def radii(self, k: np.ndarray, V: np.ndarray, dv: np.ndarray, u_bar: np.ndarray) -> np.ndarray:
+        """Enclosure radii :math:`\\mu` of models ``k`` (Q,) at points ``V`` (Q, M, n) whose
+        exact values lie within ``dv`` (Q, M, n); zeros without an enclosure."""
+        from prts_verify.dynamics.enclosure import enclosure_radii
+
+        if self.enclosure is None:
+            return np.zeros(V.shape[:-1])
+        EA, EB, Ec = self.enclosure
+        return enclosure_radii(EA[k][:, None], EB[k][:, None], Ec[k][:, None], self.X[k][:, None],
+                               self.X_err[k][:, None], V, dv, u_bar)
 
     def __getitem__(self, cid: Any) -> Any:
         mdl = self._built.get(cid)
         if mdl is None:
             from prts_verify.dynamics.affine import AffineModel
+            from prts_verify.dynamics.enclosure import model_enclosure
 
             k = self.index[cid]
-            mdl = self._built[cid] = AffineModel(self.A[k], self.B[k], self.c[k], x_e=self.X[k], source="linearization")
+            enc = None
+            if self.enclosure is not None:
+                EA, EB, Ec = self.enclosure
+                enc = model_enclosure(EA[k], EB[k], Ec[k], self.X[k], self.X_err[k])
+            mdl = self._built[cid] = AffineModel(self.A[k], self.B[k], self.c[k], x_e=self.X[k], source="linearization",
+                                                 enclosure=enc)
         return mdl
 
     def __iter__(self) -> Iterator:
