@@ -31,10 +31,10 @@ from prts_verify.bounds import difference_bound
 from prts_verify.dynamics.affine import AffineModel
 from prts_verify.errors import DimensionError
 from prts_verify.graph import CellId, EdgeClass
+from prts_verify.numeric import round_up
 from prts_verify.reach.conditions import CellGeometry, ControlSet, Soundness, edge_problem
 from prts_verify.reach.decide import _rho, _verdict, _verdicts, ground_truth
 from prts_verify.reach.engine import decide
-from prts_verify.numeric import round_up
 from prts_verify.reach.structured import cell_table, run_jobs
 from prts_verify.reach.verdict import EdgeVerdict
 
