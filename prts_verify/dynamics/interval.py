@@ -62,6 +62,10 @@ class Interval:
             return Interval(_down(self.lo + other.lo), _up(self.hi + other.hi))
 
     def __mul__(self, other: Interval) -> Interval:
+        if other.lo.ndim == 0 and other.lo == other.hi and np.isfinite(other.lo):
+            return self._scale(float(other.lo))
+        if self.lo.ndim == 0 and self.lo == self.hi and np.isfinite(self.lo):
+            return other._scale(float(self.lo))
         with np.errstate(all="ignore"):
             prods = np.stack(
                 np.broadcast_arrays(
@@ -72,11 +76,35 @@ class Interval:
             prods = np.where(np.isnan(prods), 0.0, prods)
         return Interval(_down(prods.min(axis=0)), _up(prods.max(axis=0)))
 
+    def _scale(self, k: float) -> Interval:
+        # multiplication by a finite float constant: monotone, two correctly rounded products
+        if k == 0.0:
+            return Interval(np.zeros_like(self.lo), np.zeros_like(self.hi))
+        with np.errstate(all="ignore"):
+            a, b = self.lo * k, self.hi * k
+            lo, hi = (a, b) if k > 0 else (b, a)
+            lo = np.where(np.isnan(lo), -np.inf, lo)
+            hi = np.where(np.isnan(hi), np.inf, hi)
+        return Interval(_down(lo), _up(hi))
+
     def __neg__(self) -> Interval:
         return Interval(-self.hi, -self.lo)
 
 
+_CONSTS: dict[sp.Expr, Interval] = {}
+
+
 def _const(expr: sp.Expr) -> Interval:
+    """Enclosure of a real constant (cached: sympy's numerics are slow and constants recur)."""
+    hit = _CONSTS.get(expr)
+    if hit is None:
+        if len(_CONSTS) > 10_000:
+            _CONSTS.clear()
+        hit = _CONSTS[expr] = _const_uncached(expr)
+    return hit
+
+
+def _const_uncached(expr: sp.Expr) -> Interval:
     if expr.is_Integer or expr.is_Float:
         val = float(expr)
         if float(sp.Rational(val)) == val and sp.Rational(val) == sp.Rational(expr):

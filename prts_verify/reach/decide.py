@@ -177,26 +177,21 @@ def classify_edges(
         src_index[s] = len(mlist)
         mlist.append(mdl)
         enc = mdl.enclosure
-        geom = CellGeometry.of(partition.cell(s)) if (enc is not None or sound is not Soundness.PWA) else None
-        # a true linearization's enclosure radius at the cell's vertices is carried like delta
-        mu_s.append(None if enc is None else enc.radius(geom.vertices_float, U.abs_max_upper, v_err=geom.vertex_error))
+        mu_s.append(enc)
         if sound is Soundness.PWA:
             rho_s.append(0.0)
         else:
             x_e = mdl.x_e if mdl.x_e is not None else partition.center_float(s)
             x_err = 0.0 if enc is None else float(np.linalg.norm(enc.x_err)) * (1.0 + 1e-12)
-            rho_s.append(_rho(sound, geom, x_e, U, L_df, L_g, x_err))
+            rho_s.append(_rho(sound, CellGeometry.of(partition.cell(s)), x_e, U, L_df, L_g, x_err))
     cells = [s for s, _t, _i in todo]
     midx = np.fromiter((src_index[s] for s in cells), dtype=np.intp, count=len(cells))
     facet = np.fromiter((i for _s, _t, i in todo), dtype=np.intp, count=len(cells))
     rho = np.asarray(rho_s)[midx]
     delta = mu = None
     if any(x is not None for x in mu_s):
-        Mmax = max(x.shape[0] for x in mu_s if x is not None)
-        per = np.zeros((len(mlist), Mmax))
-        for k, x in enumerate(mu_s):
-            if x is not None:
-                per[k, : x.shape[0]] = x
+        # a true linearization's enclosure radius at the cell's vertices is carried like delta
+        per = _own_radii(partition, list(src_index), mu_s, U)
         delta = per[midx]
         mu = delta.max(axis=1)
     res, cls, marg, slack, reasons = run_jobs(partition, cells, facet, mlist, midx, U, np.zeros(len(cells)), delta,
@@ -205,6 +200,31 @@ def classify_edges(
 
 
 _CLASS = (EdgeClass.CERTAIN, EdgeClass.ABSENT, EdgeClass.UNCERTAIN)
+
+
+def _own_radii(partition: Any, sources: list, encs: list, U: ControlSet) -> np.ndarray:
+    """Enclosure radii (K, max M) of the models ``encs`` (None: zeros) at the vertices of their
+    own cells ``sources``, vectorized over the cells."""
+    from prts_verify.dynamics.enclosure import enclosure_radii
+
+    table = cell_table(partition)
+    rows = np.fromiter((table.index[s] for s in sources), dtype=np.intp, count=len(sources))
+    have = np.array([e is not None for e in encs])
+    n = partition.n
+    m = U.m
+    EA = np.zeros((len(encs), n, n))
+    EB = np.zeros((len(encs), n, m))
+    Ec = np.zeros((len(encs), n))
+    Xc = np.zeros((len(encs), n))
+    Xe = np.zeros((len(encs), n))
+    for k, e in enumerate(encs):
+        if e is not None:
+            EA[k], EB[k], Ec[k], Xc[k], Xe[k] = e.E_A, e.E_B, e.E_c, e.x_c, e.x_err
+    u_bar = U.abs_max_upper
+    out = table_radii(table, rows, lambda ids, V, dv: enclosure_radii(
+        EA[ids][:, None], EB[ids][:, None], Ec[ids][:, None], Xc[ids][:, None], Xe[ids][:, None], V, dv, u_bar))
+    out[~have] = 0.0
+    return out
 
 
 def _verdicts(todo: list, res: JobResults, cls: np.ndarray, marg: np.ndarray, slack: np.ndarray,

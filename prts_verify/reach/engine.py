@@ -639,9 +639,13 @@ def _refute_reused(sub: VertexRows, sigma: None, P_u: ControlSet, be: LPBackend,
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """:func:`_refute_piece` with the narrowed LP's answer reused (its docstring)."""
     Q, R = sub.Q, sub.R
-    st, act, nmg, same, (a, _rn, g, _rgn) = pre
-    # the expanded right-hand sides (equal to the narrowed ones where delta = 0, bit for bit)
-    _a, r, _g, rg = sub.coefficients(Side.EXPANDED, None)
+    st, act, nmg, same, (a, r, g, rg) = pre
+    if np.any(sub.delta):
+        # expanded right-hand sides: the narrowed ones moved by 2 ||n|| delta (rho = 0 here);
+        # proposals only (every multiplier is checked on the rows themselves), and unchanged
+        # where delta = 0
+        r = r + 2.0 * sub.nbe * sub.delta
+        rg = rg - 2.0 * sub.nbs * sub.delta[:, None]
     ok = np.zeros(Q, dtype=bool)
     up = np.full(Q, np.inf)
     y = np.full((Q, R), np.nan)

@@ -33,7 +33,7 @@ from prts_verify.errors import DimensionError
 from prts_verify.graph import CellId, EdgeClass
 from prts_verify.numeric import round_up
 from prts_verify.reach.conditions import CellGeometry, ControlSet, Soundness, edge_problem
-from prts_verify.reach.decide import _rho, _verdict, _verdicts, ground_truth
+from prts_verify.reach.decide import _own_radii, _rho, _verdict, _verdicts, ground_truth
 from prts_verify.reach.engine import decide
 from prts_verify.reach.structured import cell_table, run_jobs
 from prts_verify.reach.verdict import EdgeVerdict
@@ -174,8 +174,9 @@ def predict_edges(
     jrho: list[float] = []
     mindex: dict[CellId, int] = {}
     mlist: list[AffineModel] = []
-    jmu: list[float] = []
-    jmus: list[float] = []
+    pair_enc: list[Any] = []
+    pair_src: list[CellId] = []
+    jpair: list[int] = []
     table = cell_table(partition)
     for r, s in pairs:
         if r not in models_r:
@@ -198,12 +199,8 @@ def predict_edges(
         if s not in rhos:
             rhos[s] = _rho(sound, gs, x_s, U, L_df, L_g, _norm_up(table.center_err[table.index[s]]))
         delta = np.asarray(_delta(bd, gs), dtype=float).reshape(-1)
-        if enc is not None:
-            mu = enc.radius(gs.vertices_float, U.abs_max_upper, v_err=gs.vertex_error)
-            delta = delta + mu
-            jmu.append(float(mu.max()))
-        else:
-            jmu.append(0.0)
+        pair_enc.append(enc)
+        pair_src.append(s)
         eps_B = float(bd.eps_B)
         if delta.shape != (gs.M,) or not np.all(np.isfinite(delta)) or np.any(delta < 0) or not eps_B >= 0:
             raise DimensionError(f"bound for ({r!r}, {s!r}): need eps_B >= 0 and one delta >= 0 per vertex")
@@ -219,16 +216,24 @@ def predict_edges(
             jeps.append(eps_B)
             jdelta.append(delta)
             jrho.append(rhos[s])
-            jmus.append(jmu[-1])
+            jpair.append(len(pair_enc) - 1)
     if not todo:
         return {}
     Mmax = max(d.shape[0] for d in jdelta)
     D = np.zeros((len(todo), Mmax))
     for q, d in enumerate(jdelta):
         D[q, : d.shape[0]] = d
+    # the reference's float model stands for its exact linearization: its enclosure radius at
+    # the source's vertices is added (vectorized over the pairs)
+    mu = None
+    if any(e is not None for e in pair_enc):
+        per = _own_radii(partition, pair_src, pair_enc, U)
+        jp = np.asarray(jpair, dtype=np.intp)
+        D[:, : per.shape[1]] += per[jp]
+        mu = per[jp].max(axis=1)
     res, cls, marg, slack, reasons = run_jobs(
         partition, jcell, np.array([i for _s, _t, i in todo], dtype=np.intp), mlist, np.array(jmodel, dtype=np.intp),
-        U, np.array(jeps), D, np.array(jrho), backend=backend, formulation=formulation, mu=np.array(jmus))
+        U, np.array(jeps), D, np.array(jrho), backend=backend, formulation=formulation, mu=mu)
     return _verdicts(todo, res, cls, marg, slack, reasons, "Prop. 1-2", refs)
 
 
