@@ -94,7 +94,7 @@ def matrix_norm_upper(M: np.ndarray) -> float:
     if M.size == 0:
         return 0.0
     sv = float(np.linalg.norm(M, ord=2))
-    fro = round_up(float(np.sqrt(np.sum(M * M))))
+    fro = round_up(float(np.sqrt(np.sum(M * M))), terms=2 * M.size + 2)
     return float(min(round_up(sv * (1.0 + NORM_ROUND_REL)), fro))
 
 
@@ -173,7 +173,9 @@ class DifferenceBound:
             raw = self.eps_A * (np.linalg.norm(va, axis=-1) + v_err) + self.eps_c
         else:
             raw = 0.5 * self.L_df * self.d**2 + self.L_df * self.d * (np.linalg.norm(va - self.x_s, axis=-1) + v_err)
-        return np.asarray(round_up(raw))
+        # the norm takes about 2n operations (n subtractions too, for the tight form): the
+        # round-up grows with n beyond the fixed 16 u
+        return np.asarray(round_up(raw, terms=3 * self.n + 8))
 
     def __repr__(self) -> str:
         return (
@@ -251,13 +253,13 @@ def difference_bound(
     Lg = _nonneg(L_g, "difference_bound: L_g")
     cerr = _nonneg(center_err, "difference_bound: center_err")
     aerr = _nonneg(A_r_err, "difference_bound: A_r_err")
-    d = float(round_up(float(np.linalg.norm(xs - xr))))
+    d = float(round_up(float(np.linalg.norm(xs - xr)), terms=3 * n + 2))
     if cerr:
         d = float(round_up(d + cerr))
     A_norm = matrix_norm_upper(A)
     if aerr:
         A_norm = float(round_up(A_norm + aerr))
-    xs_norm = float(round_up(float(np.linalg.norm(xs))))
+    xs_norm = float(round_up(float(np.linalg.norm(xs)), terms=2 * n + 2))
     eps_A = round_up(Ldf * d)
     eps_B = round_up(Lg * d)
     eps_c = round_up(2.0 * A_norm * d + 0.5 * Ldf * d * d + Ldf * d * xs_norm)

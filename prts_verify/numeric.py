@@ -184,12 +184,17 @@ BOUND_ROUND_ABS: float = 2.0**-1000
 NORM_ROUND_REL: float = 1e-12
 
 
-def round_up(value: float | np.ndarray) -> float | np.ndarray:
+def round_up(value: float | np.ndarray, *, terms: int = 16) -> float | np.ndarray:
     """Round a non-negative bound (scalar or array) up by :data:`BOUND_ROUND_REL` and
     :data:`BOUND_ROUND_ABS`, then one more ulp, so that the float returned is no smaller than
-    the exact value of the formula it was computed from."""
+    the exact value of the formula it was computed from.
+
+    ``terms``: the number of correctly rounded operations on non-negative numbers the value
+    went through (a norm or dot product of length ``n`` takes about ``2 n``); above 16 the
+    relative round-up grows to :math:`\\gamma_{terms}` so that it still covers them."""
     arr = np.asarray(value, dtype=np.float64)
-    out = np.nextafter(arr * (1.0 + BOUND_ROUND_REL) + BOUND_ROUND_ABS, np.inf)
+    rel = BOUND_ROUND_REL if terms <= 16 else 2.0 * gamma_bound(int(terms))
+    out = np.nextafter(arr * (1.0 + rel) + BOUND_ROUND_ABS, np.inf)
     return float(out) if out.ndim == 0 else out
 
 
@@ -219,3 +224,11 @@ __all__ += ["CHECK_EVAL_RTOL"]
 CHECK_CANCEL_TOL: float = 64 * UNIT_ROUNDOFF
 
 __all__ += ["CHECK_CANCEL_TOL"]
+
+#: Largest magnitude of a vertex-row coefficient or margin the batched engine decides: beyond
+#: it sums of a few products (the rows, their rigorous error bounds, the LP tightening) can
+#: overflow float64 (max ~1.8e308). Such vertex systems are UNCERTAIN ("overflow"), never an
+#: error and never a verdict.
+ROW_OVERFLOW_LIMIT: float = 1e300
+
+__all__ += ["ROW_OVERFLOW_LIMIT"]

@@ -49,7 +49,7 @@ from typing import Any
 import numpy as np
 
 from prts_verify.dynamics.interval import Interval, evaluate_intervals
-from prts_verify.errors import DimensionError, UnsupportedExpressionError
+from prts_verify.errors import UnsupportedExpressionError
 from prts_verify.numeric import readonly, round_up
 
 __all__ = ["ModelEnclosure", "enclose_linearizations", "enclosure_radii"]
@@ -107,14 +107,17 @@ def enclosure_radii(E_A: np.ndarray, E_B: np.ndarray, E_c: np.ndarray, x_c: np.n
     operations on non-negative numbers.
     """
     n = V.shape[-1]
-    if n > 14:
-        raise DimensionError(f"enclosure_radii: n = {n} exceeds the rounding analysis (n <= 14)")
+    k = 2 * (n + E_B.shape[-1]) + 4  # operations per entry of s and per norm
     with np.errstate(over="ignore"):
         w = round_up(np.abs(V - x_c)) + x_err + v_err  # |v_exact - x_e| <= |V - x_c| + x_err + v_err
         w = round_up(w)
         s = np.einsum("...kl,...l->...k", E_A, w) + E_c + np.einsum("...kl,l->...k", E_B, u_bar)
-        s = round_up(s)
-        mu = round_up(np.sqrt(round_up(np.sum(s * s, axis=-1))))
+        s = round_up(s, terms=k)
+        # the 2-norm scaled by the largest entry, so that huge radii do not overflow in s * s
+        top = np.max(s, axis=-1, keepdims=True)
+        safe = np.where(top > 0, top, 1.0)
+        q = round_up(s / safe)  # in [0, 1] (up to rounding, taken upward)
+        mu = round_up(top[..., 0] * round_up(np.sqrt(round_up(np.sum(round_up(q * q), axis=-1), terms=k))))
     return np.asarray(mu)
 
 

@@ -30,7 +30,7 @@ import numpy as np
 
 from prts_verify.errors import DimensionError
 from prts_verify.graph import EdgeClass
-from prts_verify.numeric import LP_MARGIN_TOL, LP_TIGHTEN
+from prts_verify.numeric import LP_MARGIN_TOL, LP_TIGHTEN, ROW_OVERFLOW_LIMIT
 from prts_verify.reach.certificates import (
     Certificate,
     CertificateKind,
@@ -409,7 +409,21 @@ _WHY = (
     "LP solver inaccurate or failed; no verified certificate",
     "positive narrowed margins but the vertex controls did not verify",
     "narrowed system infeasible at some vertex but the expanded system is feasible at every vertex",
+    "overflow: the vertex rows reach the float64 range (|value| > 1e300), not decided",
 )
+
+
+def _overflowing(rows: VertexRows) -> np.ndarray:
+    """(Q,) vertex systems with a non-finite or near-overflow model, vertex or perturbation."""
+    lim = ROW_OVERFLOW_LIMIT
+    with np.errstate(all="ignore"):
+        big = ~(np.abs(rows.A) <= lim).all(axis=(1, 2)) | ~(np.abs(rows.B) <= lim).all(axis=(1, 2))
+        big |= ~(np.abs(rows.c) <= lim).all(axis=1) | ~(np.abs(rows.v) <= lim).all(axis=1)
+        big |= ~(np.abs(rows.delta) <= lim) | ~(np.abs(rows.eps) <= lim) | ~(np.abs(rows.rho) <= lim)
+        # the row values themselves (n^T (A v + c) and n^T B): a sum of products of bounded factors
+        Avc = np.abs(np.einsum("qkl,ql->qk", np.abs(rows.A), np.abs(rows.v))) + np.abs(rows.c)
+        big |= ~(Avc <= lim).all(axis=1)
+    return big
 
 
 def decide_rows(
@@ -430,6 +444,14 @@ def decide_rows(
         raise DimensionError(f"formulation must be 'orthant' or 't', got {formulation!r}")
     be = get_backend(backend)
     N = int(Ms.shape[0])
+    # vertex systems whose numbers are near the float64 limit are not decided (reason 3): drop
+    # every vertex of such a problem before any LP sees it
+    over = np.zeros(N, dtype=bool)
+    for rows in blocks.values():
+        over[rows.job[_overflowing(rows)]] = True
+    if over.any():
+        blocks = {R: _select(rows, ~over[rows.job]) for R, rows in blocks.items()}
+        blocks = {R: rows for R, rows in blocks.items() if rows.Q}
     off = np.concatenate([[0], np.cumsum(Ms)]).astype(np.intp)
     Ntot = int(off[-1])
     m = P_u.m
@@ -533,6 +555,7 @@ def decide_rows(
         anybad = np.logical_or.reduceat(vbad | fbad, off[:-1])
         allpos = np.logical_and.reduceat(marg > 0, off[:-1])
         why[unc] = np.where(anybad[unc], 0, np.where(allpos[unc], 1, 2))
+        why[unc & over] = 3
     elif rest.size:
         ub = np.where(refuted, upper, np.inf)
         for k in rest.tolist():
@@ -543,7 +566,9 @@ def decide_rows(
                 ref[k] = j
             else:
                 s_ = slice(off[k], off[k + 1])
-                if vbad[s_].any() or fbad[s_].any():
+                if over[k]:
+                    why[k] = 3
+                elif vbad[s_].any() or fbad[s_].any():
                     why[k] = 0
                 elif np.all(marg[s_] > 0):
                     why[k] = 1
