@@ -19,6 +19,7 @@ from fractions import Fraction
 import sympy as sp
 
 Q = Fraction
+ZERO = Fraction(0)
 
 
 def box_vertices(lo: list[Q], hi: list[Q]) -> list[tuple[Q, ...]]:
@@ -74,7 +75,7 @@ def _lp_max(a: list[Q], r: Q, G: list[list[Q]], h: list[Q]) -> Q | None:
 
 def _solve(M: list[list[Q]], b: list[Q]) -> list[Q] | None:
     n = len(M)
-    A = [row[:] + [b[i]] for i, row in enumerate(M)]
+    A = [[*row, b[i]] for i, row in enumerate(M)]
     for col in range(n):
         piv = next((r for r in range(col, n) if A[r][col] != 0), None)
         if piv is None:
@@ -88,7 +89,7 @@ def _solve(M: list[list[Q]], b: list[Q]) -> list[Q] | None:
 
 
 def edge_exists(A: list[list[Q]], B: list[list[Q]], c: list[Q], lo: list[Q], hi: list[Q], exit_axis: int,
-                exit_sign: int, u_lo: list[Q], u_hi: list[Q], margin: Q = Q(0)) -> bool:
+                exit_sign: int, u_lo: list[Q], u_hi: list[Q], margin: Q = ZERO) -> bool:
     """Exact vertex-control certificate existence for the exit of box ``[lo, hi]`` through the
     facet ``(exit_axis, exit_sign)`` under ``xdot = A x + B u + c``, ``u in [u_lo, u_hi]``."""
     n, m = len(lo), len(u_lo)
