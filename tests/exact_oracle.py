@@ -43,11 +43,10 @@ def exact_linearization(f: list[sp.Expr], g: list[list[sp.Expr]], xs: list[sp.Sy
     sub = {s: sp.Rational(x.numerator, x.denominator) for s, x in zip(xs, x_e)}
 
     def q(e: sp.Expr) -> Q:
-        val = sp.nsimplify(sp.sympify(e).subs(sub), rational=False)
-        r = sp.Rational(val)
-        if r != val:
-            raise ValueError(f"oracle: {e} is not rational at {x_e}")
-        return Q(int(r.p), int(r.q))
+        val = sp.sympify(e).subs(sub)
+        if not val.is_Rational:
+            raise ValueError(f"oracle: {e} is not rational at {x_e}: {val}")
+        return Q(int(val.p), int(val.q))
 
     n = len(xs)
     A = [[q(sp.diff(f[i], xs[j])) for j in range(n)] for i in range(n)]
