@@ -4,12 +4,22 @@ Geometry and certificates are exact (``fractions.Fraction``); evaluation, LP pro
 simulation and plotting are float. Conversions between the two happen here only.
 ``Fraction(float)`` is lossless, so an exact check sees the very numbers the solver saw.
 
+The number rule (:func:`to_fraction`): exact numbers -- every ``numbers.Rational``
+(``int``, ``Fraction``, numpy integers, ``sympy.Integer``/``Rational``, ``gmpy2.mpz``/``mpq``),
+``decimal.Decimal`` and exact strings -- convert exactly, through numerator and
+denominator. Floating-point numbers -- ``float`` (so ``numpy.float64``, a float subclass),
+every numpy float, ``sympy.Float``, ``mpmath.mpf``, ``gmpy2.mpfr`` -- are inexact data: the
+exact constructors refuse them (:class:`~prts_verify.errors.InexactInputError`), the explicit
+float entries (``from_float_*``, :func:`from_float_exact`, membership queries) take their
+exact binary value. No value is ever passed through ``float()`` on its way to a Fraction.
+
 Every float comparison elsewhere takes a ``tol=`` keyword whose default is one of the
 constants below; a bare ``1e-9`` elsewhere in the package is a smell.
 """
 
 from __future__ import annotations
 
+import decimal
 import math
 import numbers
 from collections.abc import Iterable, Sequence
@@ -17,7 +27,7 @@ from fractions import Fraction
 
 import numpy as np
 
-from prts_verify.errors import DimensionError, NonFiniteError
+from prts_verify.errors import DimensionError, InexactInputError, NonFiniteError
 
 __all__ = [
     "GEOM_TOL",
@@ -34,6 +44,7 @@ __all__ = [
     "from_float_exact",
     "gamma_bound",
     "readonly",
+    "to_exact_fraction",
     "to_fraction",
     "to_fraction_matrix",
     "to_fraction_vector",
@@ -67,12 +78,78 @@ SIM_RTOL: float = 1e-10
 SIM_ATOL: float = 1e-12
 
 
-def to_fraction(value: object, *, name: str = "value") -> Fraction:
-    """Convert an exact scalar (int, Fraction, decimal string, or float) to a Fraction.
+def _binary_ratio(value: object, name: str) -> Fraction:
+    """The exact value of a binary floating-point number (``as_integer_ratio`` or mpmath's
+    ``_mpf_ = (sign, mantissa, exponent, bitcount)``), NaN and infinities refused."""
+    mpf = getattr(value, "_mpf_", None)
+    if mpf is not None:  # sympy.Float, mpmath.mpf: arbitrary-precision binary values
+        sign, man, exp, bc = mpf
+        if man == 0 and (exp, bc) != (0, 0):  # mpmath encodes inf and nan as zero mantissas
+            raise NonFiniteError(f"{name}: expected a finite number, got {value!r}")
+        q = Fraction(int(man)) * (Fraction(2) ** int(exp))
+        return -q if sign else q
+    try:
+        p, q = value.as_integer_ratio()  # type: ignore[attr-defined]
+    except (OverflowError, ValueError) as e:
+        raise NonFiniteError(f"{name}: expected a finite number, got {value!r}") from e
+    return Fraction(int(p), int(q))
 
-    Floats are converted losslessly (``Fraction(0.1)`` is the binary value of ``0.1``);
-    NaN and infinities raise :class:`NonFiniteError`. Strings are parsed exactly
-    (``"1/3"``, ``"0.1"``).
+
+def _is_binary_float(value: object) -> bool:
+    return isinstance(value, (float, np.floating))
+
+
+def to_fraction(value: object, *, name: str = "value", allow_inexact: bool = True, hint: str = "") -> Fraction:
+    """Convert a real scalar to a Fraction without rounding, or refuse it with a typed error.
+
+    The rule, by kind of number:
+
+    - **exact numbers** are converted exactly: ``int`` and every ``numbers.Integral``
+      (numpy integers, ``sympy.Integer``, ``gmpy2.mpz``); ``Fraction`` and every
+      ``numbers.Rational`` (``sympy.Rational``, ``gmpy2.mpq``) through numerator and
+      denominator; ``decimal.Decimal``; strings, parsed exactly (``"1/3"``, ``"0.1"``).
+    - **binary floating-point numbers** (``float``, numpy floats of every width, and the
+      arbitrary-precision ``sympy.Float``, ``mpmath.mpf``, ``gmpy2.mpfr``) are inexact
+      *data*: with ``allow_inexact`` (the default of this function; the ``from_float_*``
+      entries) they become their exact binary value -- ``Fraction(0.1)`` is
+      ``3602879701896397/36028797018963968``, not ``1/10`` -- which is lossless, so an exact
+      check sees the very number a float solver saw. Without ``allow_inexact`` (the exact
+      constructors) they raise :class:`InexactInputError` naming the type.
+    - anything else (``bool``, complex, ``None``, sympy expressions such as ``pi``) is a
+      :class:`DimensionError`; NaN and infinities are a :class:`NonFiniteError`.
+
+    Nothing is ever sent through ``float()``: that would round ``sympy.Rational(1, 3)`` or a
+    200-bit ``mpfr`` silently (issue 17).
+
+    Parameters
+    ----------
+    value : object
+        The scalar.
+    name : str
+        What to call it in error messages (``"A[2][0]"``).
+    allow_inexact : bool
+        Whether floating-point numbers are accepted (at their exact binary value).
+    hint : str
+        Appended to the :class:`InexactInputError` message (where the float entry is).
+
+    Raises
+    ------
+    InexactInputError
+        A floating-point number and ``allow_inexact`` is false.
+    NonFiniteError
+        NaN or an infinity.
+    DimensionError
+        Not a real number, or a string that does not spell one.
+
+    Examples
+    --------
+    >>> import decimal
+    >>> to_fraction(decimal.Decimal("0.1")), to_fraction("1/3")
+    (Fraction(1, 10), Fraction(1, 3))
+    >>> to_fraction(0.5, allow_inexact=False)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    prts_verify.errors.InexactInputError: value: got the float 0.5, an inexact ...
     """
     if isinstance(value, Fraction):
         return value
@@ -80,26 +157,66 @@ def to_fraction(value: object, *, name: str = "value") -> Fraction:
         raise DimensionError(f"{name}: expected a number, got a bool ({value!r})")
     if isinstance(value, numbers.Integral):
         return Fraction(int(value))
+    if isinstance(value, numbers.Rational):
+        try:
+            return Fraction(int(value.numerator), int(value.denominator))
+        except (TypeError, ValueError, ZeroDivisionError) as e:
+            raise DimensionError(f"{name}: {type(value).__name__} {value!r} is not a finite rational") from e
+    if isinstance(value, decimal.Decimal):
+        if not value.is_finite():
+            raise NonFiniteError(f"{name}: expected a finite number, got {value!r}")
+        return Fraction(value)
     if isinstance(value, str):
         try:
             return Fraction(value.strip())
         except (ValueError, ZeroDivisionError) as e:
             raise DimensionError(f"{name}: {value!r} is not an exact number") from e
+    inexact = _is_binary_float(value) or (
+        isinstance(value, numbers.Real) and (hasattr(value, "_mpf_") or hasattr(value, "as_integer_ratio"))
+    )
+    if inexact:
+        if not allow_inexact:
+            # Non-finite values are refused as floats first: the exact entry takes no float at all.
+            raise InexactInputError(
+                f"{name}: got the {type(value).__name__} {value!r}, an inexact (floating-point) number; "
+                "exact data takes int, Fraction, numbers.Rational (sympy.Rational, gmpy2.mpq), "
+                "decimal.Decimal or exact strings" + (f" -- {hint}" if hint else "")
+            )
+        return _binary_ratio(value, name)
     if isinstance(value, numbers.Real):
-        f = float(value)
-        if not math.isfinite(f):
-            raise NonFiniteError(f"{name}: expected a finite number, got {f!r}")
-        return Fraction(f)
+        # A real type with no exact value to read off: converting it through float() could
+        # round it, so it is refused rather than guessed at.
+        raise InexactInputError(
+            f"{name}: {type(value).__name__} {value!r} has no lossless conversion to a Fraction; "
+            "convert it explicitly (Fraction, or float() if the nearest binary64 is meant)"
+        )
+    if getattr(value, "is_number", False) is True:  # a sympy number that is not Integer/Rational/Float
+        if value.is_finite is not True:  # type: ignore[attr-defined]
+            raise NonFiniteError(f"{name}: expected a finite number, got {value!r}")
+        raise DimensionError(f"{name}: {value!r} is not a rational number, so no Fraction holds it exactly")
     raise DimensionError(f"{name}: expected a real number, got {type(value).__name__} ({value!r})")
 
 
-def from_float_exact(value: float, *, name: str = "value") -> Fraction:
-    """Lossless float -> Fraction conversion (the explicit entry for float data)."""
-    return to_fraction(float(value), name=name)
+def to_exact_fraction(value: object, *, name: str = "value", hint: str = "") -> Fraction:
+    """:func:`to_fraction` for exact data: floating-point numbers raise InexactInputError."""
+    return to_fraction(value, name=name, allow_inexact=False, hint=hint)
 
 
-def to_fraction_vector(values: object, *, name: str = "vector", length: int | None = None) -> tuple[Fraction, ...]:
-    """Convert a 1-D sequence (or 1-D array) to a tuple of Fractions, checking its length."""
+def from_float_exact(value: object, *, name: str = "value") -> Fraction:
+    """Lossless float -> Fraction conversion (the explicit entry for float data).
+
+    Accepts every binary floating-point type at its exact value (``numpy.longdouble``,
+    ``sympy.Float`` and ``gmpy2.mpfr`` included, without a detour through binary64), and
+    exact numbers as they are.
+    """
+    return to_fraction(value, name=name, allow_inexact=True)
+
+
+def to_fraction_vector(
+    values: object, *, name: str = "vector", length: int | None = None, allow_inexact: bool = True
+) -> tuple[Fraction, ...]:
+    """Convert a 1-D sequence (or 1-D array) to a tuple of Fractions, checking its length
+    (entries by the rule of :func:`to_fraction`)."""
     if isinstance(values, np.ndarray):
         if values.ndim != 1:
             raise DimensionError(f"{name}: expected a 1-D array, got shape {values.shape}")
@@ -108,13 +225,15 @@ def to_fraction_vector(values: object, *, name: str = "vector", length: int | No
         raise DimensionError(f"{name}: expected a sequence of numbers, got {type(values).__name__}")
     else:
         items = values
-    out = tuple(to_fraction(v, name=f"{name}[{k}]") for k, v in enumerate(items))
+    out = tuple(to_fraction(v, name=f"{name}[{k}]", allow_inexact=allow_inexact) for k, v in enumerate(items))
     if length is not None and len(out) != length:
         raise DimensionError(f"{name}: expected length {length}, got {len(out)}")
     return out
 
 
-def to_fraction_matrix(rows: object, *, name: str = "matrix", ncols: int | None = None) -> tuple[tuple[Fraction, ...], ...]:
+def to_fraction_matrix(
+    rows: object, *, name: str = "matrix", ncols: int | None = None, allow_inexact: bool = True
+) -> tuple[tuple[Fraction, ...], ...]:
     """Convert a 2-D sequence (or 2-D array) to a tuple of Fraction rows of equal length."""
     if isinstance(rows, np.ndarray):
         if rows.ndim != 2:
@@ -122,7 +241,7 @@ def to_fraction_matrix(rows: object, *, name: str = "matrix", ncols: int | None 
         rows = rows.tolist()
     if isinstance(rows, (str, bytes)) or not isinstance(rows, Sequence):
         raise DimensionError(f"{name}: expected a sequence of rows, got {type(rows).__name__}")
-    out = tuple(to_fraction_vector(r, name=f"{name}[{i}]") for i, r in enumerate(rows))
+    out = tuple(to_fraction_vector(r, name=f"{name}[{i}]", allow_inexact=allow_inexact) for i, r in enumerate(rows))
     widths = {len(r) for r in out}
     if len(widths) > 1:
         raise DimensionError(f"{name}: rows have different lengths {sorted(widths)}")

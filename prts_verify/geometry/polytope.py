@@ -22,7 +22,6 @@ from prts_verify.errors import (
     DegeneratePolytopeError,
     DimensionError,
     EmptyPolytopeError,
-    InexactInputError,
     SolverError,
     UnboundedError,
 )
@@ -40,13 +39,13 @@ __all__ = ["Facet", "Polytope"]
 Row = tuple[Fraction, ...]
 
 
-def _exact_scalar(value: object, name: str) -> Fraction:
-    if isinstance(value, (float, np.floating)):
-        raise InexactInputError(
-            f"{name}: got the float {value!r}; exact constructors take int, Fraction or exact strings "
-            "-- use Polytope.from_float_hrep / from_float_vrep for the lossless Fraction(float) conversion"
-        )
-    return to_fraction(value, name=name)
+_FLOAT_HINT = "use Polytope.from_float_hrep / from_float_vrep for the lossless conversion of float data"
+
+
+def _scalar(value: object, name: str, *, allow_float: bool) -> Fraction:
+    # The number rule lives in numeric.to_fraction: exact rationals (sympy, gmpy2, Decimal)
+    # exactly, floats only through the float entries, nothing through float().
+    return to_fraction(value, name=name, allow_inexact=allow_float, hint=_FLOAT_HINT)
 
 
 def _exact_matrix(rows: object, name: str, *, allow_float: bool) -> list[Row]:
@@ -62,8 +61,7 @@ def _exact_matrix(rows: object, name: str, *, allow_float: bool) -> list[Row]:
             r = r.tolist()
         if isinstance(r, (str, bytes)) or not isinstance(r, Sequence):
             raise DimensionError(f"{name}[{i}]: expected a row of numbers, got {type(r).__name__}")
-        conv = (lambda v, nm: to_fraction(v, name=nm)) if allow_float else _exact_scalar
-        out.append(tuple(conv(v, f"{name}[{i}][{k}]") for k, v in enumerate(r)))
+        out.append(tuple(_scalar(v, f"{name}[{i}][{k}]", allow_float=allow_float) for k, v in enumerate(r)))
     if not out:
         raise DimensionError(f"{name}: expected at least one row, got none")
     widths = {len(r) for r in out}
@@ -81,9 +79,7 @@ def _exact_vector(values: object, name: str, *, allow_float: bool) -> list[Fract
         values = values.tolist()
     if isinstance(values, (str, bytes)) or not isinstance(values, Sequence):
         raise DimensionError(f"{name}: expected a sequence of numbers, got {type(values).__name__}")
-    if allow_float:
-        return [to_fraction(v, name=f"{name}[{k}]") for k, v in enumerate(values)]
-    return [_exact_scalar(v, f"{name}[{k}]") for k, v in enumerate(values)]
+    return [_scalar(v, f"{name}[{k}]", allow_float=allow_float) for k, v in enumerate(values)]
 
 
 def _normalize_row(a: Row, b: Fraction) -> tuple[Row, Fraction]:
@@ -177,12 +173,14 @@ class Polytope:
 
     @classmethod
     def from_hrep(cls, A: object, b: object) -> Polytope:
-        """Polytope ``{x : A x <= b}`` from exact data (int, Fraction, exact strings).
+        """Polytope ``{x : A x <= b}`` from exact data: int, Fraction, any ``numbers.Rational``
+        (``sympy.Rational``, ``gmpy2.mpq``), ``decimal.Decimal``, exact strings.
 
         Raises
         ------
         InexactInputError
-            A float entry (use :meth:`from_float_hrep`).
+            A floating-point entry: ``float``, numpy floats, ``sympy.Float``, ``gmpy2.mpfr``
+            (use :meth:`from_float_hrep`).
         DimensionError, NonFiniteError
             Ragged or mismatched shapes.
         EmptyPolytopeError, UnboundedError, DegeneratePolytopeError
@@ -192,7 +190,7 @@ class Polytope:
 
     @classmethod
     def from_float_hrep(cls, A: object, b: object) -> Polytope:
-        """Like :meth:`from_hrep`, converting floats losslessly with ``Fraction(float)``."""
+        """Like :meth:`from_hrep`, converting floating-point entries to their exact binary value."""
         return cls._hrep(A, b, allow_float=True)
 
     @classmethod
@@ -217,7 +215,7 @@ class Polytope:
 
     @classmethod
     def from_float_vrep(cls, V: object) -> Polytope:
-        """Like :meth:`from_vrep`, converting floats losslessly with ``Fraction(float)``."""
+        """Like :meth:`from_vrep`, converting floating-point entries to their exact binary value."""
         return cls._vrep(V, allow_float=True)
 
     @classmethod
@@ -312,7 +310,8 @@ class Polytope:
     def contains(self, x: object, *, strict: bool = False) -> bool:
         """Exact membership ``A x <= b`` (``< b`` with ``strict``).
 
-        Float coordinates are tested at their exact binary value (``Fraction(float)``).
+        Exact coordinates (``sympy.Rational``, ``Decimal``, ...) are tested exactly, float
+        coordinates at their exact binary value (``Fraction(float)``), never rounded.
         """
         xs = _exact_vector(x, "x", allow_float=True)
         if len(xs) != self.n:

@@ -12,10 +12,12 @@ from fractions import Fraction
 from itertools import combinations, product
 
 import numpy as np
+import pytest
 from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 from scipy.spatial import ConvexHull
 
+from prts_verify.errors import InexactInputError
 from prts_verify.geometry import Polytope
 from prts_verify.geometry.exact import affine_dim, dot
 
@@ -200,3 +202,106 @@ def test_from_float_vrep_is_lossless(points):
     P = Polytope.from_float_vrep(points)
     assert P.is_equivalent(Polytope.from_vrep(exact))
     assert set(P.vertices) <= set(exact)
+
+
+# --------------------------------------------------------------------------- number kinds (issue 17)
+def _as_decimal(q: Fraction):
+    """The Decimal that spells ``q`` exactly (``q`` has a denominator 2^a 5^b)."""
+    import decimal
+
+    d, k = q.denominator, 0
+    while d % 2 == 0 or d % 5 == 0:
+        d //= 2 if d % 2 == 0 else 5
+        k += 1
+    if d != 1:
+        raise ValueError(f"{q} has no finite decimal expansion")
+    # From a string: construction is exact, Decimal arithmetic (scaleb, /) rounds to 28 digits.
+    return decimal.Decimal(f"{int(q * 10**k)}E-{k}")
+
+
+def _kinds():
+    import sympy
+
+    kinds = {
+        "Fraction": lambda q: q,
+        "int-or-Fraction": lambda q: int(q) if q.denominator == 1 else q,
+        "sympy.Rational": lambda q: sympy.Rational(q.numerator, q.denominator),
+        "Decimal": _as_decimal,
+        "str": lambda q: str(q),
+    }
+    try:
+        import gmpy2
+    except ImportError:  # optional: the gmpy2 case runs where it is installed
+        return kinds
+    kinds["gmpy2.mpq"] = lambda q: gmpy2.mpq(q.numerator, q.denominator)
+    return kinds
+
+
+KINDS = _kinds()
+# Denominators 2^a 5^b, so that Decimal spells every value exactly too.
+DEC = st.builds(lambda p, d: Fraction(p, d), st.integers(-60, 60), st.sampled_from([1, 2, 4, 5, 8, 10, 20, 25]))
+dec_clouds = st.one_of(
+    st.lists(st.tuples(DEC, DEC), min_size=3, max_size=7, unique=True),
+    st.lists(st.tuples(DEC, DEC, DEC), min_size=4, max_size=6, unique=True),
+)
+
+
+@given(dec_clouds, st.data())
+@example([(Fraction(1, 3), 0), (1, 0), (0, 1)], None)  # 1/3: no Decimal, the other kinds still agree
+def test_number_kinds_give_identical_polytopes(points, data):
+    P = hull(points)
+
+    def spellable(values) -> bool:  # Decimal spells only denominators 2^a 5^b
+        return all((10**60 * Fraction(x)).denominator == 1 for x in values)
+
+    pts_ok = spellable(x for p in points for x in p)
+    hrep_ok = spellable([*(x for a in P.A for x in a), *P.b])
+    kinds = {k: f for k, f in KINDS.items() if pts_ok or k != "Decimal"}
+    for kind, conv in KINDS.items():
+        if pts_ok or kind != "Decimal":
+            Q = Polytope.from_vrep([[conv(Fraction(x)) for x in p] for p in points])
+            assert Q.A == P.A and Q.b == P.b and Q.vertices == P.vertices, kind
+            assert all(Q.contains([conv(x) for x in v]) for v in P.vertices), kind
+        if hrep_ok or kind != "Decimal":
+            R = Polytope.from_hrep([[conv(x) for x in a] for a in P.A], [conv(x) for x in P.b])
+            assert R.A == P.A and R.b == P.b and R.vertices == P.vertices, kind
+    if data is None:
+        return
+    # one polytope from a mixture of kinds, entry by entry
+    names = sorted(kinds)
+    mixed = [[kinds[data.draw(st.sampled_from(names))](Fraction(x)) for x in p] for p in points]
+    M = Polytope.from_vrep(mixed)
+    assert M.A == P.A and M.b == P.b and M.vertices == P.vertices
+
+
+@given(st.integers(1, 10**30), st.sampled_from(sorted(KINDS)))
+def test_membership_is_exact_for_every_kind(k, kind):
+    # x_1 = u + 1/(10^40 k) lies outside [0, u] by a margin no float can see (issue 17: with
+    # sympy.Rational it used to be rounded inside). Decimal spells u = 1/2, the others u = 1/3.
+    u = Fraction(1, 2) if kind == "Decimal" else Fraction(1, 3)
+    B = Polytope.box([0, 0], [u, 1])
+    conv = KINDS[kind]
+    x = u + Fraction(1, 10**40 * k) if kind != "Decimal" else u + Fraction(1, 10**40 * 2 ** (k % 60))
+    assert not B.contains([conv(x), 0]) and not B.contains([conv(x), conv(Fraction(1, 2))])
+    assert B.contains([conv(u), 0]) and not B.contains([conv(u), 0], strict=True)
+    assert B.slack([conv(x), 0])[1] == u - x
+
+
+@given(st.lists(st.tuples(DEC, DEC), min_size=3, max_size=5, unique=True), st.integers(0, 4))
+def test_inexact_kinds_refused_by_the_exact_constructors(points, which):
+    import sympy
+
+    inexact = [float, np.float64, np.float32, lambda q: sympy.Float(q, 30), np.longdouble]
+    try:
+        import gmpy2
+
+        inexact.append(lambda q: gmpy2.mpfr(float(q)))
+    except ImportError:
+        pass
+    conv = inexact[which % len(inexact)]
+    pts = [list(p) for p in points]
+    pts[0][0] = conv(float(pts[0][0]))  # one inexact entry is enough
+    with pytest.raises(InexactInputError, match=r"V\[0\]\[0\]"):
+        Polytope.from_vrep(pts)
+    with pytest.raises(InexactInputError, match="from_float"):
+        Polytope.from_hrep([[1, 0], [0, 1], [-1, -1]], [pts[0][0], 1, 1])

@@ -390,3 +390,47 @@ def test_exact_linear_algebra():
     assert affine_dim([]) == -1 and affine_dim([(F(1), F(1))]) == 0
     assert affine_dim([(0, 0), (1, 1), (2, 2)]) == 1
     assert dot((F(1, 2), 3), (2, F(1, 3))) == 2
+
+
+# --------------------------------------------------------------------------- number kinds (issue 17)
+def test_sympy_rational_membership_is_exact():
+    import sympy
+
+    B = Polytope.box([0, 0], [F(1, 3), 1])
+    x = sympy.Rational(10**20 + 1, 3 * 10**20)
+    assert not B.contains([x, 0])  # was True: x went through float() and became 1/3's float
+    assert B.contains([F(10**20 + 1, 3 * 10**20), 0]) is False
+    P = Polytope.from_hrep([[1, 0], [0, 1], [-1, -1]], [sympy.Rational(1, 3), 1, 0])
+    assert (F(1, 3), F(-1, 3)) in P.vertices
+
+
+def test_decimal_is_exact_input():
+    from decimal import Decimal
+
+    B = Polytope.box([Decimal("0.1"), 0], [Decimal("0.3"), 1])  # was a DimensionError
+    assert B.volume == F(1, 5) and B.vertices[0] == (F(1, 10), 0)
+    P = Polytope.from_vrep([[0, 0], [Decimal("0.1"), 0], [0, Decimal("1E-30")]])
+    assert (0, F(1, 10**30)) in P.vertices
+
+
+def test_arbitrary_precision_floats_need_the_float_entry():
+    import sympy
+
+    x = sympy.Float("0.1", 40)
+    with pytest.raises(InexactInputError, match="Float") as info:
+        Polytope.from_vrep([[0, 0], [x, 0], [0, 1]])
+    assert "from_float" in str(info.value)
+    with pytest.raises(InexactInputError, match="Float"):
+        Polytope.box([0, 0], [x, 1])
+    with pytest.raises(InexactInputError, match="Float"):
+        Polytope.box([0, 0], [1, 1]).translate([x, 0])
+    P = Polytope.from_float_vrep([[0, 0], [x, 0], [0, 1]])
+    assert (F(str(sympy.Rational(x))), 0) in P.vertices  # all 40 digits' binary value, not 0.1's float
+
+
+def test_gmpy2_numbers():
+    gmpy2 = pytest.importorskip("gmpy2")
+    P = Polytope.from_vrep([[gmpy2.mpq(1, 3), 0], [1, gmpy2.mpz(0)], [0, gmpy2.mpq(2, 3)]])
+    assert P.vertices == ((0, F(2, 3)), (F(1, 3), 0), (1, 0))
+    with pytest.raises(InexactInputError, match="mpfr"):
+        Polytope.from_hrep([[1, 0], [0, 1], [-1, -1]], [gmpy2.mpfr(1), 1, 0])

@@ -11,7 +11,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from prts_verify import numeric
-from prts_verify.errors import DimensionError, NonFiniteError
+from prts_verify.errors import DimensionError, InexactInputError, NonFiniteError
 from prts_verify.numeric import (
     UNIT_ROUNDOFF,
     fractions_to_float,
@@ -19,6 +19,7 @@ from prts_verify.numeric import (
     gamma_bound,
     readonly,
     round_up,
+    to_exact_fraction,
     to_fraction,
     to_fraction_matrix,
     to_fraction_vector,
@@ -144,3 +145,112 @@ def test_round_up_arrays_and_zero():
     assert isinstance(arr, np.ndarray) and arr.shape == (3,)
     assert np.all(arr > np.array([0.0, 1.0, 1e-300]))
     assert round_up(1.0) < 1.0 + 1e-13  # an inflation, not a blow-up
+
+
+# --------------------------------------------------------------------------- issue 17: number kinds
+def test_exact_rationals_convert_through_numerator_and_denominator():
+    import decimal
+
+    import sympy
+
+    third = Fraction(1, 3)
+    assert to_fraction(sympy.Rational(1, 3)) == third  # was 6004799503160661/18014398509481984
+    assert to_fraction(sympy.Rational(10**20 + 1, 3 * 10**20)) == Fraction(10**20 + 1, 3 * 10**20)
+    assert to_fraction(sympy.Integer(-7)) == -7 and type(to_fraction(sympy.Integer(-7))) is Fraction
+    assert to_fraction(sympy.S.Half) == Fraction(1, 2)
+    assert to_fraction(decimal.Decimal("0.1")) == Fraction(1, 10)  # was a DimensionError
+    assert to_fraction(decimal.Decimal("-1.25E-30")) == Fraction(-125, 10**32)
+    # exact kinds are exact in the exact entry too
+    assert to_exact_fraction(sympy.Rational(2, 7)) == Fraction(2, 7)
+    assert to_exact_fraction(decimal.Decimal("3.5")) == Fraction(7, 2)
+    assert to_exact_fraction(np.int32(5)) == 5
+
+
+def test_gmpy2_kinds():
+    gmpy2 = pytest.importorskip("gmpy2")
+    assert to_fraction(gmpy2.mpq(1, 3)) == Fraction(1, 3)
+    assert to_exact_fraction(gmpy2.mpz(10**30)) == 10**30
+    big = gmpy2.mpq(10**40 + 1, 3 * 10**40)
+    assert to_exact_fraction(big) == Fraction(10**40 + 1, 3 * 10**40)
+    with gmpy2.context(gmpy2.get_context(), precision=200):
+        x = gmpy2.mpfr(1) / 3
+    with pytest.raises(InexactInputError, match="mpfr"):
+        to_exact_fraction(x)
+    # the float entry keeps all 200 bits: no detour through binary64
+    q = from_float_exact(x)
+    assert q.denominator == 2**201 and abs(q - Fraction(1, 3)) < Fraction(1, 2**200)
+    with pytest.raises(NonFiniteError, match="finite"):
+        from_float_exact(gmpy2.mpfr("inf"))
+
+
+@pytest.mark.parametrize(
+    "value",
+    [0.5, np.float64(0.5), np.float32(0.5), np.float16(0.5), np.longdouble(0.5), float("nan")],
+    ids=["float", "float64", "float32", "float16", "longdouble", "nan"],
+)
+def test_binary_floats_refused_by_the_exact_entry(value):
+    with pytest.raises(InexactInputError, match=type(value).__name__) as info:
+        to_exact_fraction(value, name="A[0][1]", hint="use from_float_hrep")
+    assert "A[0][1]" in str(info.value) and "use from_float_hrep" in str(info.value)
+    assert isinstance(info.value, TypeError)
+
+
+def test_arbitrary_precision_floats_refused_or_kept_exactly():
+    import mpmath
+    import sympy
+
+    x = sympy.Float("0.1", 50)
+    with pytest.raises(InexactInputError, match="Float"):
+        to_exact_fraction(x)
+    with pytest.raises(InexactInputError, match="mpf"):
+        to_exact_fraction(mpmath.mpf(1) / 3)
+    # the float entries take the exact binary value of all 50 digits (sympy agrees)
+    assert from_float_exact(x) == Fraction(str(sympy.Rational(x))) != Fraction(0.1)
+    assert from_float_exact(sympy.Float(-2.5)) == Fraction(-5, 2)
+    assert from_float_exact(mpmath.mpf("1e-400")) == Fraction(mpmath.mpf("1e-400").man, 2**-mpmath.mpf("1e-400").exp)
+    assert from_float_exact(np.longdouble(1) / 3) == Fraction(*(np.longdouble(1) / 3).as_integer_ratio())
+    for bad in (mpmath.mpf("inf"), mpmath.mpf("nan"), -mpmath.mpf("inf")):
+        with pytest.raises(NonFiniteError, match="finite"):
+            from_float_exact(bad)
+    assert from_float_exact(mpmath.mpf(0)) == 0 and from_float_exact(sympy.Float(0)) == 0
+
+
+def test_non_rational_and_non_finite_sympy_numbers():
+    import decimal
+
+    import sympy
+
+    for bad in (sympy.oo, -sympy.oo, sympy.zoo, sympy.nan, decimal.Decimal("NaN"), decimal.Decimal("-Infinity")):
+        with pytest.raises(NonFiniteError, match="finite"):
+            to_fraction(bad)
+    for bad in (sympy.pi, sympy.sqrt(2), sympy.E):
+        with pytest.raises(DimensionError, match="not a rational number"):
+            to_fraction(bad)
+    with pytest.raises(DimensionError, match="expected a real number, got Symbol"):
+        to_fraction(sympy.Symbol("x"))
+
+
+def test_real_without_an_exact_value_is_refused_not_rounded():
+    import numbers
+
+    class Opaque(numbers.Real):  # a Real that only knows float(): converting it would round
+        __abs__ = __add__ = __ceil__ = __eq__ = __floor__ = __floordiv__ = __le__ = __lt__ = None
+        __mod__ = __mul__ = __neg__ = __pos__ = __pow__ = __radd__ = __rfloordiv__ = __rmod__ = None
+        __rmul__ = __round__ = __rpow__ = __rtruediv__ = __truediv__ = __trunc__ = None
+
+        def __float__(self):
+            return 1 / 3
+
+        def __repr__(self):
+            return "Opaque()"
+
+    for allow in (True, False):
+        with pytest.raises(InexactInputError, match="no lossless conversion"):
+            to_fraction(Opaque(), allow_inexact=allow)
+
+
+def test_numeric_doctests():
+    import doctest
+
+    res = doctest.testmod(numeric, verbose=False)
+    assert res.attempted > 0 and res.failed == 0
