@@ -78,6 +78,20 @@ def vertices_of_hrep(A: Sequence[Row], b: Sequence[Fraction]) -> list[Row]:
 
 def hrep_of_points(points: Sequence[Row]) -> tuple[list[Row], list[Fraction]]:
     """Exact facet inequalities ``A x <= b`` of the convex hull of ``points``."""
+    A, b, _incidence = facets_of_points(points)
+    return A, b
+
+
+def facets_of_points(points: Sequence[Row]) -> tuple[list[Row], list[Fraction], list[frozenset[int]]]:
+    """Facets ``A x <= b`` of the hull of full-dimensional ``points``, and for each facet the
+    indices of the input points on it.
+
+    The rows are cdd's exact V -> H output, which is already the minimal H-representation:
+    for points spanning R^n the homogenized cone ``{(t, t v)}`` is pointed and
+    full-dimensional, and the double description method returns exactly the extreme rays
+    of its polar, i.e. one row per facet, no duplicates. The only extra row is the trivial
+    ``1 >= 0`` (zero normal), dropped here. The incidence is cdd's, computed exactly.
+    """
     mat = gmp.matrix_from_array([[Fraction(1), *p] for p in points], rep_type=cdd.RepType.GENERATOR)
     poly = gmp.polyhedron_from_matrix(mat)
     ineq = gmp.copy_inequalities(poly)
@@ -85,12 +99,15 @@ def hrep_of_points(points: Sequence[Row]) -> tuple[list[Row], list[Fraction]]:
         raise DegeneratePolytopeError(
             "the points span a lower-dimensional set: their convex hull has no interior"
         )
+    incidence = gmp.copy_incidence(poly)  # V-representation input: for each face, its input points
     A: list[Row] = []
     b: list[Fraction] = []
-    for r in ineq.array:
+    on: list[frozenset[int]] = []
+    for r, inc in zip(ineq.array, incidence):
         r = [Fraction(x) for x in r]
         if all(x == 0 for x in r[1:]):
             continue  # cdd adds the trivial row 1 >= 0 for a homogenised cone; not a facet
         A.append(tuple(-x for x in r[1:]))
         b.append(r[0])
-    return A, b
+        on.append(frozenset(inc))
+    return A, b, on

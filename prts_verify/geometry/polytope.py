@@ -26,7 +26,7 @@ from prts_verify.errors import (
     UnboundedError,
 )
 from prts_verify.geometry import _cdd
-from prts_verify.geometry.exact import affine_dim, det, dot
+from prts_verify.geometry.exact import affine_dim, det, dot, rank
 from prts_verify.numeric import (
     GEOM_TOL,
     fractions_to_float,
@@ -226,8 +226,44 @@ class Polytope:
             raise DegeneratePolytopeError(
                 f"the {len(pts)} points span a set of dimension {affine_dim(pts)} < {n}: no interior"
             )
-        A, b = _cdd.hrep_of_points(pts)
-        return cls._from_checked_hrep(A, b)
+        return cls._from_points(pts)
+
+    @classmethod
+    def _from_points(cls, pts: list[Row]) -> Polytope:
+        """Hull of full-dimensional exact points from cdd's V -> H output alone.
+
+        cdd's V -> H of full-dimensional points is already minimal (see
+        :func:`_cdd.facets_of_points`), and is non-empty and bounded by construction, so none
+        of the H constructor's work -- interior LP, redundancy removal, H -> V -- is repeated
+        (it made a 600-point 4-D hull take more than 20 minutes; issue 17). The vertices are
+        the input points at which the facets through them have normals of rank ``n`` (a
+        point on a facet but not a vertex lies in the relative interior of a face, where
+        they have lower rank); cdd's exact incidence gives ``V_i`` and ``W_j`` directly.
+        """
+        n = len(pts[0])
+        A, b, on = _cdd.facets_of_points(pts)
+        if len(A) < n + 1:
+            raise SolverError(f"cdd returned {len(A)} facets for a full-dimensional hull in R^{n}")
+        faces_at: list[list[int]] = [[] for _ in pts]
+        for i, inc in enumerate(on):
+            if len(inc) < n:  # a facet of a polytope in R^n holds at least n vertices
+                raise SolverError(f"cdd returned a facet through {len(inc)} < {n} input points")
+            for j in inc:
+                faces_at[j].append(i)
+        is_vertex = [len(f) >= n and rank([A[i] for i in f]) == n for f in faces_at]
+        verts = sorted({pts[j] for j in range(len(pts)) if is_vertex[j]})
+        index = {v: k for k, v in enumerate(verts)}
+        V = tuple(tuple(sorted({index[pts[j]] for j in inc if is_vertex[j]})) for inc in on)
+        W: list[list[int]] = [[] for _ in verts]
+        for i, Vi in enumerate(V):
+            for j in Vi:
+                W[j].append(i)
+        rows = [_normalize_row(a, bi) for a, bi in zip(A, b)]
+        P = cls(A=tuple(r[0] for r in rows), b=tuple(r[1] for r in rows), vertices=tuple(verts))
+        # Seed the cached incidence (a non-data descriptor, so the instance dict wins): cdd
+        # computed it exactly, and rebuilding it costs K * M exact dot products.
+        object.__setattr__(P, "_incidence", (V, tuple(tuple(w) for w in W)))
+        return P
 
     @classmethod
     def box(cls, lower: object, upper: object) -> Polytope:

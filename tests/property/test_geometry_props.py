@@ -305,3 +305,23 @@ def test_inexact_kinds_refused_by_the_exact_constructors(points, which):
         Polytope.from_vrep(pts)
     with pytest.raises(InexactInputError, match="from_float"):
         Polytope.from_hrep([[1, 0], [0, 1], [-1, -1]], [pts[0][0], 1, 1])
+
+
+# --------------------------------------------------------------------------- from_vrep fast path (issue 17)
+lattice4 = st.lists(st.tuples(*[st.integers(0, 1)] * 4), min_size=5, max_size=12, unique=True)
+
+
+@given(st.one_of(any_cloud, clouds(4, max_size=9), lattice4, st.lists(st.tuples(COORD, COORD), min_size=3, max_size=7)))
+@example([(0, 0), (1, 0), (0, 1), (0, 0), (Fraction(1, 2), 0), (Fraction(1, 4), Fraction(1, 4))])
+@example([(0, 0, 0, 0), (1, 0, 0, 0), (0, 1, 0, 0), (0, 0, 1, 0), (0, 0, 0, 1), (1, 1, 1, 1)])
+def test_from_vrep_matches_the_reference_route(points):
+    """from_vrep reads cdd's V -> H output as it is; the pre-issue-17 route fed it back through
+    the H constructor (interior LP, canonicalization, H -> V). Both must give the same
+    polytope, facet order included, and the seeded incidence must be the exact one."""
+    from prts_verify.geometry import _cdd
+
+    P = hull(points)  # duplicates, interior and on-facet points included
+    pts = [tuple(Fraction(x) for x in p) for p in points]
+    R = Polytope._from_checked_hrep(*_cdd.hrep_of_points(pts))
+    assert P.A == R.A and P.b == R.b and P.vertices == R.vertices
+    assert P.V == R.V and P.W == R.W  # R computed them from exact dot products
