@@ -7,7 +7,7 @@ from fractions import Fraction
 
 Row = tuple[Fraction, ...]
 
-__all__ = ["det", "dot", "rank"]
+__all__ = ["det", "dot", "rank", "spans"]
 
 
 def dot(a: Sequence[Fraction], b: Sequence[Fraction]) -> Fraction:
@@ -63,3 +63,27 @@ def affine_dim(points: Sequence[Row]) -> int:
         return -1
     p0 = points[0]
     return rank([[x - y for x, y in zip(p, p0)] for p in points[1:]])
+
+
+def spans(rows: Sequence[Sequence[Fraction]], n: int) -> bool:
+    """Whether ``rows`` (vectors of R^n) span R^n, exactly.
+
+    Incremental elimination that stops as soon as ``n`` independent rows are found: at a
+    simple vertex of a polytope the first ``n`` facet normals already span, so this costs
+    ``O(n^3)`` instead of an echelon form of every row through the point.
+    """
+    basis: list[tuple[int, list[Fraction]]] = []  # (pivot column, row with 1 at the pivot)
+    for r in rows:
+        v = list(r)
+        for c, brow in basis:
+            f = v[c]
+            if f != 0:
+                v = [x - f * y for x, y in zip(v, brow)]
+        piv = next((c for c in range(n) if v[c] != 0), None)
+        if piv is None:
+            continue
+        p = v[piv]
+        basis.append((piv, [x / p for x in v]))
+        if len(basis) == n:
+            return True
+    return False

@@ -26,7 +26,7 @@ from prts_verify.errors import (
     UnboundedError,
 )
 from prts_verify.geometry import _cdd
-from prts_verify.geometry.exact import affine_dim, det, dot, rank
+from prts_verify.geometry.exact import affine_dim, det, dot, spans
 from prts_verify.numeric import (
     GEOM_TOL,
     fractions_to_float,
@@ -250,7 +250,7 @@ class Polytope:
                 raise SolverError(f"cdd returned a facet through {len(inc)} < {n} input points")
             for j in inc:
                 faces_at[j].append(i)
-        is_vertex = [len(f) >= n and rank([A[i] for i in f]) == n for f in faces_at]
+        is_vertex = [len(f) >= n and spans([A[i] for i in f], n) for f in faces_at]
         verts = sorted({pts[j] for j in range(len(pts)) if is_vertex[j]})
         index = {v: k for k, v in enumerate(verts)}
         V = tuple(tuple(sorted({index[pts[j]] for j in inc if is_vertex[j]})) for inc in on)

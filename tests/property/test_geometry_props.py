@@ -325,3 +325,11 @@ def test_from_vrep_matches_the_reference_route(points):
     R = Polytope._from_checked_hrep(*_cdd.hrep_of_points(pts))
     assert P.A == R.A and P.b == R.b and P.vertices == R.vertices
     assert P.V == R.V and P.W == R.W  # R computed them from exact dot products
+
+
+@given(st.integers(1, 4).flatmap(lambda n: st.tuples(st.just(n), st.lists(st.tuples(*[st.integers(-2, 2)] * n), max_size=6))))
+def test_spans_agrees_with_rank(case):
+    from prts_verify.geometry.exact import rank, spans
+
+    n, rows = case
+    assert spans([tuple(Fraction(x) for x in r) for r in rows], n) == (rank(rows) == n)
