@@ -15,6 +15,7 @@ __all__ = [
     "DegeneratePolytopeError",
     "DimensionError",
     "EmptyPolytopeError",
+    "FloatResolutionError",
     "GraphError",
     "IdentificationError",
     "InexactInputError",
@@ -54,6 +55,11 @@ class UnboundedError(PrtsError, ValueError):
 
 class DegeneratePolytopeError(PrtsError, ValueError):
     """A polytope that is not full-dimensional (empty interior)."""
+
+
+class FloatResolutionError(PrtsError, ValueError):
+    """An exact object finer than binary64 can show: e.g. a polytope so thin that no float
+    point lies strictly inside it (its exact answer is still available)."""
 
 
 class PartitionError(PrtsError, ValueError):

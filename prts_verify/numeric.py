@@ -338,3 +338,30 @@ __all__ += ["CHECK_EVAL_RTOL"]
 CHECK_CANCEL_TOL: float = 64 * UNIT_ROUNDOFF
 
 __all__ += ["CHECK_CANCEL_TOL"]
+
+
+def float_down(q: Fraction) -> float:
+    """The largest float ``<= q`` (a certified lower bound of an exact value, e.g. a radius).
+
+    ``q`` must lie within the float range (``|q| < 2**1024``).
+    """
+    f = float(q)  # correctly rounded: at most one float step above q
+    if Fraction(f) > q:
+        f = math.nextafter(f, -math.inf)
+    return f
+
+
+def sqrt_upper_bound(q: Fraction) -> Fraction:
+    """A rational ``r >= sqrt(q)`` within a few ulps of it, for ``q`` in ``[2**-1000, 2**1000]``
+    or zero (Euclidean norms of exact vectors, for certified distances)."""
+    if q < 0:
+        raise ValueError(f"sqrt_upper_bound: negative argument {q}")
+    if q == 0:
+        return Fraction(0)
+    r = Fraction(math.sqrt(float(q)))
+    while r * r < q:  # float(q) and sqrt are each correctly rounded: a few steps at most
+        r = Fraction(math.nextafter(float(r), math.inf))
+    return r
+
+
+__all__ += ["float_down", "sqrt_upper_bound"]

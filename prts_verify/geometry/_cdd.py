@@ -27,6 +27,16 @@ def interior_radius(A: Sequence[Row], b: Sequence[Fraction]) -> Fraction:
     We test this *before* canonicalizing: cdd's canonicalization of an empty or flat
     system returns representations that are easy to misread (pycddlib #86).
     """
+    return _interior_lp(A, b)[0]
+
+
+def interior_point(A: Sequence[Row], b: Sequence[Fraction]) -> tuple[Fraction, Row]:
+    """``(t, x)`` of :func:`interior_radius`: ``x`` has slack at least ``t s_i`` in every row,
+    so it is strictly interior when ``t > 0`` (``t = -1`` and ``x = ()`` when empty)."""
+    return _interior_lp(A, b)
+
+
+def _interior_lp(A: Sequence[Row], b: Sequence[Fraction]) -> tuple[Fraction, Row]:
     n = len(A[0])
     rows = []
     for a, bi in zip(A, b):
@@ -37,9 +47,10 @@ def interior_radius(A: Sequence[Row], b: Sequence[Fraction]) -> Fraction:
     lp = gmp.linprog_from_array(rows, obj_type=cdd.LPObjType.MAX)
     gmp.linprog_solve(lp)
     if lp.status == cdd.LPStatusType.OPTIMAL:
-        return Fraction(lp.obj_value)
+        sol = [Fraction(x) for x in lp.primal_solution]
+        return Fraction(lp.obj_value), tuple(sol[:n])
     if lp.status in (cdd.LPStatusType.INCONSISTENT, cdd.LPStatusType.STRUC_INCONSISTENT):
-        return Fraction(-1)
+        return Fraction(-1), ()
     if lp.status in (cdd.LPStatusType.DUAL_INCONSISTENT, cdd.LPStatusType.UNBOUNDED):
         # t <= 1 bounds the objective, so this cannot be a genuine unbounded LP.
         raise SolverError(f"exact interior LP returned status {lp.status!r}, which cannot happen")

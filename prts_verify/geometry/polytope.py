@@ -22,6 +22,7 @@ from prts_verify.errors import (
     DegeneratePolytopeError,
     DimensionError,
     EmptyPolytopeError,
+    FloatResolutionError,
     SolverError,
     UnboundedError,
 )
@@ -29,8 +30,10 @@ from prts_verify.geometry import _cdd
 from prts_verify.geometry.exact import affine_dim, det, dot, spans
 from prts_verify.numeric import (
     GEOM_TOL,
+    float_down,
     fractions_to_float,
     readonly,
+    sqrt_upper_bound,
     to_fraction,
 )
 
@@ -478,9 +481,73 @@ class Polytope:
         A = np.array(self.A_float)
         return readonly(A / np.linalg.norm(A, axis=1, keepdims=True))
 
+    @cached_property
+    def _interior(self) -> tuple[Fraction, Row]:
+        t, x = _cdd.interior_point(self.A, self.b)
+        if t <= 0:  # full-dimensional by construction
+            raise SolverError(f"exact interior LP of a full-dimensional polytope returned t = {t}")
+        return t, x
+
+    def interior_point(self) -> Row:
+        """An exact point strictly inside: the centre of the largest inscribed
+        :math:`\\ell_1` ball (exact LP; rows have max-abs entry 1, so this is
+        :math:`\\max t` s.t. :math:`A x + t \\mathbf 1 \\le b`).
+
+        .. math::  b_i - n_i^T x \\ge t^* > 0 \\quad \\text{for every facet } i
+
+        Exact at any thinness, where a float centre may not exist (see
+        :meth:`chebyshev_center`).
+
+        Examples
+        --------
+        >>> Polytope.box([0], [Fraction(1, 10**30)]).interior_point()
+        (Fraction(1, 2000000000000000000000000000000),)
+        """
+        return self._interior[1]
+
+    def _certified_radius(self, c: np.ndarray) -> Fraction | None:
+        """``min_i (b_i - n_i^T c) / ||n_i||_2`` for the float point ``c`` at its exact value,
+        with the norms rounded up (so the ball of that radius is inside), or None when ``c``
+        is not strictly inside."""
+        xs = [Fraction(float(v)) for v in c]
+        best: Fraction | None = None
+        for a, bi in zip(self.A, self.b):
+            s = bi - dot(a, xs)
+            if s <= 0:
+                return None
+            r = s / sqrt_upper_bound(dot(a, a))
+            best = r if best is None or r < best else best
+        return best
+
     def chebyshev_center(self) -> tuple[np.ndarray, float]:
-        """Centre and radius of the largest inscribed ball (float LP; Euclidean norms are
-        irrational in general, so this is a float view)."""
+        """Centre and radius of a largest inscribed Euclidean ball, as floats.
+
+        A float LP proposes the centre (Euclidean norms are irrational in general); the
+        answer is then checked exactly: the returned centre, at its exact binary value, lies
+        strictly inside, and the returned radius is the distance from it to the nearest facet
+        hyperplane, rounded down -- a ball that certifiably fits, and equal to the optimum up
+        to the LP's accuracy.
+
+        Returns
+        -------
+        centre : (n,) read-only float array
+        radius : float, ``> 0``
+
+        Raises
+        ------
+        FloatResolutionError
+            No float point is found strictly inside (a polytope thinner than the float
+            spacing where it lies, e.g. ``[10^12, 10^12 + 10^-6]``); :meth:`interior_point`
+            gives an exact one.
+
+        Notes
+        -----
+        On very thin polytopes (inradius near or below the float spacing) the float LP
+        returns radius ``-0.0`` or a centre outside by ~1e-15 (issue 17). Then the exact
+        :meth:`interior_point` is rounded to the nearest float point -- and, failing that,
+        to the corners of the float grid cell around it -- and the first candidate strictly
+        inside is returned with the radius it certifiably has.
+        """
         from scipy.optimize import linprog
 
         A = np.asarray(self.A_float)
@@ -488,10 +555,36 @@ class Polytope:
         c = np.zeros(self.n + 1)
         c[-1] = -1.0
         res = linprog(c, A_ub=np.hstack([A, norms[:, None]]), b_ub=np.asarray(self.b_float), bounds=[(None, None)] * (self.n + 1), method="highs")
-        if res.status != 0:
-            # The polytope is full-dimensional by construction, so this is a solver failure.
-            raise SolverError(f"Chebyshev centre LP failed: {res.message}")
-        return readonly(res.x[:-1].copy()), float(res.x[-1])
+        if res.status == 0 and np.all(np.isfinite(res.x)):
+            centre = np.array(res.x[:-1], dtype=np.float64)
+            r = self._certified_radius(centre)
+            if r is not None and float_down(r) > 0:
+                return readonly(centre), float_down(r)
+        for centre in self._float_candidates():
+            r = self._certified_radius(centre)
+            if r is not None and float_down(r) > 0:
+                return readonly(centre), float_down(r)
+        raise FloatResolutionError(
+            f"no float point lies strictly inside this polytope near its exact interior point "
+            f"(inscribed l1 radius {float(self._interior[0]):.3g}): it is thinner than the float "
+            "spacing there; use interior_point() for an exact interior point"
+        )
+
+    def _float_candidates(self):
+        """Float points near the exact interior point: its rounding, then the corners of the
+        float grid cell around it (2^n of them, for n <= 10)."""
+        x = self.interior_point()
+        near = np.array([float(v) for v in x], dtype=np.float64)
+        yield near
+        if self.n > 10:
+            return
+        sides = []
+        for v, f in zip(x, near):
+            lo = f if Fraction(f) <= v else math.nextafter(f, -math.inf)
+            hi = f if Fraction(f) >= v else math.nextafter(f, math.inf)
+            sides.append(sorted({lo, hi}))
+        for corner in product(*sides):
+            yield np.array(corner, dtype=np.float64)
 
     def contains_float(self, x: np.ndarray, *, tol: float = GEOM_TOL) -> np.ndarray:
         """Vectorized float membership ``A x <= b + tol`` for points ``x`` (..., n); for plots

@@ -333,3 +333,33 @@ def test_spans_agrees_with_rank(case):
 
     n, rows = case
     assert spans([tuple(Fraction(x) for x in r) for r in rows], n) == (rank(rows) == n)
+
+
+# --------------------------------------------------------------------------- thin Chebyshev (issue 17)
+@st.composite
+def thin_polytopes(draw):
+    """A random polytope squashed to thickness 10^-k along a random axis, then moved far out."""
+    P = hull(draw(st.one_of(clouds(2, max_size=6), clouds(3, max_size=6))))
+    k = draw(st.integers(0, 40))
+    axis = draw(st.integers(0, P.n - 1))
+    shift = draw(st.sampled_from([0, 1, 10**6, 10**12])) * draw(st.sampled_from([1, -1]))
+    squash = [tuple(x * (Fraction(1, 10**k) if i == axis else 1) + shift for i, x in enumerate(v)) for v in P.vertices]
+    return Polytope.from_vrep(squash)
+
+
+@given(thin_polytopes())
+@example(Polytope.from_vrep([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, Fraction(1, 10**30)]]))
+def test_chebyshev_center_never_outside(P):
+    from prts_verify.errors import FloatResolutionError
+
+    x = P.interior_point()
+    assert P.contains(x, strict=True)
+    try:
+        c, r = P.chebyshev_center()
+    except FloatResolutionError:
+        return  # allowed: no float point strictly inside was found, and we said so
+    assert r > 0 and P.contains(c, strict=True)
+    xs = [Fraction(float(v)) for v in c]
+    for a, bi in zip(P.A, P.b):  # the ball B(c, r) fits: slack^2 >= r^2 ||n_i||^2, exactly
+        s = bi - dot(a, xs)
+        assert s > 0 and s * s >= Fraction(r) ** 2 * dot(a, a)

@@ -15,6 +15,7 @@ BUILTIN_BASE = {
     "EmptyPolytopeError": ValueError,
     "UnboundedError": ValueError,
     "DegeneratePolytopeError": ValueError,
+    "FloatResolutionError": ValueError,
     "PartitionError": ValueError,
     "OutsideDomainError": ValueError,
     "ProblemFileError": ValueError,

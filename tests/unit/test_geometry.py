@@ -14,6 +14,7 @@ from prts_verify.errors import (
     DegeneratePolytopeError,
     DimensionError,
     EmptyPolytopeError,
+    FloatResolutionError,
     InexactInputError,
     NonFiniteError,
     UnboundedError,
@@ -434,3 +435,57 @@ def test_gmpy2_numbers():
     assert P.vertices == ((0, F(2, 3)), (F(1, 3), 0), (1, 0))
     with pytest.raises(InexactInputError, match="mpfr"):
         Polytope.from_hrep([[1, 0], [0, 1], [-1, -1]], [gmpy2.mpfr(1), 1, 0])
+
+
+# --------------------------------------------------------------------------- thin polytopes (issue 17)
+THIN = {
+    # the float LP returned radius -0.0 and a centre outside on every one of these
+    "3-D simplex of height 1e-30": [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, F(1, 10**30)]],
+    "tilted 3-D simplex of height 1e-30": [[0, 0, 0], [1, 0, 0], [0, 1, 0], [F(1, 3), F(1, 3), F(1, 10**30)]],
+    "4-D simplex of height 1e-15": [[0, 0, 0, 0], [1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [F(1, 4), F(1, 4), F(1, 4), F(1, 10**15)]],
+    "4-D simplex of height 1e-22": [[0, 0, 0, 0], [1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [F(1, 4), F(1, 4), F(1, 4), F(1, 10**22)]],
+}
+SUB_FLOAT = {
+    # no float point lies strictly inside these at all near their centre
+    "[1e12, 1e12 + 1e-6]": [[10**12], [10**12 + F(1, 10**6)]],
+    "2-D sliver of width 1e-20": [[0, 0], [1, F(1, 3)], [F(1, 2), F(1, 6) + F(1, 10**20)]],
+    "3-D sliver of width 1e-17 at (1, 1, 1)": [[1, 1, 1], [2, F(4, 3), 1], [F(3, 2), F(7, 6) + F(1, 10**17), 1], [1, 1, 2]],
+}
+
+
+def _ball_fits(P, c, r):
+    """Exact check that the ball B(c, r) lies in P: slack_i >= r ||n_i|| <=> slack_i^2 >= r^2 ||n_i||^2."""
+    xs = [F(float(v)) for v in c]
+    for a, bi in zip(P.A, P.b):
+        s = bi - sum((x * y for x, y in zip(a, xs)), F(0))
+        if s <= 0 or s * s < F(r) ** 2 * sum((x * x for x in a), F(0)):
+            return False
+    return True
+
+
+@pytest.mark.parametrize("name", sorted(THIN))
+def test_chebyshev_center_thin_polytopes(name):
+    P = Polytope.from_vrep(THIN[name])
+    c, r = P.chebyshev_center()
+    assert r > 0 and P.contains(c, strict=True) and _ball_fits(P, c, r)
+    x = P.interior_point()
+    assert P.contains(x, strict=True) and all(type(v) is F for v in x)
+
+
+@pytest.mark.parametrize("name", sorted(SUB_FLOAT))
+def test_chebyshev_center_below_float_resolution_raises(name):
+    P = Polytope.from_vrep(SUB_FLOAT[name])
+    with pytest.raises(FloatResolutionError, match="interior_point") as info:
+        P.chebyshev_center()
+    assert isinstance(info.value, ValueError)
+    assert P.contains(P.interior_point(), strict=True)  # the exact answer exists
+
+
+def test_chebyshev_radius_is_certified():
+    P = Polytope.from_vrep([[0, 0], [3, 0], [0, 4]])
+    c, r = P.chebyshev_center()
+    assert _ball_fits(P, c, r) and r <= 1.0
+    B = Polytope.box([0, 0, 0], [2, 2, 2])
+    c, r = B.chebyshev_center()
+    assert r == 1.0 and c.tolist() == [1.0, 1.0, 1.0]
+    assert Polytope.box([0], [F(1, 10**30)]).interior_point() == (F(1, 2 * 10**30),)
