@@ -365,3 +365,54 @@ def sqrt_upper_bound(q: Fraction) -> Fraction:
 
 
 __all__ += ["float_down", "sqrt_upper_bound"]
+
+#: Exact values with more decimal digits than this (numerator or denominator) are displayed
+#: rounded, with their digit counts: a volume of cddlib's samplelp3 has thousands of digits,
+#: beyond Python's int-to-str limit (4300 digits, a ValueError) and any reader's patience.
+DISPLAY_MAX_DIGITS: int = 40
+
+__all__ += ["DISPLAY_MAX_DIGITS", "decimal_digits", "format_fraction"]
+
+
+def decimal_digits(k: int) -> int:
+    """Number of decimal digits of ``|k|`` (1 for 0), without converting it to a string."""
+    k = abs(k)
+    if k == 0:
+        return 1
+    d = int(k.bit_length() * math.log10(2)) + 1  # within one of the true count
+    if 10 ** (d - 1) > k:
+        d -= 1
+    elif 10**d <= k:
+        d += 1
+    return d
+
+
+def format_fraction(q: Fraction, *, max_digits: int = DISPLAY_MAX_DIGITS, sig: int = 6) -> str:
+    """``str(q)`` when it is short; otherwise ``q`` rounded to ``sig`` significant digits with
+    the digit counts of its numerator and denominator (for displays, never for data).
+
+    Examples
+    --------
+    >>> format_fraction(Fraction(1, 3))
+    '1/3'
+    >>> format_fraction(Fraction(10**50 + 1, 3))
+    '3.33333e+49 (exact: 51-digit numerator / 1-digit denominator)'
+    """
+    q = Fraction(q)
+    dn, dd = decimal_digits(q.numerator), decimal_digits(q.denominator)
+    if dn <= max_digits and dd <= max_digits:
+        return str(q)
+    a = abs(q)
+    # decimal exponent from logs of the (arbitrarily large) ints, then fixed exactly
+    e = math.floor(math.log10(a.numerator) - math.log10(a.denominator))
+    m = a / Fraction(10) ** e
+    while m >= 10:
+        m, e = m / 10, e + 1
+    while m < 1:
+        m, e = m * 10, e - 1
+    N = round(m * 10 ** (sig - 1))  # exact, half to even (no double rounding through a float)
+    if N == 10**sig:  # 9.999996 rounded up to 10.00000
+        N, e = N // 10, e + 1
+    mant = f"{N // 10 ** (sig - 1)}.{N % 10 ** (sig - 1):0{sig - 1}d}" if sig > 1 else str(N)
+    sign = "-" if q < 0 else ""
+    return f"{sign}{mant}e{e:+d} (exact: {dn}-digit numerator / {dd}-digit denominator)"

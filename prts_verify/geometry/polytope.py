@@ -31,6 +31,7 @@ from prts_verify.geometry.exact import affine_dim, det, dot, spans
 from prts_verify.numeric import (
     GEOM_TOL,
     float_down,
+    format_fraction,
     fractions_to_float,
     readonly,
     sqrt_upper_bound,
@@ -597,8 +598,9 @@ class Polytope:
         return f"Polytope(n={self.n}, facets={self.num_facets}, vertices={self.num_vertices})"
 
     def _repr_html_(self) -> str:
-        def fr(x: Fraction) -> str:
-            return str(x)
+        # Long exact values are shown rounded, with their digit counts: str() of a Fraction
+        # with more than 4300 digits raises ValueError (Python's int-to-str limit).
+        fr = format_fraction
 
         rows = "".join(
             f"<tr><td>{i}</td><td>({', '.join(fr(x) for x in a)})</td><td>{fr(bi)}</td>"

@@ -489,3 +489,16 @@ def test_chebyshev_radius_is_certified():
     c, r = B.chebyshev_center()
     assert r == 1.0 and c.tolist() == [1.0, 1.0, 1.0]
     assert Polytope.box([0], [F(1, 10**30)]).interior_point() == (F(1, 2 * 10**30),)
+
+
+def test_repr_html_of_a_huge_exact_volume():
+    # a triangle whose volume has 4772 denominator digits: str() of it raises ValueError
+    # (Python's int-to-str digit limit), as did _repr_html_ on cddlib's samplelp3
+    tiny = F(1, 3**5000)
+    P = Polytope.from_vrep([[0, 0], [tiny, 0], [0, tiny]])
+    assert P.volume == F(1, 2 * 3**10000)
+    html = P._repr_html_()
+    assert "volume 3.06495e-4772 (exact: 1-digit numerator / 4772-digit denominator)" in html
+    B = Polytope.box([0], [10**5000])
+    assert "volume 1.00000e+5000 (exact: 5001-digit numerator" in B._repr_html_()
+    assert "volume 1/2" in Polytope.from_vrep([[0, 0], [1, 0], [0, 1]])._repr_html_()  # short: exact

@@ -254,3 +254,34 @@ def test_numeric_doctests():
 
     res = doctest.testmod(numeric, verbose=False)
     assert res.attempted > 0 and res.failed == 0
+
+
+@given(st.integers(-(10**200), 10**200))
+def test_decimal_digits(k):
+    assert numeric.decimal_digits(k) == len(str(abs(k)))
+
+
+@given(st.fractions(), st.integers(0, 60), st.integers(-3000, 3000))
+def test_format_fraction_rounds_long_values(q, pad, e):
+    # a long value: pad the denominator or numerator, compare with decimal's own rounding
+    import decimal
+
+    x = q * Fraction(10) ** e + Fraction(1, 10**(pad + 45))
+    s = numeric.format_fraction(x)
+    if "exact" not in s:
+        assert Fraction(s) == x
+        return
+    mant_exp = s.split(" ")[0]
+    with decimal.localcontext() as ctx:
+        ctx.prec, ctx.Emin, ctx.Emax = 6, -10**6, 10**6
+        ref = decimal.Decimal(x.numerator) / decimal.Decimal(x.denominator)
+    assert decimal.Decimal(mant_exp) == ref
+    assert f"{numeric.decimal_digits(x.numerator)}-digit numerator" in s
+
+
+def test_format_fraction_halfway_cases():
+    # exact rounding: a float detour would round 1.000005 + tiny down
+    assert numeric.format_fraction(Fraction(1000005, 10**6) * 10**50 + Fraction(1, 10**60)).startswith("1.00001e+50")
+    assert numeric.format_fraction(Fraction(1000005, 10**6) * 10**50).startswith("1.00000e+50")  # half to even
+    assert numeric.format_fraction(Fraction(9999996, 10**6) * 10**50).startswith("1.00000e+51")
+    assert numeric.format_fraction(-Fraction(10**60 + 1, 7)).startswith("-1.42857e+59")
