@@ -15,6 +15,8 @@ text, and what the author wrote is a decimal, not the nearest binary float.
 
 from __future__ import annotations
 
+import math
+import numbers
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -27,6 +29,7 @@ import sympy as sp
 
 from prts_verify.errors import DimensionError, PartitionError, ProblemFileError, PrtsError
 from prts_verify.geometry import Polytope
+from prts_verify.numeric import to_exact_fraction
 from prts_verify.partition import GridPartition, Partition, PolytopePartition
 from prts_verify.problems.expressions import parse_formula
 
@@ -144,16 +147,20 @@ class Problem:
 
 # ---------------------------------------------------------------------------- helpers
 def _exact_number(value: object, key: str) -> Fraction:
-    if isinstance(value, bool) or not isinstance(value, (int, float, str)):
-        raise ProblemFileError(f"{key}: expected a number, got {type(value).__name__} ({value!r})")
-    if isinstance(value, float):
-        if value != value or value in (float("inf"), float("-inf")):
+    if isinstance(value, float):  # numpy.float64 too (a float subclass), from a dict built in Python
+        if not math.isfinite(value):
             raise ProblemFileError(f"{key}: expected a finite number, got {value!r}")
-        return Fraction(repr(value))
+        # The shortest repr spells the decimal the author wrote; float.__repr__, because a
+        # numpy float's own repr is "np.float64(8.5)".
+        return Fraction(float.__repr__(value))
+    if isinstance(value, bool) or not isinstance(value, (str, numbers.Number)):
+        raise ProblemFileError(f"{key}: expected a number, got {type(value).__name__} ({value!r})")
     try:
-        return Fraction(value)
-    except (ValueError, ZeroDivisionError) as e:
-        raise ProblemFileError(f"{key}: {value!r} is not a number") from e
+        # numeric's rule: exact rationals (Fraction, sympy.Rational, gmpy2.mpq, Decimal) exactly,
+        # other floating-point types (sympy.Float, mpfr) refused: a file states decimals
+        return to_exact_fraction(value, name=key)
+    except PrtsError as e:
+        raise ProblemFileError(str(e)) from e
 
 
 def _vector(value: object, key: str, length: int | None = None) -> tuple[Fraction, ...]:

@@ -135,3 +135,22 @@ def test_load_problem_file_errors(tmp_path: Path):
     bad.write_text("name = [")
     with pytest.raises(ProblemFileError, match="not valid TOML"):
         load_problem(bad)
+
+
+def test_numbers_from_python_dicts_are_read_exactly():
+    # parse_problem takes dicts built in Python too: exact rationals stay exact (issue 17),
+    # numpy floats are read as the decimal they print as, like TOML floats
+    from decimal import Decimal
+    from fractions import Fraction
+
+    import numpy as np
+
+    doc = copy.deepcopy(paper_doc())
+    doc["mission"]["start"] = [sp.Rational(-17, 2), Decimal("8.5")]
+    doc["mission"]["target"] = [np.float64(8.5), Fraction(-17, 2)]
+    p = parse_problem(doc)
+    assert p.mission.start == (Fraction(-17, 2), Fraction(17, 2))
+    assert p.mission.target == (Fraction(17, 2), Fraction(-17, 2))
+    _bad(lambda d: d["mission"].__setitem__("start", [sp.Float(1.5), 0]), r"mission.start\[0\].*inexact")
+    _bad(lambda d: d["mission"].__setitem__("start", [Decimal("NaN"), 0]), r"mission.start\[0\]: expected a finite number")
+    _bad(lambda d: d["mission"].__setitem__("start", [None, 0]), r"mission.start\[0\]: expected a number, got NoneType")
