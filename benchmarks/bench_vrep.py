@@ -9,6 +9,14 @@ the same points, timed in the same run; the ratio is what this project adds on t
 
     PYTHONPATH=. python benchmarks/bench_vrep.py [--sizes 100,200,300,600] [--reference]
 
+Measured (issue 17, 2 shared cores, load ~2-3; same run):
+
+    N=  50: 268 facets;  pycddlib  0.14 s, from_vrep  0.19 s (1.31x); pre-issue-17 route 24.9 s
+    N= 100: 573 facets;  pycddlib  0.51 s, from_vrep  0.66 s (1.31x)
+    N= 200: 1216 facets; pycddlib  2.39 s, from_vrep  3.00 s (1.25x)
+    N= 300: 1862 facets; pycddlib  5.79 s, from_vrep  9.58 s (1.65x)
+    N= 600: 3831 facets; pycddlib 31.9 s,  from_vrep 37.0 s  (1.16x)
+
 ``--reference`` also times the pre-issue-17 route (cdd's V -> H fed back through the
 H-representation constructor: exact interior LP, redundancy removal, H -> V), which is
 quadratic-and-worse in the number of facets; keep its sizes small.
