@@ -22,16 +22,19 @@ from prts_verify.errors import (
     DegeneratePolytopeError,
     DimensionError,
     EmptyPolytopeError,
-    InexactInputError,
+    FloatResolutionError,
     SolverError,
     UnboundedError,
 )
 from prts_verify.geometry import _cdd
-from prts_verify.geometry.exact import affine_dim, det, dot
+from prts_verify.geometry.exact import affine_dim, det, dot, spans
 from prts_verify.numeric import (
     GEOM_TOL,
+    float_down,
+    format_fraction,
     fractions_to_float,
     readonly,
+    sqrt_upper_bound,
     to_fraction,
 )
 
@@ -40,13 +43,13 @@ __all__ = ["Facet", "Polytope"]
 Row = tuple[Fraction, ...]
 
 
-def _exact_scalar(value: object, name: str) -> Fraction:
-    if isinstance(value, (float, np.floating)):
-        raise InexactInputError(
-            f"{name}: got the float {value!r}; exact constructors take int, Fraction or exact strings "
-            "-- use Polytope.from_float_hrep / from_float_vrep for the lossless Fraction(float) conversion"
-        )
-    return to_fraction(value, name=name)
+_FLOAT_HINT = "use Polytope.from_float_hrep / from_float_vrep for the lossless conversion of float data"
+
+
+def _scalar(value: object, name: str, *, allow_float: bool) -> Fraction:
+    # The number rule lives in numeric.to_fraction: exact rationals (sympy, gmpy2, Decimal)
+    # exactly, floats only through the float entries, nothing through float().
+    return to_fraction(value, name=name, allow_inexact=allow_float, hint=_FLOAT_HINT)
 
 
 def _exact_matrix(rows: object, name: str, *, allow_float: bool) -> list[Row]:
@@ -62,8 +65,7 @@ def _exact_matrix(rows: object, name: str, *, allow_float: bool) -> list[Row]:
             r = r.tolist()
         if isinstance(r, (str, bytes)) or not isinstance(r, Sequence):
             raise DimensionError(f"{name}[{i}]: expected a row of numbers, got {type(r).__name__}")
-        conv = (lambda v, nm: to_fraction(v, name=nm)) if allow_float else _exact_scalar
-        out.append(tuple(conv(v, f"{name}[{i}][{k}]") for k, v in enumerate(r)))
+        out.append(tuple(_scalar(v, f"{name}[{i}][{k}]", allow_float=allow_float) for k, v in enumerate(r)))
     if not out:
         raise DimensionError(f"{name}: expected at least one row, got none")
     widths = {len(r) for r in out}
@@ -81,9 +83,7 @@ def _exact_vector(values: object, name: str, *, allow_float: bool) -> list[Fract
         values = values.tolist()
     if isinstance(values, (str, bytes)) or not isinstance(values, Sequence):
         raise DimensionError(f"{name}: expected a sequence of numbers, got {type(values).__name__}")
-    if allow_float:
-        return [to_fraction(v, name=f"{name}[{k}]") for k, v in enumerate(values)]
-    return [_exact_scalar(v, f"{name}[{k}]") for k, v in enumerate(values)]
+    return [_scalar(v, f"{name}[{k}]", allow_float=allow_float) for k, v in enumerate(values)]
 
 
 def _normalize_row(a: Row, b: Fraction) -> tuple[Row, Fraction]:
@@ -177,12 +177,14 @@ class Polytope:
 
     @classmethod
     def from_hrep(cls, A: object, b: object) -> Polytope:
-        """Polytope ``{x : A x <= b}`` from exact data (int, Fraction, exact strings).
+        """Polytope ``{x : A x <= b}`` from exact data: int, Fraction, any ``numbers.Rational``
+        (``sympy.Rational``, ``gmpy2.mpq``), ``decimal.Decimal``, exact strings.
 
         Raises
         ------
         InexactInputError
-            A float entry (use :meth:`from_float_hrep`).
+            A floating-point entry: ``float``, numpy floats, ``sympy.Float``, ``gmpy2.mpfr``
+            (use :meth:`from_float_hrep`).
         DimensionError, NonFiniteError
             Ragged or mismatched shapes.
         EmptyPolytopeError, UnboundedError, DegeneratePolytopeError
@@ -192,7 +194,7 @@ class Polytope:
 
     @classmethod
     def from_float_hrep(cls, A: object, b: object) -> Polytope:
-        """Like :meth:`from_hrep`, converting floats losslessly with ``Fraction(float)``."""
+        """Like :meth:`from_hrep`, converting floating-point entries to their exact binary value."""
         return cls._hrep(A, b, allow_float=True)
 
     @classmethod
@@ -217,7 +219,7 @@ class Polytope:
 
     @classmethod
     def from_float_vrep(cls, V: object) -> Polytope:
-        """Like :meth:`from_vrep`, converting floats losslessly with ``Fraction(float)``."""
+        """Like :meth:`from_vrep`, converting floating-point entries to their exact binary value."""
         return cls._vrep(V, allow_float=True)
 
     @classmethod
@@ -228,8 +230,44 @@ class Polytope:
             raise DegeneratePolytopeError(
                 f"the {len(pts)} points span a set of dimension {affine_dim(pts)} < {n}: no interior"
             )
-        A, b = _cdd.hrep_of_points(pts)
-        return cls._from_checked_hrep(A, b)
+        return cls._from_points(pts)
+
+    @classmethod
+    def _from_points(cls, pts: list[Row]) -> Polytope:
+        """Hull of full-dimensional exact points from cdd's V -> H output alone.
+
+        cdd's V -> H of full-dimensional points is already minimal (see
+        :func:`_cdd.facets_of_points`), and is non-empty and bounded by construction, so none
+        of the H constructor's work -- interior LP, redundancy removal, H -> V -- is repeated
+        (it made a 600-point 4-D hull take more than 20 minutes; issue 17). The vertices are
+        the input points at which the facets through them have normals of rank ``n`` (a
+        point on a facet but not a vertex lies in the relative interior of a face, where
+        they have lower rank); cdd's exact incidence gives ``V_i`` and ``W_j`` directly.
+        """
+        n = len(pts[0])
+        A, b, on = _cdd.facets_of_points(pts)
+        if len(A) < n + 1:
+            raise SolverError(f"cdd returned {len(A)} facets for a full-dimensional hull in R^{n}")
+        faces_at: list[list[int]] = [[] for _ in pts]
+        for i, inc in enumerate(on):
+            if len(inc) < n:  # a facet of a polytope in R^n holds at least n vertices
+                raise SolverError(f"cdd returned a facet through {len(inc)} < {n} input points")
+            for j in inc:
+                faces_at[j].append(i)
+        is_vertex = [len(f) >= n and spans([A[i] for i in f], n) for f in faces_at]
+        verts = sorted({pts[j] for j in range(len(pts)) if is_vertex[j]})
+        index = {v: k for k, v in enumerate(verts)}
+        V = tuple(tuple(sorted({index[pts[j]] for j in inc if is_vertex[j]})) for inc in on)
+        W: list[list[int]] = [[] for _ in verts]
+        for i, Vi in enumerate(V):
+            for j in Vi:
+                W[j].append(i)
+        rows = [_normalize_row(a, bi) for a, bi in zip(A, b)]
+        P = cls(A=tuple(r[0] for r in rows), b=tuple(r[1] for r in rows), vertices=tuple(verts))
+        # Seed the cached incidence (a non-data descriptor, so the instance dict wins): cdd
+        # computed it exactly, and rebuilding it costs K * M exact dot products.
+        object.__setattr__(P, "_incidence", (V, tuple(tuple(w) for w in W)))
+        return P
 
     @classmethod
     def box(cls, lower: object, upper: object) -> Polytope:
@@ -312,7 +350,8 @@ class Polytope:
     def contains(self, x: object, *, strict: bool = False) -> bool:
         """Exact membership ``A x <= b`` (``< b`` with ``strict``).
 
-        Float coordinates are tested at their exact binary value (``Fraction(float)``).
+        Exact coordinates (``sympy.Rational``, ``Decimal``, ...) are tested exactly, float
+        coordinates at their exact binary value (``Fraction(float)``), never rounded.
         """
         xs = _exact_vector(x, "x", allow_float=True)
         if len(xs) != self.n:
@@ -443,9 +482,73 @@ class Polytope:
         A = np.array(self.A_float)
         return readonly(A / np.linalg.norm(A, axis=1, keepdims=True))
 
+    @cached_property
+    def _interior(self) -> tuple[Fraction, Row]:
+        t, x = _cdd.interior_point(self.A, self.b)
+        if t <= 0:  # full-dimensional by construction
+            raise SolverError(f"exact interior LP of a full-dimensional polytope returned t = {t}")
+        return t, x
+
+    def interior_point(self) -> Row:
+        """An exact point strictly inside: the centre of the largest inscribed
+        :math:`\\ell_1` ball (exact LP; rows have max-abs entry 1, so this is
+        :math:`\\max t` s.t. :math:`A x + t \\mathbf 1 \\le b`).
+
+        .. math::  b_i - n_i^T x \\ge t^* > 0 \\quad \\text{for every facet } i
+
+        Exact at any thinness, where a float centre may not exist (see
+        :meth:`chebyshev_center`).
+
+        Examples
+        --------
+        >>> Polytope.box([0], [Fraction(1, 10**30)]).interior_point()
+        (Fraction(1, 2000000000000000000000000000000),)
+        """
+        return self._interior[1]
+
+    def _certified_radius(self, c: np.ndarray) -> Fraction | None:
+        """``min_i (b_i - n_i^T c) / ||n_i||_2`` for the float point ``c`` at its exact value,
+        with the norms rounded up (so the ball of that radius is inside), or None when ``c``
+        is not strictly inside."""
+        xs = [Fraction(float(v)) for v in c]
+        best: Fraction | None = None
+        for a, bi in zip(self.A, self.b):
+            s = bi - dot(a, xs)
+            if s <= 0:
+                return None
+            r = s / sqrt_upper_bound(dot(a, a))
+            best = r if best is None or r < best else best
+        return best
+
     def chebyshev_center(self) -> tuple[np.ndarray, float]:
-        """Centre and radius of the largest inscribed ball (float LP; Euclidean norms are
-        irrational in general, so this is a float view)."""
+        """Centre and radius of a largest inscribed Euclidean ball, as floats.
+
+        A float LP proposes the centre (Euclidean norms are irrational in general); the
+        answer is then checked exactly: the returned centre, at its exact binary value, lies
+        strictly inside, and the returned radius is the distance from it to the nearest facet
+        hyperplane, rounded down -- a ball that certifiably fits, and equal to the optimum up
+        to the LP's accuracy.
+
+        Returns
+        -------
+        centre : (n,) read-only float array
+        radius : float, ``> 0``
+
+        Raises
+        ------
+        FloatResolutionError
+            No float point is found strictly inside (a polytope thinner than the float
+            spacing where it lies, e.g. ``[10^12, 10^12 + 10^-6]``); :meth:`interior_point`
+            gives an exact one.
+
+        Notes
+        -----
+        On very thin polytopes (inradius near or below the float spacing) the float LP
+        returns radius ``-0.0`` or a centre outside by ~1e-15 (issue 17). Then the exact
+        :meth:`interior_point` is rounded to the nearest float point -- and, failing that,
+        to the corners of the float grid cell around it -- and the first candidate strictly
+        inside is returned with the radius it certifiably has.
+        """
         from scipy.optimize import linprog
 
         A = np.asarray(self.A_float)
@@ -453,10 +556,36 @@ class Polytope:
         c = np.zeros(self.n + 1)
         c[-1] = -1.0
         res = linprog(c, A_ub=np.hstack([A, norms[:, None]]), b_ub=np.asarray(self.b_float), bounds=[(None, None)] * (self.n + 1), method="highs")
-        if res.status != 0:
-            # The polytope is full-dimensional by construction, so this is a solver failure.
-            raise SolverError(f"Chebyshev centre LP failed: {res.message}")
-        return readonly(res.x[:-1].copy()), float(res.x[-1])
+        if res.status == 0 and np.all(np.isfinite(res.x)):
+            centre = np.array(res.x[:-1], dtype=np.float64)
+            r = self._certified_radius(centre)
+            if r is not None and float_down(r) > 0:
+                return readonly(centre), float_down(r)
+        for centre in self._float_candidates():
+            r = self._certified_radius(centre)
+            if r is not None and float_down(r) > 0:
+                return readonly(centre), float_down(r)
+        raise FloatResolutionError(
+            f"no float point lies strictly inside this polytope near its exact interior point "
+            f"(inscribed l1 radius {float(self._interior[0]):.3g}): it is thinner than the float "
+            "spacing there; use interior_point() for an exact interior point"
+        )
+
+    def _float_candidates(self):
+        """Float points near the exact interior point: its rounding, then the corners of the
+        float grid cell around it (2^n of them, for n <= 10)."""
+        x = self.interior_point()
+        near = np.array([float(v) for v in x], dtype=np.float64)
+        yield near
+        if self.n > 10:
+            return
+        sides = []
+        for v, f in zip(x, near):
+            lo = f if Fraction(f) <= v else math.nextafter(f, -math.inf)
+            hi = f if Fraction(f) >= v else math.nextafter(f, math.inf)
+            sides.append(sorted({lo, hi}))
+        for corner in product(*sides):
+            yield np.array(corner, dtype=np.float64)
 
     def contains_float(self, x: np.ndarray, *, tol: float = GEOM_TOL) -> np.ndarray:
         """Vectorized float membership ``A x <= b + tol`` for points ``x`` (..., n); for plots
@@ -469,8 +598,9 @@ class Polytope:
         return f"Polytope(n={self.n}, facets={self.num_facets}, vertices={self.num_vertices})"
 
     def _repr_html_(self) -> str:
-        def fr(x: Fraction) -> str:
-            return str(x)
+        # Long exact values are shown rounded, with their digit counts: str() of a Fraction
+        # with more than 4300 digits raises ValueError (Python's int-to-str limit).
+        fr = format_fraction
 
         rows = "".join(
             f"<tr><td>{i}</td><td>({', '.join(fr(x) for x in a)})</td><td>{fr(bi)}</td>"
