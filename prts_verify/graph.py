@@ -485,6 +485,15 @@ class PredictiveGraph:
         self._check_edge(s, t)
         return self._all_weights()[(s, t)]
 
+    def edge_weights(self) -> Mapping[tuple[CellId, CellId], float]:
+        """Every candidate edge's weight (as :meth:`weight`), one mapping for searches over many edges.
+
+        A read-only view of the cache: it is recomputed after any update, never edited in place.
+        """
+        from types import MappingProxyType
+
+        return MappingProxyType(self._all_weights())
+
     def uncertain_weight(self, t: CellId) -> float:
         """:math:`w_u` of an uncertain edge into ``t`` (paper eq. (unknown weight), floored ``d``)."""
         self._check_cell(t, "t")

@@ -1,9 +1,12 @@
 """Algorithm 1 of the paper: the online exploration--navigation loop (orchestration only).
 
-Each iteration: identify the current cell (Algorithm 2, ``N`` samples) unless it is
+The loop is an explicit state machine (:class:`Mission`, its state in :class:`MissionState`,
+the status a :class:`MissionStatus`). Each iteration: identify the current cell (Algorithm 2, ``N`` samples) unless it is
 explored; update the predictive graph -- the cell's own edges from its identified model,
 and predictions (Propositions 1-2) for the still-uncertain edges of unexplored cells from
-the new reference; search the graph (Dijkstra); synthesize a feedback law valid on the
+the new reference; ask the planner for the next move (:mod:`prts_verify.planning.planners`:
+the paper's Dijkstra and ``Path(1)``, or the default planner that explores only where a
+certified way back exists); synthesize a feedback law valid on the
 whole current cell toward ``Path(1)`` (SPEC erratum 12: in the *current* cell); run it in
 the world until the state leaves the cell or a time budget derived from ``T0`` runs out;
 carry on from the cell actually entered. When the target cell is reached, a final
@@ -13,9 +16,11 @@ Problem 2).
 The loop always ends, with one of the statuses
 
 - ``reached`` -- in the target cell (``final_distance`` reports how close to ``x*``);
-- ``no_path`` -- the target is unreachable in the current graph (every path uses an
-  ABSENT edge);
-- ``stuck`` -- ``stuck_limit`` consecutive segments ended without leaving the cell;
+- ``no_path`` -- the planner has no move; the log's ``ending`` says whether the target is
+  unreachable from the current cell in the optimistic graph (uncertain edges allowed) and
+  from which visited cells it was still reachable;
+- ``stuck`` -- the identification failed, or ``stuck_limit`` consecutive segments ended
+  without leaving the cell (the ``ending`` says which);
 - ``budget_exhausted`` -- ``max_iterations`` or the simulated-time budget ran out;
 - ``left_domain``, ``diverged``, ``fell`` -- the world ended the run (its log is saved).
 
@@ -25,10 +30,11 @@ This module does no mathematics of its own; it calls ``dynamics.sysid``, ``reach
 
 from __future__ import annotations
 
+import enum
 import math
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
@@ -44,6 +50,15 @@ from prts_verify.errors import (
 )
 from prts_verify.graph import EdgeClass, EdgeInfo, PredictiveGraph
 from prts_verify.planning.log import IdentificationRecord, IterationRecord, MissionLog, cell_key
+from prts_verify.planning.planners import (
+    Choice,
+    Goal,
+    NoMove,
+    Planner,
+    SearchView,
+    TargetCellGoal,
+    make_planner,
+)
 from prts_verify.problems import Problem
 from prts_verify.reach import (
     ControlSet,
@@ -56,7 +71,7 @@ from prts_verify.reach import (
 )
 from prts_verify.reach.robust import balanced_verdict
 
-__all__ = ["PlannerConfig", "MissionResult", "run_mission"]
+__all__ = ["Mission", "MissionResult", "MissionState", "MissionStatus", "PlannerConfig", "run_mission"]
 
 
 @dataclass(frozen=True)
@@ -105,6 +120,10 @@ class PlannerConfig:
     balanced_controls : bool
         Interpolate re-centred certified vertex controls (:mod:`prts_verify.reach.robust`)
         instead of the classification LP's, whose invariance rows sit at equality.
+    planner : {"recoverable", "paper"}
+        How the next move is chosen (:mod:`prts_verify.planning.planners`): ``"paper"`` is
+        Algorithm 1 as written (Dijkstra, ``Path(1)``); ``"recoverable"`` (default) explores
+        only where a certified way back exists and backtracks.
     bounce_limit : int
         After the state has entered a cell and come straight back this many times over one
         edge, the search avoids that edge (SPEC erratum 11: an edge of the model that the true
@@ -150,6 +169,10 @@ class PlannerConfig:
     settle_time: float = 0.3
     lp_backend: str = "enumeration"
     bounce_limit: int = 3
+    planner: str = "paper"
+
+    def __post_init__(self) -> None:
+        make_planner(self.planner)  # a typo in the planner's name fails here, not mid-mission
 
     @classmethod
     def from_problem(cls, problem: Problem, **overrides: Any) -> PlannerConfig:
@@ -164,6 +187,8 @@ class PlannerConfig:
                 kw["sysid_u_scale"] = M.sysid_u_scale
             if M.max_iterations is not None:
                 kw["max_iterations"] = M.max_iterations
+            if getattr(M, "planner", None) is not None:
+                kw["planner"] = M.planner
         kw.update({k: v for k, v in overrides.items() if v is not None})
         return cls(**kw)
 
@@ -172,12 +197,12 @@ class PlannerConfig:
 class MissionResult:
     """What :func:`run_mission` returns: the status, the log and the final graph."""
 
-    status: str
+    status: MissionStatus
     log: MissionLog
     graph: PredictiveGraph
 
     def __repr__(self) -> str:
-        return f"MissionResult(status={self.status!r}, cells={len(self.log.cells)}, identifications={len(self.log.identifications)})"
+        return f"MissionResult(status={self.status.value!r}, cells={len(self.log.cells)}, identifications={len(self.log.identifications)})"
 
 
 Progress = Callable[[str], None]
@@ -200,164 +225,341 @@ def _edge_info(v: Any, iteration: int, *, bounds: str | None = None) -> EdgeInfo
     )
 
 
-def run_mission(
-    problem: Problem,
-    env: Environment,
-    config: PlannerConfig | None = None,
-    *,
-    env_name: str = "ode",
-    true_system: Any = None,
-    progress: Progress | None = None,
-    start: Any = None,
-    target: Any = None,
-    ground_truth_edges: Any = None,
-) -> MissionResult:
-    """Run Algorithm 1 on ``env`` for ``problem``; returns the result with its log.
+class MissionStatus(enum.StrEnum):
+    """How a mission stands (SPEC section 4 ``status``); a ``str`` so logs and tests read it plainly."""
 
-    Parameters
-    ----------
-    problem : Problem
-        Partition, ``P_u``, constants and mission (start ``x_0``, target ``x*``).
-    env : Environment
-        The world; the planner sees only its states, velocities and time.
-    config : PlannerConfig, optional
-        Defaults to :meth:`PlannerConfig.from_problem`.
-    env_name : str
-        Recorded in the log.
-    true_system : ControlAffineSystem, optional
-        When given (the ODE world), the ground-truth edge set and the identification error
-        against the true linearization are recorded in the log -- never used to plan.
-    progress : callable, optional
-        Called with one line of text per iteration.
-    start, target : array_like, optional
-        Override the problem's mission points.
-    ground_truth_edges : list of (s, t), optional
-        A ground-truth edge set to record in the log (for worlds without analytic ``f, g``,
-        e.g. :func:`prts_verify.planning.worlds.identified_ground_truth`).
+    RUNNING = "running"
+    REACHED = "reached"
+    NO_PATH = "no_path"
+    STUCK = "stuck"
+    BUDGET_EXHAUSTED = "budget_exhausted"
+    LEFT_DOMAIN = "left_domain"
+    DIVERGED = "diverged"
+    FELL = "fell"
 
-    Raises
-    ------
-    DimensionError
-        The world's dimensions do not match the problem.
-    OutsideDomainError
-        A start or target outside the state box.
+
+_WORLD_ENDINGS = {"left_domain": MissionStatus.LEFT_DOMAIN, "diverged": MissionStatus.DIVERGED, "fell": MissionStatus.FELL}
+
+
+@dataclass
+class MissionState:
+    """The mutable state of one mission's loop (everything that changes between iterations).
+
+    Kept in one object, not in closures, so every step of the loop reads and writes it
+    explicitly. ``version`` counts the graph changes that can change a plan (identifications);
+    ``tried`` holds the moves taken since the last change (a planner does not repeat them).
     """
-    cfg = config or PlannerConfig.from_problem(problem)
-    part = problem.partition
-    if env.state_dim != problem.n or env.control_dim != problem.m:
-        raise DimensionError(
-            f"the world has state/control dimensions ({env.state_dim}, {env.control_dim}), "
-            f"the problem ({problem.n}, {problem.m})"
+
+    current: Any
+    prev: Any = None
+    just_entered: bool = False
+    status: MissionStatus = MissionStatus.RUNNING
+    iteration: int = 0
+    failures: int = 0
+    ident_count: int = 0
+    version: int = 0
+    models: dict[Any, AffineModel] = field(default_factory=dict)
+    own_verdicts: dict[Any, dict] = field(default_factory=dict)
+    bounces: dict[tuple[Any, Any], int] = field(default_factory=dict)
+    avoided: set[tuple[Any, Any]] = field(default_factory=set)
+    tried: set[tuple[Any, Any]] = field(default_factory=set)
+    visited: list[Any] = field(default_factory=list)
+    ending: dict[str, Any] = field(default_factory=dict)
+    ts: list = field(default_factory=list)
+    xs: list = field(default_factory=list)
+    us: list = field(default_factory=list)
+
+    def end(self, status: MissionStatus, reason: str, **details: Any) -> None:
+        self.status = status
+        self.ending = {"status": status.value, "reason": reason, **details}
+
+
+class Mission:
+    """One run of Algorithm 1 as an explicit state machine.
+
+    Each :meth:`step` is one iteration: settle in a freshly entered cell, identify it if it is
+    unexplored (:meth:`identify_here`: Algorithm 2, then the graph update), ask the planner for a
+    move (:meth:`choose`) and run its segment (:meth:`run_segment`); :meth:`finish` does the final
+    approach to ``x*`` and closes the log. Use :func:`run_mission`.
+    """
+
+    def __init__(
+        self,
+        problem: Problem,
+        env: Environment,
+        config: PlannerConfig | None = None,
+        *,
+        env_name: str = "ode",
+        true_system: Any = None,
+        progress: Progress | None = None,
+        start: Any = None,
+        target: Any = None,
+        ground_truth_edges: Any = None,
+        goal: Goal | None = None,
+        planner: Planner | None = None,
+    ) -> None:
+        cfg = config or PlannerConfig.from_problem(problem)
+        part = problem.partition
+        if env.state_dim != problem.n or env.control_dim != problem.m:
+            raise DimensionError(
+                f"the world has state/control dimensions ({env.state_dim}, {env.control_dim}), "
+                f"the problem ({problem.n}, {problem.m})"
+            )
+        if start is None or target is None:
+            if problem.mission is None:
+                raise DimensionError("the problem has no [mission] table: give start and target")
+        x0 = np.asarray(start if start is not None else problem.mission.start_float, dtype=float)
+        xstar = np.asarray(target if target is not None else problem.mission.target_float, dtype=float)
+        for name, p in (("start", x0), ("target", xstar)):
+            if p.shape != (problem.n,) or not np.all(np.isfinite(p)):
+                raise DimensionError(f"{name}: expected {problem.n} finite coordinates, got {p!r}")
+        start_cell = part.locate(x0)  # raises OutsideDomainError
+        target_cell = part.locate(xstar)
+        if np.array_equal(x0, xstar):
+            raise OutsideDomainError("start and target are the same point: there is nothing to plan")
+        self.problem, self.env, self.cfg, self.part = problem, env, cfg, part
+        self.x0, self.xstar = x0, xstar
+        self.true_system = true_system
+        self.goal: Goal = goal if goal is not None else TargetCellGoal(target_cell)
+        self.planner: Planner = planner if planner is not None else make_planner(cfg.planner)
+        self.L_df = problem.L_df if cfg.L_df is None else cfg.L_df
+        self.L_g = problem.L_g if cfg.L_g is None else cfg.L_g
+        self.max_it = cfg.max_iterations or 2 * len(part.cells)
+        self.say = progress or (lambda _msg: None)
+        self.wall0 = time.perf_counter()
+        self.log = MissionLog(
+            problem_name=problem.name,
+            problem_toml=_problem_text(problem),
+            env=env_name,
+            config=asdict(cfg) | {"L_df": self.L_df, "L_g": self.L_g},
+            start=x0.tolist(),
+            target=xstar.tolist(),
+            planner=self.planner.kind.value,
         )
-    if start is None or target is None:
-        if problem.mission is None:
-            raise DimensionError("the problem has no [mission] table: give start and target")
-    x0 = np.asarray(start if start is not None else problem.mission.start_float, dtype=float)
-    xstar = np.asarray(target if target is not None else problem.mission.target_float, dtype=float)
-    for name, p in (("start", x0), ("target", xstar)):
-        if p.shape != (problem.n,) or not np.all(np.isfinite(p)):
-            raise DimensionError(f"{name}: expected {problem.n} finite coordinates, got {p!r}")
-    start_cell = part.locate(x0)  # raises OutsideDomainError
-    target_cell = part.locate(xstar)
-    if np.array_equal(x0, xstar):
-        raise OutsideDomainError("start and target are the same point: there is nothing to plan")
-    L_df = problem.L_df if cfg.L_df is None else cfg.L_df
-    L_g = problem.L_g if cfg.L_g is None else cfg.L_g
-    max_it = cfg.max_iterations or 2 * len(part.cells)
-    say = progress or (lambda _msg: None)
-    wall0 = time.perf_counter()
+        self.P_u = ControlSet.from_polytope(problem.P_u)
+        gt_pairs = None
+        if true_system is not None and cfg.ground_truth:
+            gt_pairs = ground_truth(part, true_system, self.P_u, name=problem.name).existing
+        elif ground_truth_edges is not None:
+            gt_pairs = [(s, t) for s, t in ground_truth_edges]
+        self._gt_good: set | None = None
+        if gt_pairs is not None:
+            self.log.ground_truth = [[cell_key(s), cell_key(t)] for s, t in gt_pairs]
+            self._gt_good = _cells_reaching(gt_pairs, self.goal.goal_cells(part.cells))
+            self.log.sink_entries = 0
+        self.centers = {c: part.center_float(c) for c in part.cells}
+        self.graph = PredictiveGraph(
+            part.candidate_edges(),
+            self.centers,
+            cell_width=_cell_width(part),
+            certain_weight=cfg.certain_weight,
+            gamma=cfg.gamma,
+            combine=cfg.combine,
+        )
+        self.state = MissionState(current=start_cell)
+        st = self.state
+        st.ts, st.xs, st.us = [np.array([0.0])], [x0[None, :]], [np.zeros((1, problem.m))]
+        env.reset(x0, seed=cfg.seed)
+        self.log.cells.append(start_cell)
+        st.visited.append(start_cell)
 
-    log = MissionLog(
-        problem_name=problem.name,
-        problem_toml=_problem_text(problem),
-        env=env_name,
-        config=asdict(cfg) | {"L_df": L_df, "L_g": L_g},
-        start=x0.tolist(),
-        target=xstar.tolist(),
-    )
-    P_u = ControlSet.from_polytope(problem.P_u)
-    if true_system is not None and cfg.ground_truth:
-        gt = ground_truth(part, true_system, P_u, name=problem.name)
-        log.ground_truth = [[cell_key(s), cell_key(t)] for s, t in gt.existing]
-    elif ground_truth_edges is not None:
-        log.ground_truth = [[cell_key(s), cell_key(t)] for s, t in ground_truth_edges]
+    # ------------------------------------------------------------------ the loop
+    def run(self) -> MissionResult:
+        """Step until the status is no longer ``running``, then :meth:`finish`."""
+        st = self.state
+        try:
+            while st.status is MissionStatus.RUNNING:
+                if st.iteration >= self.max_it:
+                    if self.goal.is_goal(st.current):
+                        st.end(MissionStatus.REACHED, "in the goal cell")
+                    else:
+                        st.end(MissionStatus.BUDGET_EXHAUSTED, f"{self.max_it} iterations without reaching the goal")
+                    break
+                self.step()
+        except SimulationDivergedError as e:
+            st.end(MissionStatus.DIVERGED, f"simulation diverged: {e}")
+            self.log.notes.append(f"simulation diverged: {e}")
+        return self.finish()
 
-    centers = {c: part.center_float(c) for c in part.cells}
-    graph = PredictiveGraph(
-        part.candidate_edges(),
-        centers,
-        cell_width=_cell_width(part),
-        certain_weight=cfg.certain_weight,
-        gamma=cfg.gamma,
-        combine=cfg.combine,
-    )
-    models: dict[Any, AffineModel] = {}
-    own_verdicts: dict[Any, dict] = {}
-    ts, xs, us = [np.array([0.0])], [x0[None, :]], [np.zeros((1, problem.m))]
+    def step(self) -> None:
+        """One iteration of Algorithm 1 (ends the mission by setting ``state.status``)."""
+        st, cfg = self.state, self.cfg
+        if self.goal.is_goal(st.current):
+            st.end(MissionStatus.REACHED, "in the goal cell")
+            return
+        if float(st.ts[-1][-1]) > cfg.sim_time_budget:
+            st.end(MissionStatus.BUDGET_EXHAUSTED, f"simulated time over {cfg.sim_time_budget:g} s")
+            return
+        it = st.iteration
+        st.iteration += 1
+        t_it = time.perf_counter()
+        if st.just_entered and not self.settle(it):
+            return
+        st.just_entered = False
+        if st.current not in st.models and not self.identify_step(it):
+            return
+        t_upd = time.perf_counter()
+        choice = self.choose()
+        t_search = time.perf_counter()
+        if isinstance(choice, NoMove):
+            self._end_no_path(it, choice, t_it, t_upd, t_search)
+            return
+        self.run_segment(it, choice, t_it, t_upd, t_search)
 
-    env.reset(x0, seed=cfg.seed)
-    current = start_cell
-    prev_cell = None
-    just_entered = False
-    # Bounces: the state entered b from a and came straight back to a. An edge that bounces
-    # `bounce_limit` times is avoided in the search (its class is untouched): it exists for
-    # the model, but the state cannot stay in b (e.g. a drift the true system cannot resist).
-    bounces: dict[tuple[Any, Any], int] = {}
-    avoided: set[tuple[Any, Any]] = set()
+    # ------------------------------------------------------------------ steps
+    def settle(self, it: int) -> bool:
+        """Steer a freshly entered state inward; ``False`` when that moved it (or ended the run).
 
-    def drift_into(cell: Any, why: str) -> None:
-        """Record an unintended move of the state (not a planned segment) into ``cell``."""
-        nonlocal prev_cell, current, just_entered
-        log.unintended_transitions += 1
-        log.notes.append(why)
-        prev_cell, current = current, cell
-        log.cells.append(current)
-        note_move(prev_cell, current)
-        just_entered = True
+        The state entered on a facet. Leaving from there at once is possible (the drift may carry
+        it straight back out during identification, and a certified law only keeps
+        ``n^T xdot <= 0`` on the facet, which the true system may violate by a hair, bouncing the
+        state between two cells at zero time): steer it inward first, with the cell's own model
+        or the neighbour's it came from.
+        """
+        st, cfg = self.state, self.cfg
+        model = st.models.get(st.current, st.models.get(st.prev))
+        if model is None or cfg.settle_time <= 0:
+            return True
+        law = approach_law(model, self.problem.P_u, self.centers[st.current], gain=cfg.final_gain)
+        roll = self.env.run_feedback(law, t_max=cfg.settle_time, region=self._region(st.current))
+        _append_rollout(roll, st.ts, st.xs, st.us)
+        st.just_entered = False
+        if roll.reason in _WORLD_ENDINGS:
+            st.end(_WORLD_ENDINGS[roll.reason], f"the world ended the run while settling in {st.current} ({roll.reason})")
+            return False
+        if roll.exited:
+            moved = _entered_cell(self.part, st.current, roll)
+            self._drift_into(moved, f"iteration {it}: settling in {st.current} left it into {moved}")
+            return False
+        return True
 
-    def note_move(a: Any, b: Any) -> None:
-        cells = log.cells
-        if len(cells) >= 3 and cells[-3] == b and cells[-2] == a:
-            key = (b, a)
-            bounces[key] = bounces.get(key, 0) + 1
-            if bounces[key] >= cfg.bounce_limit and key not in avoided:
-                avoided.add(key)
-                log.notes.append(f"edge {key[0]} -> {key[1]} bounced back {bounces[key]} times: avoided from now on")
+    def identify_step(self, it: int) -> bool:
+        """Identify the current cell and update the graph; ``False`` when the state moved or the run ended."""
+        st, part = self.state, self.part
+        try:
+            self.identify_here(st.current)
+        except IdentificationError as e:
+            self.log.notes.append(f"iteration {it}: identification in {st.current} failed: {e}")
+            st.end(MissionStatus.STUCK, f"identification in {st.current} failed (rank-deficient or unusable data): {e}",
+                   cell=cell_key(st.current))
+            return False
+        if not bool(part.domain.contains_float(self.env.state)):
+            st.end(MissionStatus.LEFT_DOMAIN,
+                   f"the drift carried the state out of the state box during identification in {st.current}")
+            self.log.notes.append(f"iteration {it}: {st.ending['reason']}")
+            return False
+        if not bool(part.cell(st.current).contains_float(self.env.state)):
+            # Identification let the state drift out; carry on from where it is (the model of
+            # the cell left stays valid for that cell).
+            moved = _locate_state(part, self.env.state)
+            self._drift_into(moved, f"iteration {it}: identification in {st.current} drifted into {moved}")
+            return False
+        return True
 
-    log.cells.append(current)
-    failures = 0
-    status = "budget_exhausted"
-    ident_count = 0
+    def choose(self) -> Choice | NoMove:
+        """Ask the planner for the next move (it sees the graph, the goal and the history only)."""
+        st = self.state
+        view = SearchView(
+            graph=self.graph,
+            goal=self.goal,
+            current=st.current,
+            visited=tuple(st.visited),
+            avoided=frozenset(st.avoided),
+            tried=frozenset(st.tried),
+        )
+        return self.planner.choose(view)
 
-    def identify_here(cell: Any) -> None:
-        nonlocal ident_count
+    def run_segment(self, it: int, choice: Choice, t_it: float, t_upd: float, t_search: float) -> None:
+        """Run the feedback toward ``choice.next_cell`` until the state leaves the cell or time runs out.
+
+        A CERTAIN own-model edge runs the synthesized certified feedback (SPEC erratum 8); any
+        other edge (a numerical tie the exact check could not settle) runs an approach law,
+        recorded as uncertified.
+        """
+        st, cfg, part = self.state, self.cfg, self.part
+        cur, nxt = st.current, choice.next_cell
+        st.tried.add((cur, nxt))
+        verdict = self.graph.edge_info(cur, nxt)
+        own_v = st.own_verdicts[cur][(cur, nxt)]
+        if own_v.edge_class is EdgeClass.CERTAIN:
+            # Centre the certified vertex controls away from the side facets (erratum 11).
+            own_v = balanced_verdict(own_v) if cfg.balanced_controls else own_v
+            law = synthesize_feedback(own_v.certificate)
+            t0 = time_bound(own_v, x0=self.env.state)
+            certified = True
+        else:
+            law = approach_law(st.models[cur], self.problem.P_u, part.center_float(nxt), gain=cfg.final_gain)
+            t0 = math.inf
+            certified = False
+        budget = float(np.clip(cfg.segment_factor * (t0 if np.isfinite(t0) else cfg.segment_cap), cfg.segment_floor, cfg.segment_cap))
+        roll = self.env.run_feedback(law, t_max=budget, region=self._region(cur))
+        _append_rollout(roll, st.ts, st.xs, st.us)
+        entered = None
+        if roll.reason in _WORLD_ENDINGS:
+            st.end(_WORLD_ENDINGS[roll.reason], f"the world ended the run during the segment {cur} -> {nxt} ({roll.reason})")
+        elif roll.exited:
+            st.failures = 0
+            entered = _entered_cell(part, cur, roll)
+            if entered != nxt:
+                self.log.unintended_transitions += 1
+        else:
+            st.failures += 1
+            # The model was not good enough where the state now is: learn again from here.
+            if st.failures < cfg.stuck_limit:
+                st.models.pop(cur, None)
+        self.log.iterations.append(
+            _it_record(it, cur, list(choice.path), nxt, entered, verdict.edge_class.name, certified, roll.duration,
+                       roll.reason, self.graph, t_it, t_upd, t_search, move_kind=choice.kind.value, reason_text=choice.reason)
+        )
+        self.say(
+            f"[{it:3d}] cell {cur} -> {nxt} ({verdict.edge_class.name.lower()}, {choice.kind.value}"
+            f"{'' if certified else ', uncertified law'}): "
+            f"{roll.reason} after {roll.duration:.2f} s" + (f", entered {entered}" if entered is not None else "")
+            + f" | graph {self.graph.counts()}"
+        )
+        if st.status is not MissionStatus.RUNNING:
+            return
+        if st.failures >= cfg.stuck_limit:
+            st.end(MissionStatus.STUCK,
+                   f"the state could not be moved out of {cur} toward {nxt}: {st.failures} segments in a row ended "
+                   "inside the cell (re-identified each time)", cell=cell_key(cur))
+            return
+        if entered is not None:
+            self._enter(entered, planned=(entered == nxt), note=None)
+
+    def identify_here(self, cell: Any) -> None:
+        """Algorithm 2 in ``cell``, then "Update G_s": own-model edges and predictions near it."""
+        st, cfg, part, problem = self.state, self.cfg, self.part, self.problem
         P = part.cell(cell)
         center = part.center_float(cell)
         t_id = time.perf_counter()
         ident = identify(
-            env,
+            self.env,
             center=center,
             samples=cfg.sysid_samples,
             dt=cfg.sysid_dt,
             u_scale=cfg.sysid_u_scale,
-            seed=cfg.seed + 7919 * ident_count,
+            seed=cfg.seed + 7919 * st.ident_count,
             cell=(np.asarray(P.A_float), np.asarray(P.b_float)),
             u_bounds=_box_bounds(problem),
             ridge=cfg.sysid_ridge,
-            prior=models.get(prev_cell),
+            prior=st.models.get(st.prev),
             hold=cfg.sysid_hold,
         )
-        ident_count += 1
-        models[cell] = ident.model
+        st.ident_count += 1
+        st.version += 1
+        st.tried.clear()
+        st.models[cell] = ident.model
         err = None
-        if true_system is not None:
-            lin = true_system.linearize(center)
+        if self.true_system is not None:
+            lin = self.true_system.linearize(center)
+            zero = np.zeros(problem.m)
             err = {
                 "A": float(np.linalg.norm(ident.model.A - lin.A, 2)),
                 "B": float(np.linalg.norm(ident.model.B - lin.B, 2)),
-                "c_local": float(np.linalg.norm(ident.model.velocity(center, np.zeros(problem.m)) - lin.velocity(center, np.zeros(problem.m)))),
+                "c_local": float(np.linalg.norm(ident.model.velocity(center, zero) - lin.velocity(center, zero))),
             }
-        log.identifications.append(
+        self.log.identifications.append(
             IdentificationRecord(
                 cell=cell,
                 center=center.tolist(),
@@ -375,25 +577,26 @@ def run_mission(
                 model_error=err,
             )
         )
-        _record_world(env, ts, xs, us)
+        _record_world(self.env, st.ts, st.xs, st.us)
+        graph = self.graph
         graph.mark_explored(cell)
         own_edges = [(cell, t) for t in part.neighbors(cell).values()]
         own = classify_edges(
-            part, {cell: ident.model}, P_u, soundness=cfg.soundness, L_df=L_df, L_g=L_g, edges=own_edges,
+            part, {cell: ident.model}, self.P_u, soundness=cfg.soundness, L_df=self.L_df, L_g=self.L_g, edges=own_edges,
             backend=cfg.lp_backend,
         )
-        own_verdicts[cell] = own
+        st.own_verdicts[cell] = own
         graph.update_own(cell, {t: _edge_info(v, len(graph.explored)) for (_s, t), v in own.items()})
         # Predict only what can still change: unexplored sources near the new reference that
         # still have an uncertain edge (Prop. 1-2 weaken with the distance d to the reference).
-        c_r = centers[cell]
+        c_r = self.centers[cell]
         sources = list(
             dict.fromkeys(
                 s
                 for (s, t) in graph.candidate_edges
-                if s not in models
+                if s not in st.models
                 and graph.edge_class(s, t) is EdgeClass.UNCERTAIN
-                and (cfg.predict_radius is None or np.linalg.norm(centers[s] - c_r) <= cfg.predict_radius)
+                and (cfg.predict_radius is None or np.linalg.norm(self.centers[s] - c_r) <= cfg.predict_radius)
             )
         )
         if sources:
@@ -401,9 +604,9 @@ def run_mission(
                 part,
                 [(cell, s) for s in sources],
                 {cell: ident.model},
-                P_u,
-                L_df=L_df,
-                L_g=L_g,
+                self.P_u,
+                L_df=self.L_df,
+                L_g=self.L_g,
                 bounds=cfg.bounds,
                 soundness=cfg.soundness,
                 backend=cfg.lp_backend,
@@ -414,138 +617,173 @@ def run_mission(
             for s, vs in by_source.items():
                 graph.update_predicted(s, cell, vs)
 
-    try:
-        for it in range(max_it):
-            if current == target_cell:
-                status = "reached"
-                break
-            if float(ts[-1][-1]) > cfg.sim_time_budget:
-                status = "budget_exhausted"
-                break
-            t_it = time.perf_counter()
-            P = part.cell(current)
-            region = (np.asarray(P.A_float), np.asarray(P.b_float))
-            settle_model = models.get(current, models.get(prev_cell))
-            if just_entered and settle_model is not None and cfg.settle_time > 0:
-                # The state entered on a facet. Leaving from there at once is possible (the drift
-                # may carry it straight back out during identification, and a certified law only
-                # keeps n^T xdot <= 0 on the facet, which the true system may violate by a hair,
-                # bouncing the state between two cells at zero time): steer it inward first, with
-                # the cell's own model, or the neighbour's it came from.
-                law = approach_law(settle_model, problem.P_u, centers[current], gain=cfg.final_gain)
-                roll = env.run_feedback(law, t_max=cfg.settle_time, region=region)
-                _append_rollout(roll, ts, xs, us)
-                just_entered = False
-                if roll.reason in ("left_domain", "diverged", "fell"):
-                    status = roll.reason
-                    break
-                if roll.exited:
-                    moved = _entered_cell(part, current, roll)
-                    drift_into(moved, f"iteration {it}: settling in {current} left it into {moved}")
-                    continue
-            just_entered = False
-            if current not in models:
-                try:
-                    identify_here(current)
-                except IdentificationError as e:
-                    log.notes.append(f"iteration {it}: identification in {current} failed: {e}")
-                    status = "stuck"
-                    break
-                if not bool(part.domain.contains_float(env.state)):
-                    status = "left_domain"
-                    log.notes.append(f"iteration {it}: the drift carried the state out of the state box during identification in {current}")
-                    break
-                if not bool(P.contains_float(env.state)):
-                    # Identification let the state drift out; carry on from where it is (the
-                    # model of `current` stays valid for `current`).
-                    moved = _locate_state(part, env.state)
-                    drift_into(moved, f"iteration {it}: identification in {current} drifted into {moved}")
-                    continue
-            t_upd = time.perf_counter()
-            path = graph.shortest_path(current, target_cell, avoid=avoided)
-            t_search = time.perf_counter()
-            if path is None or len(path) < 2:
-                status = "no_path"
-                log.iterations.append(_it_record(it, current, None, None, None, None, False, 0.0, "no_path", graph, t_it, t_upd, t_search))
-                say(f"[{it:3d}] cell {current}: no path to the target in the current graph")
-                break
-            nxt = path[1]
-            verdict = graph.edge_info(current, nxt)
-            own_v = own_verdicts[current][(current, nxt)]
-            if own_v.edge_class is EdgeClass.CERTAIN:
-                # Centre the certified vertex controls away from the side facets (erratum 11).
-                own_v = balanced_verdict(own_v) if cfg.balanced_controls else own_v
-                law = synthesize_feedback(own_v.certificate)
-                t0 = time_bound(own_v, x0=env.state)
-                certified = True
-            else:
-                # No certificate in this cell (a numerical tie the exact check could not settle):
-                # steer toward the neighbour's centre with the cell's model, flagged as uncertified.
-                law = approach_law(models[current], problem.P_u, part.center_float(nxt), gain=cfg.final_gain)
-                t0 = math.inf
-                certified = False
-            budget = float(np.clip(cfg.segment_factor * (t0 if np.isfinite(t0) else cfg.segment_cap), cfg.segment_floor, cfg.segment_cap))
-            roll = env.run_feedback(law, t_max=budget, region=region)
-            _append_rollout(roll, ts, xs, us)
-            entered = None
-            if roll.reason in ("left_domain", "diverged", "fell"):
-                status = roll.reason
-            elif roll.exited:
-                failures = 0
-                entered = _entered_cell(part, current, roll)
-                if entered != nxt:
-                    log.unintended_transitions += 1
-            else:
-                failures += 1
-                # The model was not good enough where the state now is: learn again from here.
-                if failures < cfg.stuck_limit:
-                    models.pop(current, None)
-            log.iterations.append(
-                _it_record(it, current, path, nxt, entered, verdict.edge_class.name, certified, roll.duration, roll.reason, graph, t_it, t_upd, t_search)
-            )
-            say(
-                f"[{it:3d}] cell {current} -> {nxt} ({verdict.edge_class.name.lower()}{'' if certified else ', uncertified law'}): "
-                f"{roll.reason} after {roll.duration:.2f} s" + (f", entered {entered}" if entered is not None else "")
-                + f" | graph {graph.counts()}"
-            )
-            if status in ("left_domain", "diverged", "fell"):
-                break
-            if failures >= cfg.stuck_limit:
-                status = "stuck"
-                break
-            if entered is not None:
-                prev_cell, current = current, entered
-                log.cells.append(current)
-                note_move(prev_cell, current)
-                just_entered = True
-        else:
-            status = "reached" if current == target_cell else "budget_exhausted"
-    except SimulationDivergedError as e:
-        status = "diverged"
-        log.notes.append(f"simulation diverged: {e}")
-
-    if status == "reached" and cfg.final_approach:
+    def final_approach(self) -> None:
+        """Drive the state toward ``x*`` inside the goal cell (Problem 1, SPEC erratum 12)."""
+        st = self.state
         try:
-            if current not in models:
-                identify_here(current)
-            law = approach_law(models[current], problem.P_u, xstar, gain=cfg.final_gain)
-            dom = part.domain
-            roll = env.run_feedback(law, t_max=cfg.final_time, region=(np.asarray(dom.A_float), np.asarray(dom.b_float)))
-            _append_rollout(roll, ts, xs, us)
+            if st.current not in st.models:
+                self.identify_here(st.current)
+            law = approach_law(st.models[st.current], self.problem.P_u, self.xstar, gain=self.cfg.final_gain)
+            dom = self.part.domain
+            roll = self.env.run_feedback(law, t_max=self.cfg.final_time, region=(np.asarray(dom.A_float), np.asarray(dom.b_float)))
+            _append_rollout(roll, st.ts, st.xs, st.us)
         except (IdentificationError, SimulationDivergedError) as e:
-            log.notes.append(f"final approach failed: {e}")
-    final = np.asarray(env.state, dtype=float)
-    log.status = status
-    log.final_state = final.tolist()
-    log.final_distance = float(np.linalg.norm(final - xstar))
-    log.flips = [_jsonable(f) for f in graph.flips]
-    log.conflicts = [_jsonable(c) for c in graph.conflicts]
-    log.t = np.concatenate(ts)
-    log.x = np.concatenate(xs)
-    log.u = np.concatenate(us)
-    log.sim_time = float(log.t[-1])
-    log.wall_time = time.perf_counter() - wall0
-    return MissionResult(status, log, graph)
+            self.log.notes.append(f"final approach failed: {e}")
+
+    def finish(self) -> MissionResult:
+        """Final approach when reached; close the log (ending, trajectory, times)."""
+        st, log = self.state, self.log
+        if st.status is MissionStatus.REACHED and self.cfg.final_approach:
+            self.final_approach()
+        final = np.asarray(self.env.state, dtype=float)
+        log.status = st.status.value
+        log.ending = dict(st.ending) or {"status": st.status.value, "reason": ""}
+        log.final_state = final.tolist()
+        log.final_distance = float(np.linalg.norm(final - self.xstar))
+        log.flips = [_jsonable(f) for f in self.graph.flips]
+        log.conflicts = [_jsonable(c) for c in self.graph.conflicts]
+        log.t = np.concatenate(st.ts)
+        log.x = np.concatenate(st.xs)
+        log.u = np.concatenate(st.us)
+        log.sim_time = float(log.t[-1])
+        log.wall_time = time.perf_counter() - self.wall0
+        return MissionResult(st.status, log, self.graph)
+
+    # ------------------------------------------------------------------ bookkeeping
+    def _region(self, cell: Any) -> tuple[np.ndarray, np.ndarray]:
+        P = self.part.cell(cell)
+        return (np.asarray(P.A_float), np.asarray(P.b_float))
+
+    def _drift_into(self, cell: Any, why: str) -> None:
+        """Record an unintended move of the state (not a planned segment) into ``cell``."""
+        self.log.unintended_transitions += 1
+        self._enter(cell, planned=False, note=why)
+
+    def _enter(self, cell: Any, *, planned: bool, note: str | None) -> None:
+        st, log = self.state, self.log
+        if note is not None:
+            log.notes.append(note)
+        a = st.current
+        st.prev, st.current = a, cell
+        log.cells.append(cell)
+        if cell not in st.visited:
+            st.visited.append(cell)
+        st.just_entered = True
+        self._note_bounce(a, cell)
+        if self._gt_good is not None and a in self._gt_good and cell not in self._gt_good:
+            log.sink_entries = (log.sink_entries or 0) + 1
+            log.sink_entry_records.append(
+                {"from": cell_key(a), "to": cell_key(cell), "planned": planned, "iteration": st.iteration - 1,
+                 "move_kind": log.iterations[-1].move_kind if planned and log.iterations else None}
+            )
+
+    def _note_bounce(self, a: Any, b: Any) -> None:
+        # Bounces: the state entered b from a and came straight back to a. An edge that bounces
+        # `bounce_limit` times is avoided in the search (its class is untouched): it exists for
+        # the model, but the state cannot stay in b (e.g. a drift the true system cannot resist).
+        st, cells = self.state, self.log.cells
+        if len(cells) >= 3 and cells[-3] == b and cells[-2] == a:
+            key = (b, a)
+            st.bounces[key] = st.bounces.get(key, 0) + 1
+            if st.bounces[key] >= self.cfg.bounce_limit and key not in st.avoided:
+                st.avoided.add(key)
+                self.log.notes.append(f"edge {key[0]} -> {key[1]} bounced back {st.bounces[key]} times: avoided from now on")
+
+    def _end_no_path(self, it: int, nm: NoMove, t_it: float, t_upd: float, t_search: float) -> None:
+        st = self.state
+        visited_ok = [cell_key(c) for c in nm.reachable_from_visited if c != st.current]
+        if nm.reachable_optimistic:
+            where = "the goal is still reachable from here in the optimistic graph"
+        elif nm.reachable_ignoring_avoided:
+            where = "the goal is reachable from here only through edges avoided after repeated bounces"
+        else:
+            where = "the goal is unreachable from here even with every uncertain edge allowed"
+        earlier = (f"; it was reachable from {len(visited_ok)} cell(s) visited earlier, e.g. {visited_ok[-1]}"
+                   if visited_ok else "; it is unreachable from every visited cell")
+        st.end(MissionStatus.NO_PATH, f"{nm.reason}: {where}{earlier}",
+               reachable_optimistic=nm.reachable_optimistic, reachable_ignoring_avoided=nm.reachable_ignoring_avoided,
+               reachable_from_visited=visited_ok, cell=cell_key(st.current))
+        self.log.iterations.append(
+            _it_record(it, st.current, None, None, None, None, False, 0.0, "no_path", self.graph, t_it, t_upd, t_search,
+                       reason_text=st.ending["reason"])
+        )
+        self.say(f"[{it:3d}] cell {st.current}: {st.ending['reason']}")
+
+
+def run_mission(
+    problem: Problem,
+    env: Environment,
+    config: PlannerConfig | None = None,
+    *,
+    env_name: str = "ode",
+    true_system: Any = None,
+    progress: Progress | None = None,
+    start: Any = None,
+    target: Any = None,
+    ground_truth_edges: Any = None,
+    goal: Goal | None = None,
+    planner: Planner | None = None,
+) -> MissionResult:
+    """Run Algorithm 1 on ``env`` for ``problem``; returns the result with its log.
+
+    Parameters
+    ----------
+    problem : Problem
+        Partition, ``P_u``, constants and mission (start ``x_0``, target ``x*``).
+    env : Environment
+        The world; the planner sees only its states, velocities and time.
+    config : PlannerConfig, optional
+        Defaults to :meth:`PlannerConfig.from_problem`; ``config.planner`` names the planner.
+    env_name : str
+        Recorded in the log.
+    true_system : ControlAffineSystem, optional
+        When given (the ODE world), the ground-truth edge set, the sink entries and the
+        identification error against the true linearization are recorded in the log -- never
+        used to plan.
+    progress : callable, optional
+        Called with one line of text per iteration.
+    start, target : array_like, optional
+        Override the problem's mission points.
+    ground_truth_edges : list of (s, t), optional
+        A ground-truth edge set to record in the log (for worlds without analytic ``f, g``,
+        e.g. :func:`prts_verify.planning.worlds.identified_ground_truth`).
+    goal : Goal, optional
+        What to reach; default: the cell containing ``x*`` (:class:`TargetCellGoal`).
+    planner : Planner, optional
+        Overrides ``config.planner`` (e.g. a :class:`RecoverablePlanner` with other options).
+
+    Raises
+    ------
+    DimensionError
+        The world's dimensions do not match the problem.
+    OutsideDomainError
+        A start or target outside the state box.
+
+    Notes
+    -----
+    Paper: Algorithm 1; SPEC erratum 12 (controller in the current cell, the cell actually
+    entered becomes current, a status when there is no path, a final approach to ``x*``).
+    """
+    return Mission(
+        problem, env, config, env_name=env_name, true_system=true_system, progress=progress, start=start,
+        target=target, ground_truth_edges=ground_truth_edges, goal=goal, planner=planner,
+    ).run()
+
+
+def _cells_reaching(edges: Any, goals: list[Any]) -> set[Any]:
+    """Cells from which some goal cell is reachable along ``edges`` (goals included)."""
+    into: dict[Any, list[Any]] = {}
+    for s, t in edges:
+        into.setdefault(t, []).append(s)
+    seen = set(goals)
+    stack = list(goals)
+    while stack:
+        u = stack.pop()
+        for s in into.get(u, ()):
+            if s not in seen:
+                seen.add(s)
+                stack.append(s)
+    return seen
 
 
 # ------------------------------------------------------------------------------- helpers
@@ -611,7 +849,8 @@ def _domain_box(part: Any) -> tuple[np.ndarray, np.ndarray]:
     return V.min(axis=0), V.max(axis=0)
 
 
-def _it_record(it, cell, path, nxt, entered, edge_class, certified, seg, reason, graph, t_it, t_upd, t_search) -> IterationRecord:
+def _it_record(it, cell, path, nxt, entered, edge_class, certified, seg, reason, graph, t_it, t_upd, t_search, *,
+               move_kind=None, reason_text=None) -> IterationRecord:
     return IterationRecord(
         index=it,
         cell=cell,
@@ -625,6 +864,8 @@ def _it_record(it, cell, path, nxt, entered, edge_class, certified, seg, reason,
         counts=graph.counts(),
         snapshot=graph.snapshot(),
         timings={"identify_and_update": t_upd - t_it, "search": t_search - t_upd, "total": time.perf_counter() - t_it},
+        move_kind=move_kind,
+        reason=reason_text,
     )
 
 

@@ -83,9 +83,13 @@ class IterationRecord:
     counts: dict[str, int]
     snapshot: dict[str, str]
     timings: dict[str, float]
+    move_kind: str | None = None  # the planner's MoveKind value ("navigate", "explore", ...)
+    reason: str | None = None  # why the planner chose this move (or why there was none)
 
     def to_json(self) -> dict[str, Any]:
         return {
+            "move_kind": self.move_kind,
+            "reason": self.reason,
             "index": self.index,
             "cell": cell_key(self.cell),
             "path": None if self.path is None else [cell_key(c) for c in self.path],
@@ -115,6 +119,8 @@ class IterationRecord:
             d["counts"],
             d["snapshot"],
             d["timings"],
+            d.get("move_kind"),
+            d.get("reason"),
         )
 
 
@@ -141,6 +147,14 @@ class MissionLog:
     wall_time: float = 0.0
     ground_truth: list[list[Any]] | None = None  # existing edges [s, t] under the true linearizations
     notes: list[str] = field(default_factory=list)
+    planner: str = "paper"
+    # Why the mission ended: {"status", "reason", and for no_path the optimistic reachability
+    # from the current cell and from earlier cells} (SPEC erratum 12, honest endings).
+    ending: dict[str, Any] = field(default_factory=dict)
+    # Moves of the state into a cell from which the goal is unreachable in the ground truth
+    # (an evaluation measure, never used to plan; None when no ground truth is known).
+    sink_entries: int | None = None
+    sink_entry_records: list[dict[str, Any]] = field(default_factory=list)
     t: np.ndarray = field(default_factory=lambda: np.zeros(0))
     x: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     u: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
@@ -161,6 +175,9 @@ class MissionLog:
             "log": self.path_dir,
             "flips": len(self.flips),
             "conflicts": len(self.conflicts),
+            "planner": self.planner,
+            "ending": self.ending,
+            "sink_entries": self.sink_entries,
         }
 
     def to_json(self) -> dict[str, Any]:
@@ -176,6 +193,7 @@ class MissionLog:
                 "flip_records": self.flips,
                 "conflict_records": self.conflicts,
                 "ground_truth": self.ground_truth,
+                "sink_entry_records": self.sink_entry_records,
                 "notes": self.notes,
                 "trajectory": "trajectory.npz",
                 "problem_file": "problem.toml",
@@ -259,6 +277,10 @@ def load_log(path: str | Path) -> MissionLog:
         wall_time=data["wall_time"],
         ground_truth=data["ground_truth"],
         notes=data["notes"],
+        planner=data.get("planner", "paper"),
+        ending=data.get("ending", {}),
+        sink_entries=data.get("sink_entries"),
+        sink_entry_records=data.get("sink_entry_records", []),
         t=arrays["t"],
         x=arrays["x"],
         u=arrays["u"],

@@ -36,7 +36,7 @@ BUILTIN_DIR = Path(__file__).resolve().parent
 
 _TOP_KEYS = {"name", "description", "system", "partition", "control_set", "mission"}
 _SYSTEM_KEYS = {"state", "control", "f", "g", "L_df", "L_g"}
-_MISSION_KEYS = {"start", "target", "gamma", "sysid_samples", "sysid_dt", "sysid_u_scale", "seed", "max_iterations", "bounds", "soundness"}
+_MISSION_KEYS = {"start", "target", "gamma", "sysid_samples", "sysid_dt", "sysid_u_scale", "seed", "max_iterations", "bounds", "soundness", "planner"}
 
 
 @dataclass(frozen=True)
@@ -53,6 +53,7 @@ class MissionSpec:
     max_iterations: int | None = None
     bounds: str = "tight"
     soundness: str = "pwa"
+    planner: str | None = None  # None: the planner's default
 
     @property
     def start_float(self) -> np.ndarray:
@@ -329,7 +330,11 @@ def parse_problem(doc: Mapping[str, Any], *, source: str = "") -> Problem:
         soundness = md.get("soundness", "pwa")
         if soundness not in ("pwa", "nonlinear"):
             raise ProblemFileError(f"mission.soundness: expected 'pwa' or 'nonlinear', got {soundness!r}")
-        mission = MissionSpec(start, target, gamma, N, seed=seed, max_iterations=max_it, bounds=bounds, soundness=soundness, **opt)
+        planner = md.get("planner")
+        if planner is not None and planner not in ("paper", "recoverable"):
+            raise ProblemFileError(f"mission.planner: expected 'paper' or 'recoverable', got {planner!r}")
+        mission = MissionSpec(start, target, gamma, N, seed=seed, max_iterations=max_it, bounds=bounds,
+                              soundness=soundness, planner=planner, **opt)
 
     description = doc.get("description", "")
     if not isinstance(description, str):
