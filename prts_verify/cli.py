@@ -208,7 +208,8 @@ def _cmd_mission(args: argparse.Namespace) -> int:
     setup = make_world(problem, args.env, seed=args.seed, drift=args.drift)
     for note in setup.notes:
         print(f"  {note}")
-    overrides = {"seed": args.seed, "bounds": args.bounds, "soundness": args.soundness, "sysid_dt": setup.sysid_dt}
+    overrides = {"seed": args.seed, "bounds": args.bounds, "soundness": args.soundness, "sysid_dt": setup.sysid_dt,
+                 "planner": args.planner}
     if setup.name != "ode":
         overrides.update(L_df=setup.L_df, L_g=setup.L_g, sysid_ridge=setup.sysid_ridge, sysid_hold=True)
     cfg = PlannerConfig.from_problem(problem, **overrides)
@@ -216,7 +217,7 @@ def _cmd_mission(args: argparse.Namespace) -> int:
     if setup.true_system is None and not args.no_ground_truth:
         print("identifying every cell centre for the ground truth of Fig. 1 (left) ...", flush=True)
         gt_edges = identified_ground_truth(problem, setup.env, dt=setup.sysid_dt, seed=args.seed, ridge=setup.sysid_ridge)
-    print(f"running Algorithm 1 (bounds={cfg.bounds}, soundness={cfg.soundness}, seed={cfg.seed}) ...", flush=True)
+    print(f"running Algorithm 1 (planner={cfg.planner}, bounds={cfg.bounds}, soundness={cfg.soundness}, seed={cfg.seed}) ...", flush=True)
     res = run_mission(
         problem,
         setup.env,
@@ -237,6 +238,9 @@ def _cmd_mission(args: argparse.Namespace) -> int:
         f"simulated {s['sim_time']:.1f} s, wall {s['wall_time']:.1f} s"
     )
     print(f"wrote {path} and {len(figs)} figure files in {out}")
+    sinks = "" if s["sink_entries"] is None else f", {s['sink_entries']} sink entries"
+    # The last line says how the mission ended and why (SPEC erratum 12).
+    print(f"ended {s['status']}: {res.log.ending.get('reason', '')}{sinks}")
     return 0 if res.status == "reached" else 3
 
 
@@ -285,6 +289,8 @@ def _add_mission(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=None, help="seed of every random choice (default: the problem's)")
     p.add_argument("--bounds", choices=["paper", "tight"], default=None, help="default: the problem's")
     p.add_argument("--soundness", choices=["pwa", "nonlinear"], default=None, help="default: the problem's")
+    p.add_argument("--planner", choices=["recoverable", "paper"], default=None,
+                   help="recoverable: explore only where a certified way back exists (default); paper: Algorithm 1 as written")
     p.add_argument("--out", required=True, help="output directory (mission.json, trajectory.npz, figures)")
     p.add_argument(
         "--drift",
@@ -349,6 +355,10 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         seed=args.seed,
         bounds=args.bounds,
         soundness=args.soundness,
+        planners=args.planner,
+        pairs_kind=args.pairs_kind,
+        env=args.env,
+        resume=args.resume,
         workers=args.workers,
         scheduler=args.scheduler,
         out=args.out,
@@ -391,6 +401,12 @@ def _add_campaigns(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--bounds", type=lambda v: _csv(v, ("paper", "tight"), "bounds"), default=("paper", "tight"))
     p.add_argument("--soundness", type=lambda v: _csv(v, ("pwa", "nonlinear"), "soundness"), default=("pwa",))
+    p.add_argument("--planner", type=lambda v: _csv(v, ("recoverable", "paper"), "planner"), default=("recoverable",),
+                   help="comma-separated planners to compare (recoverable, paper)")
+    p.add_argument("--pairs-kind", choices=["random", "detour"], default="random",
+                   help="random: any ground-truth-reachable pair; detour: only pairs whose path needs a detour")
+    p.add_argument("--env", choices=["ode", "mujoco"], default="ode", help="world of every mission")
+    p.add_argument("--resume", action="store_true", help="reuse the rows an interrupted sweep wrote to --out")
     p.add_argument("--workers", type=int, default=None)
     p.add_argument("--scheduler", default=None)
     p.add_argument("--out", default=None, help="directory for sweep.json, the mission logs and sweep.png")

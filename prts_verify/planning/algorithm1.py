@@ -55,6 +55,7 @@ from prts_verify.planning.planners import (
     Goal,
     NoMove,
     Planner,
+    PlannerKind,
     SearchView,
     TargetCellGoal,
     make_planner,
@@ -262,7 +263,7 @@ class MissionState:
     own_verdicts: dict[Any, dict] = field(default_factory=dict)
     bounces: dict[tuple[Any, Any], int] = field(default_factory=dict)
     avoided: set[tuple[Any, Any]] = field(default_factory=set)
-    tried: set[tuple[Any, Any]] = field(default_factory=set)
+    tried: list[tuple[Any, Any]] = field(default_factory=list)
     visited: list[Any] = field(default_factory=list)
     ending: dict[str, Any] = field(default_factory=dict)
     ts: list = field(default_factory=list)
@@ -465,7 +466,7 @@ class Mission:
             current=st.current,
             visited=tuple(st.visited),
             avoided=frozenset(st.avoided),
-            tried=frozenset(st.tried),
+            tried=tuple(st.tried),
         )
         return self.planner.choose(view)
 
@@ -478,7 +479,7 @@ class Mission:
         """
         st, cfg, part = self.state, self.cfg, self.part
         cur, nxt = st.current, choice.next_cell
-        st.tried.add((cur, nxt))
+        st.tried.append((cur, nxt))
         verdict = self.graph.edge_info(cur, nxt)
         own_v = st.own_verdicts[cur][(cur, nxt)]
         if own_v.edge_class is EdgeClass.CERTAIN:
@@ -520,6 +521,13 @@ class Mission:
         if st.status is not MissionStatus.RUNNING:
             return
         if st.failures >= cfg.stuck_limit:
+            if self.planner.kind is not PlannerKind.PAPER and (cur, nxt) not in st.avoided:
+                # The state can be held here but not moved toward nxt: plan around that edge
+                # (the paper's loop, kept as it was for planner="paper", ends the mission).
+                st.avoided.add((cur, nxt))
+                st.failures = 0
+                self.log.notes.append(f"iteration {it}: {cur} -> {nxt} failed {cfg.stuck_limit} times: avoided from now on")
+                return
             st.end(MissionStatus.STUCK,
                    f"the state could not be moved out of {cur} toward {nxt}: {st.failures} segments in a row ended "
                    "inside the cell (re-identified each time)", cell=cell_key(cur))

@@ -134,7 +134,11 @@ class SearchView:
     current: CellId
     visited: tuple[CellId, ...]
     avoided: frozenset[tuple[CellId, CellId]] = frozenset()
-    tried: frozenset[tuple[CellId, CellId]] = frozenset()
+    tried: tuple[tuple[CellId, CellId], ...] = ()
+
+    def tried_count(self, move: tuple[CellId, CellId]) -> int:
+        """How often ``move`` was taken since the graph last changed."""
+        return self.tried.count(move)
 
 
 @dataclass(frozen=True)
@@ -293,67 +297,91 @@ class RecoverablePlanner:
         When neither a recoverable exploration nor a backtrack exists, take the paper's move
         (an exploration without a way back, :attr:`MoveKind.RISK`); ``False`` ends the mission
         with ``no_path`` instead.
-    backtrack : bool
-        Return to a goal-connected visited cell when the goal is unreachable from here.
+    uncertain_cost : float
+        Weight of an UNCERTAIN edge (a CERTAIN edge weighs 1).
+    retries : int
+        A move tried this many times since the graph last changed (each ended somewhere
+        unplanned) is not planned again until the graph changes.
     """
 
     allow_risk: bool = True
-    backtrack: bool = True
+    retries: int = 3
+    uncertain_cost: float = 3.0
     kind: PlannerKind = PlannerKind.RECOVERABLE
 
     def choose(self, view: SearchView) -> Choice | NoMove:
         g, c = view.graph, view.current
         targets = view.goal.goal_cells(g.nodes)
-        W = _usable_weights(view)
+        # Own weights, not eq. (unknown weight): that one makes uncertain edges far from the
+        # explored cells the cheap ones (SPEC erratum 7) and pulls the search away from known
+        # dynamics. Here an uncertain edge costs a fixed multiple of a certain one.
+        W = {e: (1.0 if g.edge_class(*e) is EdgeClass.CERTAIN else self.uncertain_cost)
+             for e in _usable_weights(view) if view.tried_count(e) < self.retries}
         Wc = {e: w for e, w in W.items() if g.edge_class(*e) is EdgeClass.CERTAIN}
         out, out_c = _out_lists(W), _out_lists(Wc)
         opt = distances_to(targets, W)
         cert = distances_to(targets, Wc)
-
-        def fresh(n: CellId) -> bool:
-            return (c, n) not in view.tried
+        order = {v: k for k, v in enumerate(g.nodes)}
 
         # 1. A certified path all the way: nothing to explore.
-        moves = [n for n in out_c.get(c, ()) if n in cert and fresh(n)]
-        if moves:
-            n = min(moves, key=lambda v: (Wc[(c, v)] + cert[v], g.nodes.index(v)))
+        if c in cert and cert[c] > 0:
+            n = min((v for v in out_c.get(c, ()) if v in cert), key=lambda v: (Wc[(c, v)] + cert[v], order[v]))
             return Choice(n, _descend(c, cert, Wc, out_c, n), MoveKind.NAVIGATE, "all-CERTAIN path to the goal")
 
-        # 2. Explore, but only into cells with a certified way back to the goal-connected set.
+        # 2. The frontier: unexplored cells entered over CERTAIN edges through explored cells
+        #    (the way there may lead back through visited cells: backtracking is part of it).
+        explored = set(g.explored)
+        approach, parent = _frontier_search(c, Wc, out_c, explored)
+        frontier = [u for u in approach if u not in explored and u in opt]
+        if not frontier:
+            return _no_move(view, "no unexplored cell from which the goal is reachable can be entered over CERTAIN "
+                            "edges" if c in opt else "no path to the goal from this cell in the optimistic graph", opt)
         home = {v for v in view.visited if v in opt} | set(cert)
         back = distances_to(home, Wc)
-        cands = [n for n in out.get(c, ()) if n in opt and fresh(n)]
-        rec = [n for n in cands if n in back]
-        if rec:
-            n = min(rec, key=lambda v: (W[(c, v)] + opt[v], g.nodes.index(v)))
-            return Choice(n, _descend(c, opt, W, out, n), MoveKind.EXPLORE,
-                          "optimistic path; the entered cell has a CERTAIN way back")
-
-        # 3. Backtrack along certain edges to a visited cell from which the goal is reachable.
-        if self.backtrack:
-            anchors = [v for v in dict.fromkeys(view.visited) if v != c and v in opt and _has_fresh_exit(v, out, opt, view)]
-            if anchors:
-                to_anchor = distances_to(anchors, Wc)
-                moves = [n for n in out_c.get(c, ()) if n in to_anchor and fresh(n)]
-                if moves:
-                    n = min(moves, key=lambda v: (Wc[(c, v)] + to_anchor[v], g.nodes.index(v)))
-                    return Choice(n, _descend(c, to_anchor, Wc, out_c, n), MoveKind.BACKTRACK,
-                                  "back along CERTAIN edges to a visited cell with an untried route")
-
-        # 4. Last resort: the paper's move, without a way back.
-        if self.allow_risk and cands:
-            n = min(cands, key=lambda v: (W[(c, v)] + opt[v], g.nodes.index(v)))
-            return Choice(n, _descend(c, opt, W, out, n), MoveKind.RISK,
-                          "optimistic path without a certified way back (irreversible exploration)")
-        if c in opt:
-            why = "every move toward the goal was tried since the graph last changed"
+        rec = [u for u in frontier if u in back]
+        pool, kind = (rec, MoveKind.EXPLORE) if rec else (frontier, MoveKind.RISK)
+        if kind is MoveKind.RISK and not self.allow_risk:
+            return _no_move(view, "every unexplored cell toward the goal lacks a certified way back", opt)
+        u = min(pool, key=lambda v: (approach[v] + opt[v], order[v]))
+        path = [u]
+        while path[-1] != c:
+            path.append(parent[path[-1]])
+        path.reverse()
+        n = path[1]
+        tail = _descend(u, opt, W, out)
+        full = tuple(path) + tail[1:]
+        if kind is MoveKind.EXPLORE:
+            why = f"exploring {u}: it has a CERTAIN way back to the goal-connected visited cells"
         else:
-            why = "no path to the goal from this cell in the optimistic graph"
-        return _no_move(view, why, opt)
+            why = f"exploring {u} without a certified way back (irreversible exploration)"
+        if len(path) > 2 and n in view.visited:
+            kind, why = MoveKind.BACKTRACK, f"back over CERTAIN edges toward {u}; " + why
+        return Choice(n, full, kind, why)
 
 
-def _has_fresh_exit(v: CellId, out: dict[CellId, list[CellId]], opt: dict[CellId, float], view: SearchView) -> bool:
-    return any(n in opt and (v, n) not in view.tried for n in out.get(v, ()))
+def _frontier_search(c: CellId, Wc: Weights, out_c: dict[CellId, list[CellId]],
+                     explored: set[CellId]) -> tuple[dict[CellId, float], dict[CellId, CellId]]:
+    """Dijkstra from ``c`` over CERTAIN edges, expanding explored cells only (unexplored ones are leaves)."""
+    dist: dict[CellId, float] = {}
+    parent: dict[CellId, CellId] = {}
+    best: dict[CellId, float] = {c: 0.0}
+    heap: list[tuple[float, int, CellId]] = [(0.0, 0, c)]
+    counter = 0
+    while heap:
+        d, _, u = heapq.heappop(heap)
+        if u in dist:
+            continue
+        dist[u] = d
+        if u not in explored and u != c:
+            continue
+        for v in out_c.get(u, ()):
+            nd = d + Wc[(u, v)]
+            if v not in dist and nd < best.get(v, math.inf):
+                best[v] = nd
+                parent[v] = u
+                counter += 1
+                heapq.heappush(heap, (nd, counter, v))
+    return dist, parent
 
 
 _FACTORIES: dict[PlannerKind, Callable[[], Planner]] = {

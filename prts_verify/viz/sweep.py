@@ -1,6 +1,6 @@
 """The figure of a mission sweep (:func:`prts_verify.campaigns.sweep.run_sweep`).
 
-Left: success rate per (bounds, soundness) setting. Right: cells explored per mission against
+Left: success rate per (planner, bounds, soundness) setting. Right: cells explored per mission against
 the ground-truth path length of its pair (filled: reached, hollow: not reached).
 """
 
@@ -45,7 +45,7 @@ def plot_sweep(result: Any, path: str | Path | None = None):
     d = _as_json(result)
     summary = d["summary"]
     rows = d["rows"]
-    labels = [f"{s['bounds']}\n{s['soundness']}" for s in summary]
+    labels = [f"{s.get('planner', 'paper')}\n{s['bounds']}\n{s['soundness']}" for s in summary]
     fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
     x = np.arange(len(summary))
     ax0.bar(x, [100 * s["success_rate"] for s in summary], color="#1f5fd6")
@@ -58,7 +58,8 @@ def plot_sweep(result: Any, path: str | Path | None = None):
     ax0.set_title(f"{d.get('problem', '')}: success rate")
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for k, s in enumerate(summary):
-        sel = [r for r in rows if r["bounds"] == s["bounds"] and r["soundness"] == s["soundness"]]
+        sel = [r for r in rows if r["bounds"] == s["bounds"] and r["soundness"] == s["soundness"]
+               and r.get("planner", "paper") == s.get("planner", "paper")]
         hops = np.array([r["hops"] for r in sel], dtype=float) + (k - (len(summary) - 1) / 2) * 0.15
         expl = np.array([r["cells_explored"] for r in sel], dtype=float)
         ok = np.array([r["success"] for r in sel], dtype=bool)
