@@ -125,6 +125,10 @@ class PlannerConfig:
         How the next move is chosen (:mod:`prts_verify.planning.planners`): ``"paper"`` is
         Algorithm 1 as written (Dijkstra, ``Path(1)``); ``"recoverable"`` (default) explores
         only where a certified way back exists and backtracks.
+    lookahead_radius : float
+        After each identification, classify the uncertain edges of unexplored cells within
+        this many cell widths under the new model (a nominal lookahead for the planner's
+        ranking only, never an edge class; 0 disables).
     bounce_limit : int
         After the state has entered a cell and come straight back this many times over one
         edge, the search avoids that edge (SPEC erratum 11: an edge of the model that the true
@@ -171,6 +175,7 @@ class PlannerConfig:
     lp_backend: str = "enumeration"
     bounce_limit: int = 3
     planner: str = "paper"
+    lookahead_radius: float = 2.0
 
     def __post_init__(self) -> None:
         make_planner(self.planner)  # a typo in the planner's name fails here, not mid-mission
@@ -357,6 +362,8 @@ class Mission:
             gamma=cfg.gamma,
             combine=cfg.combine,
         )
+        self.hints: dict[tuple[Any, Any], EdgeClass] = {}
+        self._hint_dist: dict[tuple[Any, Any], float] = {}
         self.state = MissionState(current=start_cell)
         st = self.state
         st.ts, st.xs, st.us = [np.array([0.0])], [x0[None, :]], [np.zeros((1, problem.m))]
@@ -467,6 +474,7 @@ class Mission:
             visited=tuple(st.visited),
             avoided=frozenset(st.avoided),
             tried=tuple(st.tried),
+            hints=self.hints,
         )
         return self.planner.choose(view)
 
@@ -624,6 +632,32 @@ class Mission:
                 by_source.setdefault(s, {})[t] = _edge_info(v, len(graph.explored), bounds=cfg.bounds)
             for s, vs in by_source.items():
                 graph.update_predicted(s, cell, vs)
+        if cfg.lookahead_radius > 0:
+            self._nominal_lookahead(cell, ident.model)
+
+    def _nominal_lookahead(self, cell: Any, model: AffineModel) -> None:
+        """Classify the edges of unexplored cells near ``cell`` under its model, as if it held there.
+
+        Not a verdict (nothing bounds the model's error in another cell): the planner only
+        ranks moves with it (:class:`~prts_verify.planning.planners.SearchView` ``hints``). The
+        nearest explored cell's model wins.
+        """
+        st, cfg, part = self.state, self.cfg, self.part
+        c_r = self.centers[cell]
+        h = _cell_width(part)
+        near = [s for s in part.cells if s not in st.models
+                and np.linalg.norm(self.centers[s] - c_r) <= cfg.lookahead_radius * h + 1e-9]
+        edges = [(s, t) for s in near for t in part.neighbors(s).values()
+                 if self.graph.edge_class(s, t) is EdgeClass.UNCERTAIN]
+        if not edges:
+            return
+        verdicts = classify_edges(part, {s: model for s in near}, self.P_u, soundness=cfg.soundness, L_df=self.L_df,
+                                  L_g=self.L_g, edges=edges, backend=cfg.lp_backend)
+        for e, v in verdicts.items():
+            d = float(np.linalg.norm(self.centers[e[0]] - c_r))
+            if d <= self._hint_dist.get(e, math.inf):
+                self._hint_dist[e] = d
+                self.hints[e] = v.edge_class
 
     def final_approach(self) -> None:
         """Drive the state toward ``x*`` inside the goal cell (Problem 1, SPEC erratum 12)."""

@@ -36,7 +36,7 @@ from __future__ import annotations
 import enum
 import heapq
 import math
-from collections.abc import Callable, Hashable, Iterable
+from collections.abc import Callable, Hashable, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -126,7 +126,9 @@ class SearchView:
 
     ``visited``: cells the state has been in, in order of first visit; ``avoided``: edges the
     loop stopped using (repeated bounces); ``tried``: moves ``(cell, next)`` already taken since
-    the graph last changed; ``version``: the graph version (changes with every identification).
+    the graph last changed; ``hints``: *nominal* classes of uncertain edges out of unexplored
+    cells, decided under the model of the nearest explored cell as if it held there (a
+    lookahead, never a verdict: it only ranks moves, it certifies nothing).
     """
 
     graph: PredictiveGraph
@@ -135,6 +137,7 @@ class SearchView:
     visited: tuple[CellId, ...]
     avoided: frozenset[tuple[CellId, CellId]] = frozenset()
     tried: tuple[tuple[CellId, CellId], ...] = ()
+    hints: Mapping[tuple[CellId, CellId], EdgeClass] = field(default_factory=dict)
 
     def tried_count(self, move: tuple[CellId, CellId]) -> int:
         """How often ``move`` was taken since the graph last changed."""
@@ -299,6 +302,9 @@ class RecoverablePlanner:
         with ``no_path`` instead.
     uncertain_cost : float
         Weight of an UNCERTAIN edge (a CERTAIN edge weighs 1).
+    lookahead : bool
+        Use the nominal hints of :class:`SearchView`: an uncertain edge that is nominally
+        CERTAIN weighs ``(1 + uncertain_cost) / 2``, nominally ABSENT ``10 uncertain_cost``.
     retries : int
         A move tried this many times since the graph last changed (each ended somewhere
         unplanned) is not planned again until the graph changes.
@@ -307,7 +313,11 @@ class RecoverablePlanner:
     allow_risk: bool = True
     retries: int = 3
     uncertain_cost: float = 3.0
+    lookahead: bool = True
     kind: PlannerKind = PlannerKind.RECOVERABLE
+
+    def _weight(self, edge_class: EdgeClass, hint: EdgeClass | None) -> float:
+        return _nominal_weight(edge_class, hint if self.lookahead else None, self.uncertain_cost)
 
     def choose(self, view: SearchView) -> Choice | NoMove:
         g, c = view.graph, view.current
@@ -315,7 +325,7 @@ class RecoverablePlanner:
         # Own weights, not eq. (unknown weight): that one makes uncertain edges far from the
         # explored cells the cheap ones (SPEC erratum 7) and pulls the search away from known
         # dynamics. Here an uncertain edge costs a fixed multiple of a certain one.
-        W = {e: (1.0 if g.edge_class(*e) is EdgeClass.CERTAIN else self.uncertain_cost)
+        W = {e: self._weight(g.edge_class(*e), view.hints.get(e))
              for e in _usable_weights(view) if view.tried_count(e) < self.retries}
         Wc = {e: w for e, w in W.items() if g.edge_class(*e) is EdgeClass.CERTAIN}
         out, out_c = _out_lists(W), _out_lists(Wc)
@@ -339,7 +349,15 @@ class RecoverablePlanner:
         home = {v for v in view.visited if v in opt} | set(cert)
         back = distances_to(home, Wc)
         rec = [u for u in frontier if u in back]
-        pool, kind = (rec, MoveKind.EXPLORE) if rec else (frontier, MoveKind.RISK)
+        nominal_back = False
+        if not rec:
+            # No certified way back: prefer cells whose way back the nominal lookahead predicts.
+            Wn = {e: w for e, w in W.items() if g.edge_class(*e) is EdgeClass.CERTAIN
+                  or view.hints.get(e) is EdgeClass.CERTAIN}
+            back_n = distances_to(home, Wn)
+            rec = [u for u in frontier if u in back_n]
+            nominal_back = bool(rec)
+        pool, kind = (rec, MoveKind.EXPLORE) if rec and not nominal_back else (rec or frontier, MoveKind.RISK)
         if kind is MoveKind.RISK and not self.allow_risk:
             return _no_move(view, "every unexplored cell toward the goal lacks a certified way back", opt)
         u = min(pool, key=lambda v: (approach[v] + opt[v], order[v]))
@@ -352,11 +370,23 @@ class RecoverablePlanner:
         full = tuple(path) + tail[1:]
         if kind is MoveKind.EXPLORE:
             why = f"exploring {u}: it has a CERTAIN way back to the goal-connected visited cells"
+        elif nominal_back:
+            why = f"exploring {u}: its way back is predicted only nominally, not certified (irreversible exploration)"
         else:
             why = f"exploring {u} without a certified way back (irreversible exploration)"
         if len(path) > 2 and n in view.visited:
             kind, why = MoveKind.BACKTRACK, f"back over CERTAIN edges toward {u}; " + why
         return Choice(n, full, kind, why)
+
+
+def _nominal_weight(edge_class: EdgeClass, hint: EdgeClass | None, uncertain_cost: float) -> float:
+    if edge_class is EdgeClass.CERTAIN:
+        return 1.0
+    if hint is EdgeClass.CERTAIN:
+        return 0.5 * (1.0 + uncertain_cost)
+    if hint is EdgeClass.ABSENT:
+        return 10.0 * uncertain_cost
+    return uncertain_cost
 
 
 def _frontier_search(c: CellId, Wc: Weights, out_c: dict[CellId, list[CellId]],

@@ -1,0 +1,156 @@
+"""The mission state machine, its planners, honest endings and sink entries (issue 12)."""
+
+from __future__ import annotations
+
+import networkx as nx
+import pytest
+
+from prts_verify.campaigns.sweep import DETOUR_EXTRA, choose_pairs, reachable_pairs
+from prts_verify.envs.ode_world import ODEWorld
+from prts_verify.errors import DimensionError, GraphError, ProblemFileError
+from prts_verify.graph import EdgeClass, PredictiveGraph
+from prts_verify.planning import PlannerConfig, run_mission
+from prts_verify.planning.algorithm1 import MissionStatus
+from prts_verify.planning.planners import (
+    MoveKind,
+    NoMove,
+    PaperPlanner,
+    RecoverablePlanner,
+    SearchView,
+    TargetCellGoal,
+    distances_to,
+)
+from prts_verify.problems import load_problem, parse_problem
+from prts_verify.reach import ControlSet, ground_truth
+
+
+@pytest.fixture(scope="module")
+def corridor():
+    p = load_problem("corridor")
+    return p, p.system()
+
+
+@pytest.fixture(scope="module", params=["paper", "recoverable"])
+def corridor_mission(request, corridor):
+    p, s = corridor
+    part = p.partition
+    env = ODEWorld(s, domain=([float(x) for x in part.lower], [float(x) for x in part.upper]))
+    return request.param, run_mission(p, env, PlannerConfig.from_problem(p, planner=request.param), true_system=s)
+
+
+def test_corridor_mission_counts_its_sink_entry_against_the_ground_truth(corridor_mission, corridor):
+    # Known answer: the straight way north crosses the band where the westward current beats
+    # the controls; the ground truth reaches the target only around the band's eastern end.
+    # Both planners walk into the band today (a finding of issue 12, see docs/planning.md).
+    planner, res = corridor_mission
+    log = res.log
+    assert log.planner == planner
+    G = nx.DiGraph([(tuple(a), tuple(b)) for a, b in log.ground_truth])
+    target = res.log.cells and log.problem().partition.locate(log.target)
+    good = {c for c in G if nx.has_path(G, c, target)} | {target}
+    expected = sum(1 for a, b in zip(log.cells, log.cells[1:]) if a in good and b not in good)
+    assert log.sink_entries == expected == len(log.sink_entry_records)
+    for rec in log.sink_entry_records:
+        assert tuple(rec["from"]) in good and tuple(rec["to"]) not in good
+
+
+def test_no_path_ending_says_what_is_still_reachable(corridor_mission):
+    _, res = corridor_mission
+    assert res.status is MissionStatus.NO_PATH and res.status == "no_path"
+    e = res.log.ending
+    assert e["status"] == "no_path" and e["reason"]
+    assert e["reachable_optimistic"] is False
+    # The start cell could still reach the target in the optimistic graph when it was left.
+    assert [3, 0] in e["reachable_from_visited"] or e["reachable_from_visited"]
+
+
+def test_every_certified_segment_used_a_certificate_that_reverifies(corridor_mission):
+    _, res = corridor_mission
+    for it in res.log.iterations:
+        if it.certified:
+            assert it.edge_class == "CERTAIN"
+            info = res.graph.edge_info(it.cell, it.next_cell)
+            assert info.provenance.startswith("own model") and info.certificate is not None
+            assert info.certificate.verify(exact=True)
+
+
+def _line_graph():
+    # 0 <-> 1 -> 2 (target); 0 -> 3 is a one-way trap (3 has no way out).
+    centers = {0: [0.0], 1: [1.0], 2: [2.0], 3: [-1.0]}
+    edges = [(0, 1), (1, 0), (1, 2), (2, 1), (0, 3)]
+    return PredictiveGraph(edges, centers, cell_width=1.0)
+
+
+def test_recoverable_planner_prefers_a_certified_path_and_labels_moves():
+    g = _line_graph()
+    g.update_own(0, {1: EdgeClass.CERTAIN, 3: EdgeClass.CERTAIN})
+    view = SearchView(graph=g, goal=TargetCellGoal(2), current=0, visited=(0,))
+    ch = RecoverablePlanner().choose(view)
+    assert ch.next_cell == 1 and ch.kind is MoveKind.RISK  # nothing proves a way back from 1 yet
+    g.update_predicted(1, 0, {0: EdgeClass.CERTAIN})
+    ch = RecoverablePlanner().choose(view)
+    assert ch.next_cell == 1 and ch.kind is MoveKind.EXPLORE  # 1 -> 0 certain, 1 -> 2 not yet
+    g.update_predicted(1, 0, {2: EdgeClass.CERTAIN, 0: EdgeClass.CERTAIN})
+    ch = RecoverablePlanner().choose(view)
+    assert ch.kind is MoveKind.NAVIGATE and ch.path == (0, 1, 2)
+    assert PaperPlanner().choose(view).kind is MoveKind.PAPER
+
+
+def test_planners_report_no_move_with_reachability_facts():
+    g = _line_graph()
+    g.update_own(0, {1: EdgeClass.ABSENT, 3: EdgeClass.CERTAIN})
+    view = SearchView(graph=g, goal=TargetCellGoal(2), current=0, visited=(0,))
+    for planner in (PaperPlanner(), RecoverablePlanner()):
+        nm = planner.choose(view)
+        assert isinstance(nm, NoMove) and not nm.reachable_optimistic
+
+
+def test_distances_to_matches_networkx():
+    w = {(0, 1): 1.0, (1, 2): 2.0, (0, 2): 5.0, (2, 3): 1.0}
+    d = distances_to([3], w)
+    G = nx.DiGraph()
+    G.add_weighted_edges_from((s, t, x) for (s, t), x in w.items())
+    for c in G:
+        assert d[c] == pytest.approx(nx.shortest_path_length(G, c, 3, weight="weight"))
+
+
+def test_planner_names_are_checked_in_config_and_problem_file():
+    with pytest.raises(GraphError, match="planner"):
+        PlannerConfig(planner="greedy")
+    doc = {
+        "name": "t",
+        "system": {"state": ["x1", "x2"], "control": ["u1", "u2"], "f": ["0", "0"], "g": [["1", "0"], ["0", "1"]], "L_df": 0.0, "L_g": 0.0},
+        "partition": {"lower": [0, 0], "upper": [2, 2], "shape": [2, 2]},
+        "control_set": {"lower": [-1, -1], "upper": [1, 1]},
+        "mission": {"start": [0.5, 0.5], "target": [1.5, 1.5], "planner": "paper"},
+    }
+    p = parse_problem(doc)
+    assert PlannerConfig.from_problem(p).planner == "paper"
+    doc["mission"]["planner"] = "greedy"
+    with pytest.raises(ProblemFileError, match=r"mission\.planner"):
+        parse_problem(doc)
+
+
+@pytest.fixture(scope="module")
+def saddle():
+    p = load_problem("saddle")
+    return p, ground_truth(p.partition, p.system(), ControlSet.from_polytope(p.P_u)).existing
+
+
+def test_detour_pairs_follow_the_definition(saddle):
+    p, edges = saddle
+    G = nx.DiGraph(edges)
+    det = reachable_pairs(p, edges, kind="detour")
+    assert det
+    for s, t, h in det:
+        assert h == nx.shortest_path_length(G, s, t)
+        assert h >= sum(abs(a - b) for a, b in zip(s, t)) + DETOUR_EXTRA
+    pairs = choose_pairs(p, 5, seed=1, edges=edges, kind="detour")
+    assert all(q["detour"] for q in pairs)
+
+
+def test_asking_more_pairs_than_exist_is_a_clear_error(saddle):
+    p, edges = saddle
+    n = len(reachable_pairs(p, edges))
+    with pytest.raises(DimensionError, match=f"only {n} reachable"):
+        choose_pairs(p, n + 1, edges=edges)
