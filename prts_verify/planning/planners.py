@@ -1,0 +1,430 @@
+"""Move choice of the mission loop: the paper's Algorithm 1 and a planner that knows what it cannot undo.
+
+A planner looks at the predictive graph, the goal and what the mission has done so far
+(:class:`SearchView`) and returns the next move (:class:`Choice`) or why there is none
+(:class:`NoMove`). It never moves the state and never changes an edge's class: the
+certificate used for a move is the loop's business (:mod:`prts_verify.planning.algorithm1`),
+so whatever a planner chooses, a move on a CERTAIN edge runs a certified feedback.
+
+Two planners:
+
+- :class:`PaperPlanner` -- Algorithm 1 as written: Dijkstra on the graph with the weights of
+  eq. (unknown weight) and take ``Path(1)``.
+- :class:`RecoverablePlanner` -- the default. The paper's planner has no notion of
+  irreversibility: a CERTAIN edge into a one-way corridor along the drift looks as good as any,
+  and the trap is seen only once the corridor's own models are identified. This planner
+  (in the spirit of safe exploration of MDPs) ranks the moves out of the current cell:
+
+  1. *navigate*: when an all-CERTAIN path to the goal exists, follow it;
+  2. *explore, recoverable*: otherwise take the cheapest optimistic path (uncertain edges
+     allowed) whose first move enters a cell with a CERTAIN way back -- a path of CERTAIN
+     edges (predicted by Proposition 1 from the explored models, or own-model) into the
+     *goal-connected* visited set (visited cells from which the goal is still reachable in
+     the optimistic graph);
+  3. *backtrack*: when no path from here reaches the goal (or every recoverable move was
+     already tried since the graph last changed), follow CERTAIN edges back to the nearest
+     visited cell from which one does;
+  4. *explore, irreversible*: only when nothing of the above exists, take the paper's move,
+     labelled so in the log.
+
+  A move from a cell is tried at most once per graph version (the graph changes when a cell is
+  identified), so the loop cannot cycle without learning.
+"""
+
+from __future__ import annotations
+
+import enum
+import heapq
+import math
+from collections.abc import Callable, Hashable, Iterable, Mapping
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+from prts_verify.errors import GraphError
+from prts_verify.graph import EdgeClass, PredictiveGraph
+
+__all__ = [
+    "Choice",
+    "Goal",
+    "MoveKind",
+    "NoMove",
+    "PaperPlanner",
+    "Planner",
+    "PlannerKind",
+    "RecoverablePlanner",
+    "SearchView",
+    "TargetCellGoal",
+    "make_planner",
+]
+
+CellId = Hashable
+
+
+class PlannerKind(enum.Enum):
+    """The planners offered (``[mission] planner`` in a problem file, ``--planner``)."""
+
+    PAPER = "paper"
+    RECOVERABLE = "recoverable"
+
+
+class MoveKind(enum.Enum):
+    """Why a move was chosen (recorded for every iteration of the log).
+
+    ``NAVIGATE``: on an all-CERTAIN path to the goal. ``EXPLORE``: on an optimistic path, into
+    a cell with a CERTAIN way back to the goal-connected visited set. ``BACKTRACK``: back along
+    CERTAIN edges to a visited cell from which the goal is still reachable. ``RISK``: an
+    exploration without a certified way back (the paper's choice). ``PAPER``: Algorithm 1's
+    ``Path(1)``, no further distinction.
+    """
+
+    NAVIGATE = "navigate"
+    EXPLORE = "explore"
+    BACKTRACK = "backtrack"
+    RISK = "risk"
+    PAPER = "paper"
+
+
+class Goal(Protocol):
+    """What the mission must reach, as the search sees it.
+
+    ``is_goal(cell)`` ends the navigation (the final approach follows); ``forbidden(cell)``
+    cells are never planned into. A specification (SPEC section 5) plugs in here without
+    touching the loop.
+    """
+
+    def is_goal(self, cell: CellId) -> bool: ...
+
+    def forbidden(self, cell: CellId) -> bool: ...
+
+    def goal_cells(self, cells: Iterable[CellId]) -> list[CellId]: ...
+
+    def describe(self) -> str: ...
+
+
+@dataclass(frozen=True)
+class TargetCellGoal:
+    """``F target``: reach the cell containing ``x*`` (then the final approach to ``x*``)."""
+
+    target_cell: CellId
+
+    def is_goal(self, cell: CellId) -> bool:
+        return cell == self.target_cell
+
+    def forbidden(self, cell: CellId) -> bool:
+        return False
+
+    def goal_cells(self, cells: Iterable[CellId]) -> list[CellId]:
+        return [self.target_cell]
+
+    def describe(self) -> str:
+        return f"target cell {self.target_cell}"
+
+
+@dataclass(frozen=True)
+class SearchView:
+    """What a planner may look at: the graph, the goal, the mission's history (read-only use).
+
+    ``visited``: cells the state has been in, in order of first visit; ``avoided``: edges the
+    loop stopped using (repeated bounces); ``tried``: moves ``(cell, next)`` already taken since
+    the graph last changed; ``hints``: *nominal* classes of uncertain edges out of unexplored
+    cells, decided under the model of the nearest explored cell as if it held there (a
+    lookahead, never a verdict: it only ranks moves, it certifies nothing).
+    """
+
+    graph: PredictiveGraph
+    goal: Goal
+    current: CellId
+    visited: tuple[CellId, ...]
+    avoided: frozenset[tuple[CellId, CellId]] = frozenset()
+    tried: tuple[tuple[CellId, CellId], ...] = ()
+    hints: Mapping[tuple[CellId, CellId], EdgeClass] = field(default_factory=dict)
+
+    def tried_count(self, move: tuple[CellId, CellId]) -> int:
+        """How often ``move`` was taken since the graph last changed."""
+        return self.tried.count(move)
+
+
+@dataclass(frozen=True)
+class Choice:
+    """The next move: into ``next_cell`` along the planned ``path`` (``path[0]`` is the current cell)."""
+
+    next_cell: CellId
+    path: tuple[CellId, ...]
+    kind: MoveKind
+    reason: str
+
+
+@dataclass(frozen=True)
+class NoMove:
+    """No move is planned, and why (SPEC erratum 12: the mission ends with a status).
+
+    ``reachable_optimistic``: the goal is reachable from the current cell in the optimistic graph
+    (uncertain edges allowed, ABSENT and avoided edges not); ``reachable_ignoring_avoided``: the
+    same with the avoided edges allowed again; ``reachable_from_visited``: visited cells from
+    which the goal was still optimistically reachable (empty when it is unreachable from all).
+    """
+
+    reason: str
+    reachable_optimistic: bool
+    reachable_ignoring_avoided: bool
+    reachable_from_visited: tuple[CellId, ...] = ()
+    details: dict[str, Any] = field(default_factory=dict)
+
+
+class Planner(Protocol):
+    """Chooses the next move of a mission."""
+
+    kind: PlannerKind
+
+    def choose(self, view: SearchView) -> Choice | NoMove: ...
+
+
+# ------------------------------------------------------------------------------ searches
+Weights = dict[tuple[CellId, CellId], float]
+
+
+def _usable_weights(view: SearchView, *, certain_only: bool = False, ignore_avoided: bool = False) -> Weights:
+    """Finite weights of the edges a search may use (ABSENT, avoided, forbidden targets left out)."""
+    g, goal = view.graph, view.goal
+    out: Weights = {}
+    for (s, t), w in g.edge_weights().items():
+        if math.isinf(w) or goal.forbidden(t):
+            continue
+        if not ignore_avoided and (s, t) in view.avoided:
+            continue
+        if certain_only and g.edge_class(s, t) is not EdgeClass.CERTAIN:
+            continue
+        out[(s, t)] = w
+    return out
+
+
+def distances_to(targets: Iterable[CellId], weights: Weights) -> dict[CellId, float]:
+    """Dijkstra on the reversed edges: the weighted distance from every cell to the nearest target.
+
+    Cells that reach no target are missing from the result.
+    """
+    into: dict[CellId, list[tuple[CellId, float]]] = {}
+    for (s, t), w in weights.items():
+        into.setdefault(t, []).append((s, w))
+    dist: dict[CellId, float] = {}
+    heap: list[tuple[float, int, CellId]] = []
+    counter = 0
+    for c in targets:
+        heap.append((0.0, counter, c))
+        counter += 1
+    heapq.heapify(heap)
+    while heap:
+        d, _, u = heapq.heappop(heap)
+        if u in dist:
+            continue
+        dist[u] = d
+        for s, w in into.get(u, ()):
+            if s not in dist:
+                counter += 1
+                heapq.heappush(heap, (d + w, counter, s))
+    return dist
+
+
+def _descend(start: CellId, dist: dict[CellId, float], weights: Weights, out: dict[CellId, list[CellId]],
+             first: CellId | None = None) -> tuple[CellId, ...]:
+    """The path that follows ``dist`` downhill from ``start`` (optionally through ``first``)."""
+    path = [start]
+    if first is not None:
+        path.append(first)
+    seen = set(path)
+    while dist.get(path[-1], math.inf) > 0:
+        u = path[-1]
+        best, best_d = None, math.inf
+        for v in out.get(u, ()):
+            w = weights.get((u, v))
+            if w is None or v in seen or v not in dist:
+                continue
+            if w + dist[v] < best_d - 1e-12:
+                best, best_d = v, w + dist[v]
+        if best is None:
+            break
+        path.append(best)
+        seen.add(best)
+    return tuple(path)
+
+
+def _out_lists(weights: Weights) -> dict[CellId, list[CellId]]:
+    out: dict[CellId, list[CellId]] = {}
+    for s, t in weights:
+        out.setdefault(s, []).append(t)
+    return out
+
+
+def _no_move(view: SearchView, reason: str, opt: dict[CellId, float]) -> NoMove:
+    """A :class:`NoMove` with the reachability facts the honest ending reports."""
+    goals = view.goal.goal_cells(view.graph.nodes)
+    loose = distances_to(goals, _usable_weights(view, ignore_avoided=True))
+    from_visited = tuple(v for v in dict.fromkeys(view.visited) if v in opt)
+    return NoMove(
+        reason=reason,
+        reachable_optimistic=view.current in opt,
+        reachable_ignoring_avoided=view.current in loose,
+        reachable_from_visited=from_visited,
+    )
+
+
+# ------------------------------------------------------------------------------ planners
+@dataclass(frozen=True)
+class PaperPlanner:
+    """Algorithm 1 as the paper writes it: Dijkstra to the target, take ``Path(1)``."""
+
+    kind: PlannerKind = PlannerKind.PAPER
+
+    def choose(self, view: SearchView) -> Choice | NoMove:
+        g, goal = view.graph, view.goal
+        targets = goal.goal_cells(g.nodes)
+        avoid = set(view.avoided) | {e for e in g.candidate_edges if goal.forbidden(e[1])}
+        best = None
+        for t in targets:
+            p = g.shortest_path(view.current, t, avoid=avoid)
+            if p is not None and len(p) >= 2 and (best is None or g.path_weight(p) < g.path_weight(best)):
+                best = p
+        if best is None:
+            opt = distances_to(targets, _usable_weights(view))
+            return _no_move(view, "no path to the goal in the current graph", opt)
+        return Choice(best[1], tuple(best), MoveKind.PAPER, "Path(1) of the shortest path")
+
+
+@dataclass(frozen=True)
+class RecoverablePlanner:
+    """Navigate on certain paths, explore only where a certified way back exists, backtrack.
+
+    Parameters
+    ----------
+    allow_risk : bool
+        When neither a recoverable exploration nor a backtrack exists, take the paper's move
+        (an exploration without a way back, :attr:`MoveKind.RISK`); ``False`` ends the mission
+        with ``no_path`` instead.
+    uncertain_cost : float
+        Weight of an UNCERTAIN edge (a CERTAIN edge weighs 1).
+    lookahead : bool
+        Use the nominal hints of :class:`SearchView`: an uncertain edge that is nominally
+        CERTAIN weighs ``(1 + uncertain_cost) / 2``, nominally ABSENT ``10 uncertain_cost``.
+    retries : int
+        A move tried this many times since the graph last changed (each ended somewhere
+        unplanned) is not planned again until the graph changes.
+    """
+
+    allow_risk: bool = True
+    retries: int = 3
+    uncertain_cost: float = 3.0
+    lookahead: bool = True
+    kind: PlannerKind = PlannerKind.RECOVERABLE
+
+    def _weight(self, edge_class: EdgeClass, hint: EdgeClass | None) -> float:
+        return _nominal_weight(edge_class, hint if self.lookahead else None, self.uncertain_cost)
+
+    def choose(self, view: SearchView) -> Choice | NoMove:
+        g, c = view.graph, view.current
+        targets = view.goal.goal_cells(g.nodes)
+        # Own weights, not eq. (unknown weight): that one makes uncertain edges far from the
+        # explored cells the cheap ones (SPEC erratum 7) and pulls the search away from known
+        # dynamics. Here an uncertain edge costs a fixed multiple of a certain one.
+        W = {e: self._weight(g.edge_class(*e), view.hints.get(e))
+             for e in _usable_weights(view) if view.tried_count(e) < self.retries}
+        Wc = {e: w for e, w in W.items() if g.edge_class(*e) is EdgeClass.CERTAIN}
+        out, out_c = _out_lists(W), _out_lists(Wc)
+        opt = distances_to(targets, W)
+        cert = distances_to(targets, Wc)
+        order = {v: k for k, v in enumerate(g.nodes)}
+
+        # 1. A certified path all the way: nothing to explore.
+        if c in cert and cert[c] > 0:
+            n = min((v for v in out_c.get(c, ()) if v in cert), key=lambda v: (Wc[(c, v)] + cert[v], order[v]))
+            return Choice(n, _descend(c, cert, Wc, out_c, n), MoveKind.NAVIGATE, "all-CERTAIN path to the goal")
+
+        # 2. The frontier: unexplored cells entered over CERTAIN edges through explored cells
+        #    (the way there may lead back through visited cells: backtracking is part of it).
+        explored = set(g.explored)
+        approach, parent = _frontier_search(c, Wc, out_c, explored)
+        frontier = [u for u in approach if u not in explored and u in opt]
+        if not frontier:
+            return _no_move(view, "no unexplored cell from which the goal is reachable can be entered over CERTAIN "
+                            "edges" if c in opt else "no path to the goal from this cell in the optimistic graph", opt)
+        home = {v for v in view.visited if v in opt} | set(cert)
+        back = distances_to(home, Wc)
+        rec = [u for u in frontier if u in back]
+        nominal_back = False
+        if not rec:
+            # No certified way back: prefer cells whose way back the nominal lookahead predicts.
+            Wn = {e: w for e, w in W.items() if g.edge_class(*e) is EdgeClass.CERTAIN
+                  or view.hints.get(e) is EdgeClass.CERTAIN}
+            back_n = distances_to(home, Wn)
+            rec = [u for u in frontier if u in back_n]
+            nominal_back = bool(rec)
+        pool, kind = (rec, MoveKind.EXPLORE) if rec and not nominal_back else (rec or frontier, MoveKind.RISK)
+        if kind is MoveKind.RISK and not self.allow_risk:
+            return _no_move(view, "every unexplored cell toward the goal lacks a certified way back", opt)
+        u = min(pool, key=lambda v: (approach[v] + opt[v], order[v]))
+        path = [u]
+        while path[-1] != c:
+            path.append(parent[path[-1]])
+        path.reverse()
+        n = path[1]
+        tail = _descend(u, opt, W, out)
+        full = tuple(path) + tail[1:]
+        if kind is MoveKind.EXPLORE:
+            why = f"exploring {u}: it has a CERTAIN way back to the goal-connected visited cells"
+        elif nominal_back:
+            why = f"exploring {u}: its way back is predicted only nominally, not certified (irreversible exploration)"
+        else:
+            why = f"exploring {u} without a certified way back (irreversible exploration)"
+        if len(path) > 2 and n in view.visited:
+            kind, why = MoveKind.BACKTRACK, f"back over CERTAIN edges toward {u}; " + why
+        return Choice(n, full, kind, why)
+
+
+def _nominal_weight(edge_class: EdgeClass, hint: EdgeClass | None, uncertain_cost: float) -> float:
+    if edge_class is EdgeClass.CERTAIN:
+        return 1.0
+    if hint is EdgeClass.CERTAIN:
+        return 0.5 * (1.0 + uncertain_cost)
+    if hint is EdgeClass.ABSENT:
+        return 10.0 * uncertain_cost
+    return uncertain_cost
+
+
+def _frontier_search(c: CellId, Wc: Weights, out_c: dict[CellId, list[CellId]],
+                     explored: set[CellId]) -> tuple[dict[CellId, float], dict[CellId, CellId]]:
+    """Dijkstra from ``c`` over CERTAIN edges, expanding explored cells only (unexplored ones are leaves)."""
+    dist: dict[CellId, float] = {}
+    parent: dict[CellId, CellId] = {}
+    best: dict[CellId, float] = {c: 0.0}
+    heap: list[tuple[float, int, CellId]] = [(0.0, 0, c)]
+    counter = 0
+    while heap:
+        d, _, u = heapq.heappop(heap)
+        if u in dist:
+            continue
+        dist[u] = d
+        if u not in explored and u != c:
+            continue
+        for v in out_c.get(u, ()):
+            nd = d + Wc[(u, v)]
+            if v not in dist and nd < best.get(v, math.inf):
+                best[v] = nd
+                parent[v] = u
+                counter += 1
+                heapq.heappush(heap, (nd, counter, v))
+    return dist, parent
+
+
+_FACTORIES: dict[PlannerKind, Callable[[], Planner]] = {
+    PlannerKind.PAPER: PaperPlanner,
+    PlannerKind.RECOVERABLE: RecoverablePlanner,
+}
+
+
+def make_planner(kind: str | PlannerKind) -> Planner:
+    """The planner named ``kind`` (``"paper"`` or ``"recoverable"``)."""
+    try:
+        k = kind if isinstance(kind, PlannerKind) else PlannerKind(kind)
+    except ValueError as e:
+        allowed = ", ".join(repr(m.value) for m in PlannerKind)
+        raise GraphError(f"planner: expected one of {allowed}, got {kind!r}") from e
+    return _FACTORIES[k]()
