@@ -128,6 +128,12 @@ class CampaignSettings:
     t_cap : float
         Simulated-time cap per trajectory; a trajectory with ``T0 > t_cap`` that has not left
         by then is inconclusive (counted), never a violation.
+    family : {"random", "adversarial"}
+        ``"random"``: the random and shipped systems above (truth: enclosed float
+        linearizations). ``"adversarial"``: polynomial systems at coordinates up to 1e10, widths
+        down to 1e-6 and exact ties, checked against an exact rational oracle
+        (:mod:`prts_verify.campaigns.adversarial`); ``dims``, ``problems`` and the closed-loop
+        settings do not apply there (2-D, no simulation).
     """
 
     systems: int = 20
@@ -145,6 +151,7 @@ class CampaignSettings:
     exact_checks: int = 1
     chunk_size: int = 1
     t_cap: float = 200.0
+    family: str = "random"
 
     def __post_init__(self) -> None:
         for name in ("systems", "cases", "pairs", "chunk_size"):
@@ -158,6 +165,8 @@ class CampaignSettings:
             raise DimensionError(f"campaign: bounds must be 'paper' and/or 'tight', got {self.bounds}")
         if not self.soundness or any(s not in ("pwa", "nonlinear") for s in self.soundness):
             raise DimensionError(f"campaign: soundness must be 'pwa' and/or 'nonlinear', got {self.soundness}")
+        if self.family not in ("random", "adversarial"):
+            raise DimensionError(f"campaign: family must be 'random' or 'adversarial', got {self.family!r}")
         if not 0.0 <= self.problem_fraction <= 1.0:
             raise DimensionError(f"campaign: problem_fraction must be in [0, 1], got {self.problem_fraction}")
 
@@ -201,12 +210,30 @@ class _BatchMember:
         p, sh = self._pts(x)
         return self.batch.grad_f(p).reshape(*sh, self.n, self.n)
 
+    @functools.cached_property
+    def symbolic(self) -> Any:
+        """The same function as a sympy system (for the rigorous enclosure of linearizations)."""
+        return self.batch.system(0)
+
     def linearize(self, x_e: np.ndarray) -> AffineModel:
-        xe = np.asarray(x_e, dtype=np.float64).reshape(1, 1, self.n)
-        A = self.batch.grad_f(xe)[0, 0]
-        B = self.batch.g(xe)[0, 0]
-        c = self.batch.f(xe)[0, 0] - A @ xe[0, 0]
-        return AffineModel(A, B, c, x_e=xe[0, 0], source="linearization")
+        return self.linearize_many(np.asarray(x_e, dtype=np.float64).reshape(1, self.n))[0]
+
+    def linearize_many(self, X: np.ndarray) -> list[AffineModel]:
+        """Float centre linearizations at the rows of ``X``, each with its rigorous enclosure:
+        the campaign's truth is the EXACT linearization, not its rounded numbers."""
+        from prts_verify.dynamics.enclosure import enclose_linearizations, model_enclosure
+
+        X = np.asarray(X, dtype=np.float64).reshape(-1, self.n)
+        pts = X.reshape(1, -1, self.n)
+        A = self.batch.grad_f(pts)[0]
+        B = self.batch.g(pts)[0]
+        c = self.batch.f(pts)[0] - np.einsum("qkl,ql->qk", A, X)
+        radii = enclose_linearizations(self.symbolic, X, A, B, c)
+        if radii is None:
+            raise DimensionError("campaign: a random system without an interval extension (cannot enclose its truth)")
+        EA, EB, Ec = radii
+        return [AffineModel(A[q], B[q], c[q], x_e=X[q], source="linearization",
+                            enclosure=model_enclosure(EA[q], EB[q], Ec[q], X[q])) for q in range(X.shape[0])]
 
 
 @dataclass(frozen=True)
@@ -541,6 +568,35 @@ def _verify_controls_float_batch(certs: list[Certificate], U: ControlSet) -> lis
 
 
 # ----------------------------------------------------------------------------- one case
+def _fails_for_every_model(cell: Polytope, facet: int, model: AffineModel, U: ControlSet, controls: Any) -> bool:
+    """Whether the vertex controls violate the conditions for EVERY model within the truth's
+    enclosure radius (exact rows of the float truth, widened by ``||n|| mu(v)``). Without an
+    enclosure the float truth is the truth (a plain exact check)."""
+    from fractions import Fraction
+
+    from prts_verify.reach.conditions import CellGeometry, EdgeProblem, Side
+
+    geom = CellGeometry.of(cell)
+    enc = getattr(model, "enclosure", None)
+    mu = np.zeros(geom.M) if enc is None else enc.radius(geom.vertices_float, U.abs_max_upper, v_err=geom.vertex_error)
+    plain = AffineModel(model.A, model.B, model.c, x_e=model.x_e, source=model.source)
+    mu.setflags(write=False)
+    prob = EdgeProblem(geom, int(facet), plain, U, 0.0, mu, 0.0)
+    C = np.asarray(controls, dtype=np.float64)
+    for j in range(geom.M):
+        uq = tuple(Fraction(float(x)) for x in C[j])
+        if not U.contains_exact(uq):
+            return True
+        g, r = prob.row_affine_exact(j, int(facet), Side.EXPANDED, None)
+        if not sum((a * x for a, x in zip(g, uq)), Fraction(0)) + r > 0:
+            return True
+        for i in prob.nonstrict_facets(j):
+            g, r = prob.row_affine_exact(j, i, Side.EXPANDED, None)
+            if sum((a * x for a, x in zip(g, uq)), Fraction(0)) + r > 0:
+                return True
+    return False
+
+
 def _empty_counts() -> dict[str, int]:
     return {c.value: 0 for c in EdgeClass}
 
@@ -563,7 +619,12 @@ def run_case(settings: CampaignSettings, j: int, k: int) -> dict[str, Any]:
     if not case.pairs:
         return {"system": j, "case": k, "counts": counts, "checks": checks, "violations": violations}
     cells = sorted({c for p in case.pairs for c in p})
-    models = {c: truth.linearize(part.center_float(c)) for c in cells}
+    # the truth: float linearizations with their rigorous enclosures (grid centres are dyadic
+    # here, so the float centres are the exact ones)
+    if hasattr(truth, "linearize_many"):
+        models = dict(zip(cells, truth.linearize_many(np.stack([part.center_float(c) for c in cells]))))
+    else:
+        models = {c: truth.linearize(part.center_float(c)) for c in cells}
     sources = sorted({s for _r, s in case.pairs})
     own_edges = [(s, t) for s in sources for _i, t in sorted(part.neighbors(s).items())]
     own = classify_edges(part, models, U, edges=own_edges)
@@ -613,8 +674,13 @@ def run_case(settings: CampaignSettings, j: int, k: int) -> dict[str, Any]:
                         record("float_exact_disagree", bounds, sound, key, v, {})
                     ok = ok and ok_exact
                 if not ok:
-                    record("prop1_controls_fail_true_model", bounds, sound, key, v,
-                           {"controls": np.asarray(v.certificate.controls).tolist()})
+                    # the strong check holds the controls against EVERY model of the truth's
+                    # enclosure; a violation needs them to fail for every one of them
+                    if _fails_for_every_model(part.cell(s), v.facet, models[s], U, v.certificate.controls):
+                        record("prop1_controls_fail_true_model", bounds, sound, key, v,
+                               {"controls": np.asarray(v.certificate.controls).tolist()})
+                    else:
+                        checks["certain_within_enclosure"] = checks.get("certain_within_enclosure", 0) + 1
                 if own[(s, t)].edge_class is EdgeClass.ABSENT:
                     record("prop1_certain_vs_own_absent", bounds, sound, key, v, {})
             # ABSENT: the true model has no certificate (own decision, independent LP oracle).
@@ -681,7 +747,11 @@ def run_chunk(settings_json: dict[str, Any], chunk: int) -> dict[str, Any]:
     t0 = time.perf_counter()
     first = chunk * settings.chunk_size
     last = min(settings.systems, first + settings.chunk_size)
-    cases = [run_case(settings, j, k) for j in range(first, last) for k in range(settings.cases)]
+    if settings.family == "adversarial":
+        from prts_verify.campaigns.adversarial import run_adversarial_case as run
+    else:
+        run = run_case
+    cases = [run(settings, j, k) for j in range(first, last) for k in range(settings.cases)]
     return {"chunk": chunk, "cases": cases, "elapsed": time.perf_counter() - t0}
 
 
