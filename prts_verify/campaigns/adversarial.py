@@ -247,7 +247,7 @@ def run_adversarial_case(settings: Any, j: int, k: int) -> dict[str, Any]:
                     "kind": f"adversarial_{v.edge_class.value}_vs_exact", "seed": settings.seed, "system": j,
                     "case": k, "bounds": setting.split("/")[0], "soundness": setting.split("/")[-1],
                     "source": {"id": list(s)}, "target": list(t), "facet": v.facet, "verdict": v.edge_class.value,
-                    "reason": v.reason, "detail": desc, "key": [list(x) for x in (key if len(key) == 3 else key)],
+                    "reason": v.reason, "detail": desc, "key": [list(x) for x in key],
                 })
 
     gt = ground_truth(part, system, U)
