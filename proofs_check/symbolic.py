@@ -19,6 +19,7 @@ __all__ = [
     "check_prop1_b_part",
     "check_narrow_reduces_to_simple",
     "check_nonlinear_residual_decomposition",
+    "check_enclosure_local_form",
     "SYMBOLIC_CHECKS",
 ]
 
@@ -229,6 +230,25 @@ def check_nonlinear_residual_decomposition(n: int = 3, m: int = 2) -> CheckResul
     )
 
 
+def check_enclosure_local_form(n: int = 3, m: int = 2) -> CheckResult:
+    """Model enclosure (issue 11): with the exact linearization ``c* = f(x_e) - A* x_e``,
+    ``(A* v + B* u + c*) - (A v + B u + c) = (A* - A)(v - x_e) + (f(x_e) - A x_e - c) + (B* - B) u``
+    for every float model ``(A, B, c)``: the radius mu(v) bounds the right-hand side entrywise
+    by ``E_A |v - x_e| + E_c + E_B |u|``, so one enclosure covers every vertex row."""
+    A, As = _mat("A", n, n), _mat("As", n, n)
+    B, Bs = _mat("B", n, m), _mat("Bs", n, m)
+    c, F, xe, v, u = _vec("c", n), _vec("F", n), _vec("xe", n), _vec("v", n), _vec("u", m)
+    cs = F - As * xe
+    lhs = (As * v + Bs * u + cs) - (A * v + B * u + c)
+    rhs = (As - A) * (v - xe) + (F - A * xe - c) + (Bs - B) * u
+    return _result(
+        "enclosure_local_form",
+        "model enclosure: local form of the rounding error",
+        _is_zero(lhs - rhs),
+        f"(A*v + B*u + c*) - (Av + Bu + c) = (A*-A)(v-x_e) + (f(x_e) - A x_e - c) + (B*-B)u, generic {n}x{n}, m={m}",
+    )
+
+
 SYMBOLIC_CHECKS = (
     check_c_decomposition,
     check_eq2_chain_rule,
@@ -238,4 +258,5 @@ SYMBOLIC_CHECKS = (
     check_prop1_b_part,
     check_narrow_reduces_to_simple,
     check_nonlinear_residual_decomposition,
+    check_enclosure_local_form,
 )
