@@ -124,6 +124,13 @@ class LPBackend(Protocol):
 def _solve_small(M: np.ndarray, r: np.ndarray, *, tol: float) -> tuple[np.ndarray, np.ndarray]:
     """Solve batched ``M x = r`` for tiny square ``M`` (..., p, p); return ``(x, ok)`` with
     ``ok`` False where ``M`` is (numerically) singular."""
+    # rows near the float range may overflow here: the result is then inf/NaN and is rejected
+    # by the callers' finiteness checks (a proposal only), so the warning is noise
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        return _solve_small_impl(M, r, tol=tol)
+
+
+def _solve_small_impl(M: np.ndarray, r: np.ndarray, *, tol: float) -> tuple[np.ndarray, np.ndarray]:
     p = M.shape[-1]
     scale = np.prod(np.maximum(np.abs(M).max(axis=-1), 1e-300), axis=-1)
     if p == 1:
