@@ -392,10 +392,13 @@ class LinearizedModels(Mapping):
         if A.shape != (len(cells), X.shape[1], X.shape[1]) or B.ndim != 3 or B.shape[0] != len(cells):
             return None
         enc = None
-        if all(hasattr(system, k) for k in ("f_expr", "g_expr", "jacobian_expr", "state")):
+        # the exact expressions: the system's own, or those of its symbolic twin (a numeric
+        # system such as a campaign's random member offers one as ``symbolic``)
+        sym = system if hasattr(system, "f_expr") else getattr(system, "symbolic", None)
+        if sym is not None and all(hasattr(sym, k) for k in ("f_expr", "g_expr", "jacobian_expr", "state")):
             from prts_verify.dynamics.enclosure import enclose_linearizations
 
-            enc = enclose_linearizations(system, X, A, B, c, X_err)
+            enc = enclose_linearizations(sym, X, A, B, c, X_err)
         return cls(cells, X, A, B, c, enc, X_err)
 
     def radii(self, k: np.ndarray, V: np.ndarray, dv: np.ndarray, u_bar: np.ndarray) -> np.ndarray:
