@@ -507,6 +507,23 @@ def decide_rows(
                     continue
                 sub = _select(rows, s2)
                 sigmas = [s for s in (P_u.signs if pert else [None]) if P_u.piece_vertices(s) is not None]
+                if len(sigmas) > 1:
+                    # ABSENT needs EVERY piece of a vertex refuted: a vertex with one clearly
+                    # feasible piece can never be, so the cheap primal screen of all pieces runs
+                    # first and the Farkas proposals (phase 1, dual LPs) only where no piece is
+                    # clearly feasible (same verdicts: those vertices were dropped anyway)
+                    keep = np.ones(sub.Q, dtype=bool)
+                    for sigma in sigmas:
+                        idx = np.nonzero(keep)[0]
+                        if idx.size == 0:
+                            break
+                        keep[idx] = _expanded_may_be_infeasible(_select(sub, idx), sigma, P_u, be, LP_MARGIN_TOL)
+                    if not keep.all():
+                        s2 = s2.copy()
+                        s2[np.nonzero(s2)[0][~keep]] = False
+                        if not s2.any():
+                            continue
+                        sub = _select(rows, s2)
                 pos = off[sub.job] + sub.j
                 all_ok = np.ones(sub.Q, dtype=bool)
                 worst = np.full(sub.Q, -np.inf)
