@@ -60,7 +60,8 @@ import numpy as np
 from prts_verify.errors import DimensionError, NonFiniteError
 from prts_verify.numeric import NORM_ROUND_REL, nonnegative_constant, readonly, round_up
 
-__all__ = ["BoundKind", "DifferenceBound", "difference_bound", "nonlinear_margin", "matrix_norm_upper"]
+__all__ = ["BoundKind", "DifferenceBound", "difference_bound", "difference_bounds_batch", "nonlinear_margin",
+           "matrix_norm_upper"]
 
 
 class BoundKind(enum.StrEnum):
@@ -275,6 +276,60 @@ def difference_bound(
         L_g=Lg,
         A_r_norm=A_norm,
     )
+
+
+def difference_bounds_batch(
+    x_r: np.ndarray,
+    x_s: np.ndarray,
+    A_r_norm: np.ndarray,
+    L_df: float,
+    L_g: float,
+    V: np.ndarray,
+    *,
+    bounds: str | BoundKind = "tight",
+    center_err: np.ndarray | None = None,
+    v_err: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`difference_bound` and :meth:`DifferenceBound.delta` for many pairs at once.
+
+    Parameters
+    ----------
+    x_r, x_s : (P, n) arrays
+        Reference and source centres of each pair.
+    A_r_norm : (P,) array
+        Upper bounds on :math:`\\|A_r\\|_2` (the reference's Jacobian, its enclosure included).
+    L_df, L_g : float
+    V : (P, M, n) array
+        Points (the source's vertices) at which :math:`\\delta` is evaluated.
+    bounds : {"paper", "tight"}
+    center_err, v_err : (P,) arrays, optional
+        As ``center_err`` of :func:`difference_bound` and ``v_err`` of
+        :meth:`DifferenceBound.delta`, per pair.
+
+    Returns
+    -------
+    (eps_B, delta) : (P,) and (P, M) arrays
+        The same formulas, rounded up the same way, as the per-pair functions.
+    """
+    kind = BoundKind(bounds)
+    Ldf = _nonneg(L_df, "difference_bounds_batch: L_df")
+    Lg = _nonneg(L_g, "difference_bounds_batch: L_g")
+    xr = np.asarray(x_r, dtype=np.float64)
+    xs = np.asarray(x_s, dtype=np.float64)
+    n = xr.shape[-1]
+    d = np.asarray(round_up(np.sqrt(np.einsum("pk,pk->p", xs - xr, xs - xr)), terms=3 * n + 2))
+    if center_err is not None and np.any(center_err):
+        d = np.where(center_err > 0, round_up(d + center_err), d)
+    eps_B = np.asarray(round_up(Lg * d))
+    ve = np.zeros(xr.shape[0]) if v_err is None else np.asarray(v_err, dtype=np.float64)
+    if kind is BoundKind.PAPER:
+        eps_A = np.asarray(round_up(Ldf * d))
+        xs_norm = np.asarray(round_up(np.sqrt(np.einsum("pk,pk->p", xs, xs)), terms=2 * n + 2))
+        eps_c = np.asarray(round_up(2.0 * A_r_norm * d + 0.5 * Ldf * d * d + Ldf * d * xs_norm))
+        raw = eps_A[:, None] * (np.linalg.norm(V, axis=-1) + ve[:, None]) + eps_c[:, None]
+    else:
+        raw = 0.5 * Ldf * (d**2)[:, None] + (Ldf * d)[:, None] * (np.linalg.norm(V - xs[:, None], axis=-1) + ve[:, None])
+    return eps_B, np.asarray(round_up(raw, terms=3 * n + 8))
 
 
 def nonlinear_margin(R: float, L_df: float, L_g: float, u_norm_max: float) -> float:

@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from prts_verify.bounds import difference_bound
+from prts_verify.bounds import difference_bounds_batch, matrix_norm_upper
 from prts_verify.dynamics.affine import AffineModel
 from prts_verify.errors import DimensionError
 from prts_verify.graph import CellId, EdgeClass
@@ -158,6 +158,8 @@ def predict_edges(
     U = ControlSet.parse(P_u)
     geoms: dict[CellId, CellGeometry] = {}
     rhos: dict[CellId, float] = {}
+    nbrs: dict[CellId, list] = {}
+    verrs: dict[CellId, float] = {}
 
     def geom(c: CellId) -> CellGeometry:
         g = geoms.get(c)
@@ -165,75 +167,122 @@ def predict_edges(
             g = geoms[c] = CellGeometry.of(partition.cell(c))
         return g
 
-    todo: list[tuple[CellId, CellId, int]] = []
-    refs: list[CellId] = []
-    jcell: list[CellId] = []
-    jmodel: list[int] = []
-    jeps: list[float] = []
-    jdelta: list[np.ndarray] = []
-    jrho: list[float] = []
+    table = cell_table(partition)
+    cerr_of = {}
+
+    def cerr(c: CellId) -> float:
+        e = cerr_of.get(c)
+        if e is None:
+            e = cerr_of[c] = _norm_up(table.center_err[table.index[c]])
+        return e
+
     mindex: dict[CellId, int] = {}
     mlist: list[AffineModel] = []
-    pair_enc: list[Any] = []
-    pair_src: list[CellId] = []
+    m_norm: list[float] = []
+    # one row per pair; the jobs (one per exit of s) index into them
+    p_src: list[CellId] = []
+    p_model: list[int] = []
+    p_enc: list[Any] = []
+    p_eps: list[float] = []
+    p_delta: list[np.ndarray | None] = []
+    p_xr: list[np.ndarray] = []
+    p_cerr: list[float] = []
+    todo: list[tuple[CellId, CellId, int]] = []
+    refs: list[CellId] = []
     jpair: list[int] = []
-    table = cell_table(partition)
     for r, s in pairs:
         if r not in models_r:
             raise DimensionError(f"no model given for the reference cell {r!r}")
         mdl = models_r[r]
-        gs = geom(s)
-        if not isinstance(mdl, AffineModel) or mdl.n != gs.n or mdl.m != U.m:
-            raise DimensionError(f"model of reference {r!r}: expected n={gs.n}, m={U.m}, got {mdl!r}")
-        x_s = partition.center_float(s)
+        if s not in table.index:
+            raise DimensionError(f"unknown source cell {s!r}")
+        if not isinstance(mdl, AffineModel) or mdl.n != partition.n or mdl.m != U.m:
+            raise DimensionError(f"model of reference {r!r}: expected n={partition.n}, m={U.m}, got {mdl!r}")
         enc = getattr(mdl, "enclosure", None)
-        if callable(bounds):
-            bd = bounds(r, s)
-        else:
-            x_r = mdl.x_e if mdl.x_e is not None else partition.center_float(r)
-            # the bounds relate EXACT linearizations at the exact centres: the float centres'
-            # rounding and the float A_r's error (its enclosure) are added
-            cerr = _norm_up(table.center_err[table.index[s]]) + _norm_up(table.center_err[table.index[r]])
-            A_err = 0.0 if enc is None else _norm_up(enc.E_A.reshape(-1))
-            bd = difference_bound(x_r, x_s, mdl.A, L_df, L_g, bounds=bounds, center_err=cerr, A_r_err=A_err)
-        if s not in rhos:
-            rhos[s] = _rho(sound, gs, x_s, U, L_df, L_g, _norm_up(table.center_err[table.index[s]]))
-        delta = np.asarray(_delta(bd, gs), dtype=float).reshape(-1)
-        pair_enc.append(enc)
-        pair_src.append(s)
-        eps_B = float(bd.eps_B)
-        if delta.shape != (gs.M,) or not np.all(np.isfinite(delta)) or np.any(delta < 0) or not eps_B >= 0:
-            raise DimensionError(f"bound for ({r!r}, {s!r}): need eps_B >= 0 and one delta >= 0 per vertex")
         k = mindex.get(r)
         if k is None:
             k = mindex[r] = len(mlist)
             mlist.append(mdl)
-        for i, t in sorted(partition.neighbors(s).items()):
+            # the bounds relate EXACT linearizations: ||A_r|| covers the float A_r's error
+            A_err = 0.0 if enc is None else _norm_up(enc.E_A.reshape(-1))
+            nrm = matrix_norm_upper(mdl.A)
+            m_norm.append(float(round_up(nrm + A_err)) if A_err else nrm)
+        if callable(bounds):
+            gs = geom(s)
+            bd = bounds(r, s)
+            delta = np.asarray(_delta(bd, gs), dtype=float).reshape(-1)
+            eps_B = float(bd.eps_B)
+            if delta.shape != (gs.M,) or not np.all(np.isfinite(delta)) or np.any(delta < 0) or not eps_B >= 0:
+                raise DimensionError(f"bound for ({r!r}, {s!r}): need eps_B >= 0 and one delta >= 0 per vertex")
+            p_delta.append(delta)
+            p_eps.append(eps_B)
+        else:
+            p_delta.append(None)
+            p_eps.append(0.0)
+        p_xr.append(mdl.x_e if mdl.x_e is not None else partition.center_float(r))
+        # the float centres' rounding (zero where the centres are floats)
+        p_cerr.append(cerr(s) + cerr(r))
+        p_src.append(s)
+        p_model.append(k)
+        p_enc.append(enc)
+        if s not in rhos:
+            rhos[s] = 0.0 if sound is Soundness.PWA else _rho(sound, geom(s), partition.center_float(s), U, L_df,
+                                                               L_g, cerr(s))
+        nb = nbrs.get(s)
+        if nb is None:
+            nb = nbrs[s] = sorted(partition.neighbors(s).items())
+        q = len(p_src) - 1
+        for i, t in nb:
             todo.append((s, t, int(i)))
             refs.append(r)
-            jcell.append(s)
-            jmodel.append(k)
-            jeps.append(eps_B)
-            jdelta.append(delta)
-            jrho.append(rhos[s])
-            jpair.append(len(pair_enc) - 1)
+            jpair.append(q)
     if not todo:
         return {}
-    Mmax = max(d.shape[0] for d in jdelta)
-    D = np.zeros((len(todo), Mmax))
-    for q, d in enumerate(jdelta):
-        D[q, : d.shape[0]] = d
+    P = len(p_src)
+    src_rows = np.fromiter((table.index[s] for s in p_src), dtype=np.intp, count=P)
+    Mmax = int(table.M[src_rows].max())
+    Dp = np.zeros((P, Mmax))
+    eps_p = np.asarray(p_eps)
+    if callable(bounds):
+        for q, d in enumerate(p_delta):
+            Dp[q, : d.shape[0]] = d
+    else:
+        # Appendix A bounds of every pair at once (the per-pair formulas, vectorized)
+        for s in set(p_src):
+            if s not in verrs:
+                # the largest Euclidean rounding error of the source's float vertices (the
+                # table's exact per-coordinate errors; zero for float-exact cells)
+                row = table.index[s]
+                dv = table.verr[table.struct[row]][table.local[row]]
+                verrs[s] = float(np.max(round_up(np.sqrt(round_up(np.sum(dv * dv, axis=-1)))))) if dv.any() else 0.0
+        Xs = table.centers[src_rows]
+        Xr = np.stack(p_xr)
+        An = np.asarray(m_norm)[np.asarray(p_model, dtype=np.intp)]
+        Ce = np.asarray(p_cerr)
+        Ve = np.fromiter((verrs[s] for s in p_src), dtype=np.float64, count=P)
+        st = table.struct[src_rows]
+        for sv in np.unique(st).tolist():
+            ids = np.nonzero(st == sv)[0]
+            V = table.vertices[sv][table.local[src_rows[ids]]]
+            e, dl = difference_bounds_batch(Xr[ids], Xs[ids], An[ids], L_df, L_g, V, bounds=bounds,
+                                            center_err=Ce[ids], v_err=Ve[ids])
+            eps_p[ids] = e
+            Dp[ids, : V.shape[1]] = dl
     # the reference's float model stands for its exact linearization: its enclosure radius at
     # the source's vertices is added (vectorized over the pairs)
+    jp = np.asarray(jpair, dtype=np.intp)
     mu = None
-    if any(e is not None for e in pair_enc):
-        per = _own_radii(partition, pair_src, pair_enc, U)
-        jp = np.asarray(jpair, dtype=np.intp)
-        D[:, : per.shape[1]] += per[jp]
-        mu = per[jp].max(axis=1)
+    if any(e is not None for e in p_enc):
+        per = _own_radii(partition, p_src, p_enc, U)
+        Dp[:, : per.shape[1]] += per
+        mu = per.max(axis=1)[jp]
+    D = Dp[jp]
+    jcell = [s for s, _t, _i in todo]
+    jmodel = np.asarray(p_model, dtype=np.intp)[jp]
+    jrho = np.fromiter((rhos[s] for s in jcell), dtype=np.float64, count=len(jcell))
     res, cls, marg, slack, reasons = run_jobs(
-        partition, jcell, np.array([i for _s, _t, i in todo], dtype=np.intp), mlist, np.array(jmodel, dtype=np.intp),
-        U, np.array(jeps), D, np.array(jrho), backend=backend, formulation=formulation, mu=mu)
+        partition, jcell, np.array([i for _s, _t, i in todo], dtype=np.intp), mlist, jmodel,
+        U, eps_p[jp], D, jrho, backend=backend, formulation=formulation, mu=mu)
     return _verdicts(todo, res, cls, marg, slack, reasons, "Prop. 1-2", refs)
 
 
