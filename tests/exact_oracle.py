@@ -110,3 +110,20 @@ def edge_exists(A: list[list[Q]], B: list[list[Q]], c: list[Q], lo: list[Q], hi:
         if best is None or not best > 0:
             return False
     return True
+
+
+def grid_edge_exists(system: object, grid: object, s: tuple[int, ...], t: tuple[int, ...],
+                     u_lo: list[Q], u_hi: list[Q], margin: Q = ZERO) -> bool:
+    """Oracle verdict of the edge ``s -> t`` of a 2-D grid (``lower``, ``h`` exact) for a
+    system with sympy ``f_expr``, ``g_expr``, ``state`` (polynomial, rational coefficients)."""
+    lo = [Q(a) for a in grid.lower]
+    h = [Q(x) for x in grid.h]
+    n = len(lo)
+    clo = [lo[k] + s[k] * h[k] for k in range(n)]
+    chi = [clo[k] + h[k] for k in range(n)]
+    xe = [(a + b) / 2 for a, b in zip(clo, chi)]
+    A, B, c = exact_linearization(list(system.f_expr), [list(system.g_expr.row(i)) for i in range(n)],
+                                  list(system.state), xe)
+    axis = next(k for k in range(n) if s[k] != t[k])
+    sign = 1 if t[axis] > s[axis] else -1
+    return edge_exists(A, B, c, clo, chi, axis, sign, u_lo, u_hi, margin)

@@ -15,7 +15,7 @@ import numpy as np
 
 from prts_verify.reach.conditions import EdgeProblem, Side
 
-__all__ = ["VertexRows", "flatten", "row_terms", "row_terms_planar"]
+__all__ = ["VertexRows", "add_group", "blocks_of", "flatten", "row_terms", "row_terms_planar"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -80,6 +80,50 @@ class VertexRows:
         return Bn_e, r, Bn_s, rg
 
 
+def add_group(parts: dict[int, list[dict[str, np.ndarray]]], ids: np.ndarray, geom: object, e: int,
+              V: np.ndarray, DV: np.ndarray, A: np.ndarray, B: np.ndarray, c: np.ndarray, eps: np.ndarray,
+              D: np.ndarray | None, rho: np.ndarray, exact: np.ndarray) -> None:
+    """Append the vertex systems of ``G`` jobs ``ids`` that share one cell structure ``geom``
+    (a :class:`~prts_verify.reach.conditions.CellGeometry`: normals, norm bounds, incidence)
+    and exit facet ``e`` to ``parts`` (keyed by the number of non-strict rows ``R``).
+
+    Per job: float vertices ``V`` (G, M, n) and their rounding bounds ``DV``, model ``A, B, c``,
+    ``eps`` (G,), ``D`` (G, >= M) per-vertex ``delta`` (None: zeros), ``rho`` (G,), ``exact`` (G,).
+    The one place vertex rows are laid out: :func:`flatten` (per-problem entry) and
+    :func:`prts_verify.reach.structured.rows_from_table` (batched from a cell table) use it."""
+    G = ids.shape[0]
+    N = geom.normals_float
+    nb = geom.norm_ub
+    zeros = None
+    for j in range(geom.M):
+        rws = [i for i in geom.W[j] if i != e]
+        if D is None and zeros is None:
+            zeros = np.zeros(G)
+        parts[len(rws)].append({
+            "job": ids,
+            "j": np.full(G, j, dtype=np.intp),
+            "v": V[:, j],
+            "ne": np.broadcast_to(N[e], (G, geom.n)),
+            "nbe": np.full(G, nb[e]),
+            "ns": np.broadcast_to(N[rws], (G, len(rws), geom.n)),
+            "nbs": np.broadcast_to(nb[rws], (G, len(rws))),
+            "A": A,
+            "B": B,
+            "c": c,
+            "eps": eps,
+            "delta": zeros if D is None else D[:, j],
+            "rho": rho,
+            "exact": exact,
+            "dv": DV[:, j],
+        })
+
+
+def blocks_of(parts: dict[int, list[dict[str, np.ndarray]]]) -> dict[int, VertexRows]:
+    """Concatenate the parts of :func:`add_group` into one :class:`VertexRows` per ``R``."""
+    return {R: VertexRows(**{k: np.concatenate([b[k] for b in blocks], axis=0) for k in blocks[0]})
+            for R, blocks in parts.items()}
+
+
 def flatten(problems: Sequence[EdgeProblem]) -> dict[int, VertexRows]:
     """Stack the vertex systems of ``problems`` into blocks keyed by ``R``."""
     groups: dict[tuple, list[int]] = defaultdict(list)
@@ -87,47 +131,20 @@ def flatten(problems: Sequence[EdgeProblem]) -> dict[int, VertexRows]:
         groups[(p.cell.structure, p.exit_facet)].append(q)
     parts: dict[int, list[dict[str, np.ndarray]]] = defaultdict(list)
     for (_struct, e), idx in groups.items():
-        first = problems[idx[0]]
-        cell0 = first.cell
-        ids = np.asarray(idx, dtype=np.intp)
-        Vg = np.stack([problems[q].cell.vertices_float for q in idx])  # (G, M, n)
-        Ag = np.stack([problems[q].model.A for q in idx])
-        Bg = np.stack([problems[q].model.B for q in idx])
-        cg = np.stack([problems[q].model.c for q in idx])
-        Dg = np.stack([problems[q].delta for q in idx])
-        epsg = np.array([problems[q].eps_B for q in idx])
-        rhog = np.array([problems[q].rho for q in idx])
-        exg = np.array([problems[q].cell.normals_exact for q in idx])
-        DVg = np.stack([problems[q].cell.vertex_error for q in idx])  # (G, M, n)
-        N = cell0.normals_float
-        nb = cell0.norm_ub
-        G = len(idx)
-        for j in range(cell0.M):
-            rows = [i for i in cell0.W[j] if i != e]
-            parts[len(rows)].append(
-                {
-                    "job": ids,
-                    "j": np.full(G, j, dtype=np.intp),
-                    "v": Vg[:, j],
-                    "ne": np.broadcast_to(N[e], (G, cell0.n)),
-                    "nbe": np.full(G, nb[e]),
-                    "ns": np.broadcast_to(N[rows], (G, len(rows), cell0.n)),
-                    "nbs": np.broadcast_to(nb[rows], (G, len(rows))),
-                    "A": Ag,
-                    "B": Bg,
-                    "c": cg,
-                    "eps": epsg,
-                    "delta": Dg[:, j],
-                    "rho": rhog,
-                    "exact": exg,
-                    "dv": DVg[:, j],
-                }
-            )
-    out = {}
-    for R, blocks in parts.items():
-        cat = {k: np.concatenate([b[k] for b in blocks], axis=0) for k in blocks[0]}
-        out[R] = VertexRows(**cat)
-    return out
+        cell0 = problems[idx[0]].cell
+        add_group(
+            parts, np.asarray(idx, dtype=np.intp), cell0, e,
+            np.stack([problems[q].cell.vertices_float for q in idx]),
+            np.stack([problems[q].cell.vertex_error for q in idx]),
+            np.stack([problems[q].model.A for q in idx]),
+            np.stack([problems[q].model.B for q in idx]),
+            np.stack([problems[q].model.c for q in idx]),
+            np.array([problems[q].eps_B for q in idx]),
+            np.stack([problems[q].delta for q in idx]),
+            np.array([problems[q].rho for q in idx]),
+            np.array([problems[q].cell.normals_exact for q in idx]),
+        )
+    return blocks_of(parts)
 
 
 def row_terms(

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import gc
 import weakref
+from collections import defaultdict
 from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -28,7 +29,7 @@ import numpy as np
 
 from prts_verify.reach.conditions import CellGeometry
 from prts_verify.reach.rigorous import float_up
-from prts_verify.reach.rows import VertexRows
+from prts_verify.reach.rows import VertexRows, add_group, blocks_of
 
 __all__ = ["CHUNK_JOBS", "CellTable", "bulk_objects", "cell_table", "rows_from_table", "run_jobs", "table_radii"]
 
@@ -178,44 +179,18 @@ def rows_from_table(
     """Vertex-row blocks (keyed by ``R``) of jobs ``q``: cell row ``cell[q]`` of the table, exit
     facet ``facet[q]``, model ``A[q], B[q], c[q]``, ``eps[q]``, ``delta[q]`` (M,) (None: zeros),
     ``rho[q]``. Same content as :func:`prts_verify.reach.rows.flatten` of the matching problems."""
-    parts: dict[int, list[dict[str, np.ndarray]]] = {}
+    parts: dict[int, list[dict[str, np.ndarray]]] = defaultdict(list)
     st = table.struct[cell]
     key = st * 4096 + facet
     for kv in np.unique(key).tolist():
         s, e = divmod(int(kv), 4096)
         ids = np.nonzero(key == kv)[0]
         geom = table.geoms[s]
-        Vg = table.vertices[s][table.local[cell[ids]]]  # (G, M, n)
-        Eg = table.verr[s][table.local[cell[ids]]]
-        Gn = ids.size
-        N = geom.normals_float
-        nb = geom.norm_ub
-        exg = table.exact[cell[ids]] & geom.normals_exact
-        Ag, Bg, cg = A[ids], B[ids], c[ids]
-        epsg, rhog = eps[ids], rho[ids]
-        for j in range(geom.M):
-            rws = [i for i in geom.W[j] if i != e]
-            parts.setdefault(len(rws), []).append({
-                "job": ids,
-                "j": np.full(Gn, j, dtype=np.intp),
-                "v": Vg[:, j],
-                "ne": np.broadcast_to(N[e], (Gn, geom.n)),
-                "nbe": np.full(Gn, nb[e]),
-                "ns": np.broadcast_to(N[rws], (Gn, len(rws), geom.n)),
-                "nbs": np.broadcast_to(nb[rws], (Gn, len(rws))),
-                "A": Ag,
-                "B": Bg,
-                "c": cg,
-                "eps": epsg,
-                "delta": np.zeros(Gn) if delta is None else delta[ids, j],
-                "rho": rhog,
-                "exact": exg,
-                "dv": Eg[:, j],
-            })
-    out = {}
-    for R, blocks in parts.items():
-        out[R] = VertexRows(**{k: np.concatenate([b[k] for b in blocks], axis=0) for k in blocks[0]})
-    return out
+        loc = table.local[cell[ids]]
+        add_group(parts, ids, geom, e, table.vertices[s][loc], table.verr[s][loc], A[ids], B[ids], c[ids],
+                  eps[ids], None if delta is None else delta[ids], rho[ids],
+                  table.exact[cell[ids]] & geom.normals_exact)
+    return blocks_of(parts)
 
 
 # ----------------------------------------------------------------------------- job batches

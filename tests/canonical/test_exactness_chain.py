@@ -32,18 +32,9 @@ def _setting(f, lower, upper, shape):
     return system, G, U
 
 
-def _truth(system, G, s, t, margin=Q(0)):
+def _truth(system, G, s, t):
     """Oracle verdict of the edge s -> t (True: a certificate exists for the exact linearization)."""
-    lo = [Q(a) for a in G.lower]
-    h = [Q(x) for x in G.h]
-    clo = [lo[k] + s[k] * h[k] for k in range(2)]
-    chi = [clo[k] + h[k] for k in range(2)]
-    xe = [(a + b) / 2 for a, b in zip(clo, chi)]
-    A, B, c = oracle.exact_linearization(list(system.f_expr), [list(system.g_expr.row(i)) for i in range(2)],
-                                         [x1, x2], xe)
-    axis = next(k for k in range(2) if s[k] != t[k])
-    sign = 1 if t[axis] > s[axis] else -1
-    return oracle.edge_exists(A, B, c, clo, chi, axis, sign, [Q(-1)], [Q(1)], margin)
+    return oracle.grid_edge_exists(system, G, s, t, [Q(-1)], [Q(1)])
 
 
 def _check_against_oracle(system, G, verdicts, key=lambda k: k):

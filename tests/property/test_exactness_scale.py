@@ -54,19 +54,9 @@ def settings(draw):
 
 
 def _truth(system, G, s, t, cache):
-    key = (s, t)
-    if key not in cache:
-        lo = [Q(a) for a in G.lower]
-        h = [Q(x) for x in G.h]
-        clo = [lo[k] + s[k] * h[k] for k in range(2)]
-        chi = [clo[k] + h[k] for k in range(2)]
-        xe = [(a + b) / 2 for a, b in zip(clo, chi)]
-        A, B, c = oracle.exact_linearization(list(system.f_expr), [list(system.g_expr.row(r)) for r in range(2)],
-                                             [x1, x2], xe)
-        axis = next(k for k in range(2) if s[k] != t[k])
-        sign = 1 if t[axis] > s[axis] else -1
-        cache[key] = oracle.edge_exists(A, B, c, clo, chi, axis, sign, [Q(-1)], [Q(1)])
-    return cache[key]
+    if (s, t) not in cache:
+        cache[(s, t)] = oracle.grid_edge_exists(system, G, s, t, [Q(-1)], [Q(1)])
+    return cache[(s, t)]
 
 
 def _agree(system, G, verdicts, cache, edge_of=lambda k: k):
