@@ -32,6 +32,7 @@ from prts_verify.geometry import Polytope
 from prts_verify.numeric import to_exact_fraction
 from prts_verify.partition import GridPartition, Partition, PolytopePartition
 from prts_verify.problems.expressions import parse_formula
+from prts_verify.problems.smooth import check_smooth_on_box
 
 __all__ = ["Problem", "MissionSpec", "load_problem", "parse_problem", "builtin_problem", "BUILTIN_DIR"]
 
@@ -342,6 +343,12 @@ def parse_problem(doc: Mapping[str, Any], *, source: str = "") -> Problem:
             raise ProblemFileError(f"mission.planner: expected 'paper' or 'recoverable', got {planner!r}")
         mission = MissionSpec(start, target, gamma, N, seed=seed, max_iterations=max_it, bounds=bounds,
                               soundness=soundness, planner=planner, **opt)
+
+    # after the partition: the formulas must be smooth on the state box it covers
+    V = partition.domain.vertices_float
+    check_smooth_on_box([(f"system.f[{i}]", e) for i, e in enumerate(f)]
+                        + [(f"system.g[{i}][{j}]", e) for i, r in enumerate(g) for j, e in enumerate(r)],
+                        xs, V.min(axis=0), V.max(axis=0))
 
     description = doc.get("description", "")
     if not isinstance(description, str):
