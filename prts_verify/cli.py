@@ -2,7 +2,10 @@
 
 Each subcommand is one small function that parses its arguments, calls the public API
 and prints or writes the result; no method logic lives here. Commands that compute
-results take ``--json PATH`` (SPEC section 4).
+results take ``--json PATH``; every JSON object written carries a ``schema`` key. The keys
+and the exit codes are documented in ``docs/problem-format.md``: 0 success, 1 a refuted
+assumption or a soundness violation, 2 bad input (a typed error, one line on stderr), 3 a
+mission that did not reach its target, 130 interrupted (Ctrl-C).
 """
 
 from __future__ import annotations
@@ -13,6 +16,18 @@ import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from prts_verify.cli_support import (
+    EXIT_BAD_INPUT,
+    EXIT_INTERRUPTED,
+    JSON_SCHEMA,
+    add_gate_flags,
+    check_output_dir,
+    check_output_file,
+    gate_constants,
+    heartbeat,
+    non_negative_int,
+    positive_int,
+)
 from prts_verify.errors import PrtsError
 
 __all__ = ["main", "build_parser"]
@@ -24,7 +39,11 @@ def _write_json(path: str | None, payload: dict) -> None:
     if path:
         p = Path(path)
         p.parent.mkdir(parents=True, exist_ok=True)
-        p.write_text(json.dumps(payload, indent=2, default=_json_default) + "\n", encoding="utf-8")
+        payload = {"schema": JSON_SCHEMA, **payload}
+        # write then rename: an interrupted write never leaves half a JSON file behind
+        tmp = p.with_name(p.name + ".part")
+        tmp.write_text(json.dumps(payload, indent=2, default=_json_default) + "\n", encoding="utf-8")
+        tmp.replace(p)
         print(f"wrote {p}")
 
 
@@ -51,12 +70,52 @@ def _cmd_problem_show(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_problem_check(args: argparse.Namespace) -> int:
+    from prts_verify.dynamics.lipschitz import check_lipschitz
+    from prts_verify.problems import load_problem
+    from prts_verify.problems.check import estimate_cost
+
+    check_output_file(args.json)
+    problem = load_problem(args.file)
+    print(f"problem {problem.name!r}: the file is valid (n = {problem.n}, m = {problem.m}; f, g smooth on the state box)")
+    lo, hi = _domain_box(problem)
+    report = check_lipschitz(problem.system(), lo, hi, problem.L_df, problem.L_g, samples=args.samples, seed=0)
+    print(report.format())
+    est = estimate_cost(problem)
+    print(est.format())
+    from prts_verify.problems.check import MEMORY_BUDGET_MB, TIME_BUDGET_S
+
+    over = [k for k in est.seconds if est.seconds[k] > TIME_BUDGET_S or est.megabytes[k] > MEMORY_BUDGET_MB]
+    print(f"  budget: {TIME_BUDGET_S:.0f} s and {MEMORY_BUDGET_MB:.0f} MB per command"
+          + (f"; over budget (need --force): {', '.join(over)}" if over else "; every command fits"))
+    notes = []
+    if not problem.P_u.contains([0] * problem.m):
+        notes.append("P_u does not contain u = 0: identification excites the system around u = 0 only if "
+                     "sysid_u_scale keeps the samples inside P_u (a rank-deficient identification ends a mission 'stuck')")
+    for line in notes:
+        print(f"  note: {line}")
+    _write_json(args.json, {
+        "problem": problem.name, "valid": True,
+        "constants": {"ok": report.ok, "proven": report.proven, "stated": {"L_df": report.stated_L_df, "L_g": report.stated_L_g},
+                      "sampled": {"L_df": report.sampled_L_df, "L_g": report.sampled_L_g},
+                      "rigorous": {"L_df": report.rigorous_L_df, "L_g": report.rigorous_L_g}},
+        "cost": est.to_json(), "over_budget": over, "notes": notes,
+    })
+    return 0 if report.ok else 1
+
+
 def _add_problem(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("problem", help="inspect problem files (SPEC section 3)")
+    p = sub.add_parser("problem", help="inspect and check problem files (docs/problem-format.md)")
     psub = p.add_subparsers(dest="problem_cmd", required=True)
     show = psub.add_parser("show", help="print a readable summary of a problem file")
     show.add_argument("file", help="path of a problem TOML file, or the name of a shipped problem (e.g. 'paper')")
     show.set_defaults(func=_cmd_problem_show)
+    chk = psub.add_parser("check", help="validate a problem, prove or refute L_df and L_g, estimate each command's cost",
+                          description="Exit code 1 when a stated constant is refuted.")
+    chk.add_argument("file", help="path of a problem TOML file, or the name of a shipped problem")
+    chk.add_argument("--samples", type=positive_int, default=2000, help="sampled pairs for the lower estimates")
+    chk.add_argument("--json", metavar="PATH", help="also write the report as JSON")
+    chk.set_defaults(func=_cmd_problem_check)
 
 
 # ----------------------------------------------------------------------------- lipschitz
@@ -68,6 +127,7 @@ def _domain_box(problem) -> tuple[list[float], list[float]]:
 def _cmd_lipschitz(args: argparse.Namespace) -> int:
     from prts_verify.problems import load_problem
 
+    check_output_file(args.json)
     problem = load_problem(args.file)
     lo, hi = _domain_box(problem)
     if args.env == "mujoco":
@@ -125,44 +185,75 @@ def _add_lipschitz(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("file", help="problem file or shipped problem name")
     p.add_argument("--env", choices=["ode", "mujoco"], default="ode", help="ode: the problem's own f, g; mujoco: estimate by probing the MuJoCo world")
-    p.add_argument("--samples", type=int, default=4000, help="sampled pairs for the lower estimate")
-    p.add_argument("--grid", type=int, default=5, help="mujoco: probe points per axis")
+    p.add_argument("--samples", type=positive_int, default=4000, help="sampled pairs for the lower estimate")
+    p.add_argument("--grid", type=positive_int, default=5, help="mujoco: probe points per axis")
     p.add_argument("--safety", type=float, default=2.0, help="mujoco: safety factor applied to the estimates")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=non_negative_int, default=0)
     p.add_argument("--json", metavar="PATH", help="also write the report as JSON")
     p.set_defaults(func=_cmd_lipschitz)
 
 
 # ----------------------------------------------------------------------------- ground truth, predict
+def _export_certificates(out: Path | None, problem_name: str, verdicts) -> None:
+    if out is None:
+        return
+    from prts_verify.reach.export import CERTIFICATE_SCHEMA, certificate_record
+
+    recs = [r for r in (certificate_record(v, problem_name=problem_name) for v in verdicts.values()) if r is not None]
+    _write_json(str(out / "certificates.json"),
+                {"problem": problem_name, "certificate_schema": CERTIFICATE_SCHEMA, "count": len(recs), "certificates": recs})
+
+
 def _cmd_ground_truth(args: argparse.Namespace) -> int:
     from prts_verify.problems import load_problem
+    from prts_verify.problems.check import check_budget
     from prts_verify.reach import ControlSet, ground_truth
+    from prts_verify.reach.export import edge_records
 
+    check_output_file(args.json)
+    certs = check_output_dir(args.certificates, flag="--certificates")
     problem = load_problem(args.file)
-    gt = ground_truth(problem.partition, problem.system(), ControlSet.from_polytope(problem.P_u), name=problem.name)
+    est = check_budget(problem, "ground-truth", force=args.force)
+    with heartbeat("ground truth", est.seconds["ground-truth"]):
+        gt = ground_truth(problem.partition, problem.system(), ControlSet.from_polytope(problem.P_u), name=problem.name)
     js = gt.to_json()
+    js["edge_verdicts"] = edge_records(gt.verdicts)
     print(
         f"{problem.name}: {js['cells']} cells, {js['candidate_edges']} candidate edges, "
         f"{js['existing_edges']} exist under the true centre linearizations, {js['absent_edges']} have no "
         f"vertex-control certificate, {js['undecided_edges']} undecided"
     )
     _write_json(args.json, js)
+    _export_certificates(certs, problem.name, gt.verdicts)
     return 0
 
 
 def _cmd_predict(args: argparse.Namespace) -> int:
     from prts_verify.problems import load_problem
+    from prts_verify.problems.check import check_budget
     from prts_verify.reach import ControlSet, ground_truth, predict_all
+    from prts_verify.reach.export import edge_records
 
+    check_output_file(args.json)
+    certs = check_output_dir(args.certificates, flag="--certificates")
     problem = load_problem(args.file)
+    est = check_budget(problem, "predict", force=args.force)
+    gate = gate_constants(problem, allow=args.allow_unproved)
     system = problem.system()
     P_u = ControlSet.from_polytope(problem.P_u)
-    truth = ground_truth(problem.partition, system, P_u, name=problem.name)
-    rep = predict_all(
-        problem.partition, system, P_u, problem.L_df, problem.L_g, bounds=args.bounds, soundness=args.soundness, truth=truth
-    )
+    with heartbeat("predict", est.seconds["predict"]):
+        truth = ground_truth(problem.partition, system, P_u, name=problem.name)
+        rep = predict_all(
+            problem.partition, system, P_u, problem.L_df, problem.L_g, bounds=args.bounds, soundness=args.soundness,
+            truth=truth
+        )
     js = rep.to_json()
     js["problem"] = problem.name
+    js.update(gate)
+    js["verdicts"] = edge_records(rep.verdicts, truth=rep.truth)
+    js["combined_edges"] = [{"source": list(s) if isinstance(s, tuple) else s, "target": list(t) if isinstance(t, tuple) else t,
+                             "class": c.value, "truth": rep.truth[(s, t)].value, "conflict": (s, t) in set(rep.conflicts)}
+                            for (s, t), c in rep.combined.items()]
     comb = js["combined"]
     print(f"{problem.name}: Propositions 1-2 with bounds={args.bounds!r}, soundness={args.soundness!r}")
     print(
@@ -171,13 +262,16 @@ def _cmd_predict(args: argparse.Namespace) -> int:
     )
     print(f"  combined over all adjacent references: {comb}")
     _write_json(args.json, js)
+    _export_certificates(certs, problem.name, rep.verdicts)
     return 0 if js["unsound"] == 0 else 1
 
 
 def _add_reach(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("ground-truth", help="every candidate edge under the true centre linearizations (Fig. 1 left)")
     p.add_argument("file", help="problem file or shipped problem name")
-    p.add_argument("--json", metavar="PATH", help="write the result (SPEC section 4)")
+    p.add_argument("--json", metavar="PATH", help="write the result, one record per candidate edge")
+    p.add_argument("--certificates", metavar="DIR", help="export every certificate exactly to DIR/certificates.json")
+    add_gate_flags(p, constants=False)
     p.set_defaults(func=_cmd_ground_truth)
     p = sub.add_parser(
         "predict",
@@ -187,20 +281,60 @@ def _add_reach(sub: argparse._SubParsersAction) -> None:
     p.add_argument("file", help="problem file or shipped problem name")
     p.add_argument("--bounds", choices=["paper", "tight"], default="tight", help="Appendix A bounds (SPEC erratum 4)")
     p.add_argument("--soundness", choices=["pwa", "nonlinear"], default="pwa", help="guarantee level (SPEC section 1)")
-    p.add_argument("--json", metavar="PATH", help="write the result (SPEC section 4)")
+    p.add_argument("--json", metavar="PATH", help="write the result, one record per (reference, edge) verdict")
+    p.add_argument("--certificates", metavar="DIR", help="export every certificate exactly to DIR/certificates.json")
+    add_gate_flags(p)
     p.set_defaults(func=_cmd_predict)
+    p = sub.add_parser(
+        "check-certificates",
+        help="re-verify exported certificates from the file alone, in exact rational arithmetic",
+        description="Exit code 1 when any certificate is rejected (the line says which and why).",
+    )
+    p.add_argument("path", help="a DIR written by --certificates, or its certificates.json")
+    p.set_defaults(func=_cmd_check_certificates)
+
+
+def _cmd_check_certificates(args: argparse.Namespace) -> int:
+    from prts_verify.errors import CertificateError
+    from prts_verify.reach.recheck import check_record
+
+    p = Path(args.path)
+    if p.is_dir():
+        p = p / "certificates.json"
+    try:
+        doc = json.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError as e:
+        raise CertificateError(f"no certificate file at {p}") from e
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise CertificateError(f"{p}: not a readable JSON file ({e})") from e
+    recs = doc.get("certificates") if isinstance(doc, dict) else None
+    if not isinstance(recs, list):
+        raise CertificateError(f"{p}: expected an object with a 'certificates' array")
+    bad = 0
+    for k, rec in enumerate(recs):
+        res = check_record(rec)
+        if not res:
+            bad += 1
+            where = f"{rec.get('source')} -> {rec.get('target')}" if isinstance(rec, dict) else "?"
+            print(f"REJECTED certificates[{k}] ({where}): {res.reason}")
+    print(f"{len(recs) - bad} of {len(recs)} certificates re-verified exactly from {p}" + (f"; {bad} rejected" if bad else ""))
+    return 0 if bad == 0 else 1
 
 
 # ----------------------------------------------------------------------------- mission, figures
 def _cmd_mission(args: argparse.Namespace) -> int:
     import time
 
-    from prts_verify.planning import PlannerConfig, run_mission
+    from prts_verify.planning import PlannerConfig
+    from prts_verify.planning.algorithm1 import Mission
     from prts_verify.planning.worlds import identified_ground_truth, make_world
     from prts_verify.problems import load_problem
+    from prts_verify.problems.check import check_budget
 
+    out = check_output_dir(args.out)
     problem = load_problem(args.file)
-    out = Path(args.out)
+    check_budget(problem, "mission", force=args.force)
+    gate = gate_constants(problem, allow=args.allow_unproved) if args.env == "ode" else {}
     t0 = time.perf_counter()
     if args.seed is None:
         args.seed = problem.mission.seed if problem.mission is not None else 0
@@ -218,7 +352,7 @@ def _cmd_mission(args: argparse.Namespace) -> int:
         print("identifying every cell centre for the ground truth of Fig. 1 (left) ...", flush=True)
         gt_edges = identified_ground_truth(problem, setup.env, dt=setup.sysid_dt, seed=args.seed, ridge=setup.sysid_ridge)
     print(f"running Algorithm 1 (planner={cfg.planner}, bounds={cfg.bounds}, soundness={cfg.soundness}, seed={cfg.seed}) ...", flush=True)
-    res = run_mission(
+    mission = Mission(
         problem,
         setup.env,
         cfg,
@@ -227,7 +361,19 @@ def _cmd_mission(args: argparse.Namespace) -> int:
         ground_truth_edges=gt_edges,
         progress=(lambda line: print("  " + line, flush=True)) if not args.quiet else None,
     )
+    try:
+        res = mission.run()
+    except KeyboardInterrupt:
+        # the log so far, with status "interrupted", then the usual one-line exit (130)
+        log = _interrupted_log(mission)
+        log.notes.extend(setup.notes)
+        log.wall_time = time.perf_counter() - t0
+        path = log.save(out)
+        print(f"\ninterrupted: wrote the log so far ({len(log.cells)} cells visited) to {path}", flush=True)
+        raise
     res.log.notes.extend(setup.notes)
+    if gate.get("constants") not in (None, "proved"):
+        res.log.notes.append(f"constants {gate['constants']}" + (" (run with --allow-unproved)" if gate["allow_unproved"] else ""))
     res.log.wall_time = time.perf_counter() - t0
     path = res.log.save(out)
     figs = _draw_figures(res.log, out, world=setup.env if setup.name == "mujoco" else None)
@@ -241,15 +387,45 @@ def _cmd_mission(args: argparse.Namespace) -> int:
     sinks = "" if s["sink_entries"] is None else f", {s['sink_entries']} sink entries"
     # The last line says how the mission ended and why (SPEC erratum 12).
     print(f"ended {s['status']}: {res.log.ending.get('reason', '')}{sinks}")
+    if res.status != "reached":
+        # the notes say why (e.g. a rank-deficient identification); they must not hide in the JSON
+        for note in res.log.notes[-5:]:
+            print(f"  note: {note}")
     return 0 if res.status == "reached" else 3
+
+
+def _interrupted_log(mission):
+    """Close ``mission``'s log after a Ctrl-C: what was simulated so far, status ``interrupted``."""
+    import numpy as np
+
+    st = mission.state
+    # a Ctrl-C between two appends can leave the time, state and input lists one segment apart
+    k = min(len(st.ts), len(st.xs), len(st.us))
+    del st.ts[k:], st.xs[k:], st.us[k:]
+    segs = [(t, x, u) for t, x, u in zip(st.ts, st.xs, st.us) if len(t) == len(x) == len(u)]
+    st.ts[:], st.xs[:], st.us[:] = [a for a, _, _ in segs], [b for _, b, _ in segs], [c for _, _, c in segs]
+    if not st.ts:
+        st.ts.append(np.array([0.0]))
+        st.xs.append(np.asarray(mission.x0, dtype=float)[None, :])
+        st.us.append(np.zeros((1, mission.problem.m)))
+    res = mission.finish()
+    log = res.log
+    log.status = "interrupted"
+    log.ending = {"status": "interrupted", "reason": f"interrupted by the user (Ctrl-C) in iteration {st.iteration}"}
+    return log
 
 
 def _draw_figures(log, out: Path, world=None) -> list[Path]:
     import matplotlib
 
     matplotlib.use("Agg")  # files only; the command line never opens a window
-    from prts_verify.viz.figures import figure1, figure2, save_figure
+    from prts_verify.viz.figures import clean_figures, figure1, figure2, save_figure
 
+    clean_figures(out)  # a reused folder must not keep the frames of an earlier mission
+    if len(log.start) != 2:
+        # the figures draw the plane of the paper; other dimensions keep their log and status
+        print(f"  no figures: they are drawn for 2-D state spaces, this problem has n = {len(log.start)}")
+        return []
     caption = None
     if log.env == "mujoco":
         caption = "ground truth (models identified at each cell centre)"
@@ -274,8 +450,8 @@ def _draw_figures(log, out: Path, world=None) -> list[Path]:
 def _cmd_figures(args: argparse.Namespace) -> int:
     from prts_verify.planning import load_log
 
+    out = check_output_dir(args.out or args.log)
     log = load_log(args.log)
-    out = Path(args.out or args.log)
     paths = _draw_figures(log, out)
     for p in paths:
         print(f"wrote {p}")
@@ -286,7 +462,7 @@ def _add_mission(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("mission", help="run Algorithm 1 on a world and save the log and the figures")
     p.add_argument("file", help="problem file or shipped problem name")
     p.add_argument("--env", choices=["ode", "mujoco"], default="ode")
-    p.add_argument("--seed", type=int, default=None, help="seed of every random choice (default: the problem's)")
+    p.add_argument("--seed", type=non_negative_int, default=None, help="seed of every random choice (default: the problem's)")
     p.add_argument("--bounds", choices=["paper", "tight"], default=None, help="default: the problem's")
     p.add_argument("--soundness", choices=["pwa", "nonlinear"], default=None, help="default: the problem's")
     p.add_argument("--planner", choices=["recoverable", "paper"], default=None,
@@ -299,6 +475,7 @@ def _add_mission(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--no-ground-truth", action="store_true", help="mujoco: skip identifying every cell for Fig. 1 (left)")
     p.add_argument("--quiet", action="store_true", help="no per-iteration progress lines")
+    add_gate_flags(p)
     p.set_defaults(func=_cmd_mission)
     p = sub.add_parser("figures", help="redraw the figures from a saved mission log")
     p.add_argument("--log", required=True, help="a mission output directory")
@@ -318,6 +495,7 @@ def _csv(value: str, allowed: tuple[str, ...], name: str) -> tuple[str, ...]:
 def _cmd_soundness(args: argparse.Namespace) -> int:
     from prts_verify.campaigns import run_soundness_campaign
 
+    check_output_file(args.json)
     res = run_soundness_campaign(
         args.systems,
         args.cases,
@@ -346,9 +524,60 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
     matplotlib.use("Agg")
     from prts_verify.campaigns.sweep import run_sweep
+    from prts_verify.problems import load_problem
+    from prts_verify.problems.check import check_budget
     from prts_verify.viz.sweep import plot_sweep
 
-    res = run_sweep(
+    check_output_dir(args.out)
+    problem = load_problem(args.file)
+    runs = args.pairs * args.seeds * len(args.bounds) * len(args.soundness) * len(args.planner)
+    check_budget(problem, "mission", force=args.force, repeat=runs)
+    try:
+        res = _run_sweep_interruptible(run_sweep, args)
+    except KeyboardInterrupt:
+        if args.out:
+            done = _partial_sweep(args)
+            print(f"\ninterrupted: {done} missions done, in {Path(args.out) / 'sweep.json'}; continue with the "
+                  "same command and --resume", flush=True)
+        raise
+    _stamp_schema(Path(args.out) / "sweep.json" if args.out else None)
+    print(res.table())
+    if args.out:
+        plot_sweep(res, Path(args.out) / "sweep.png")
+        print(f"wrote {Path(args.out) / 'sweep.json'} and {Path(args.out) / 'sweep.png'}")
+    return 0
+
+
+def _stamp_schema(path: Path | None) -> None:
+    if path is not None and path.is_file():
+        d = json.loads(path.read_text(encoding="utf-8"))
+        if isinstance(d, dict) and "schema" not in d:
+            _write_json_quiet(path, {"schema": JSON_SCHEMA, **d})
+
+
+def _write_json_quiet(path: Path, payload: dict) -> None:
+    tmp = path.with_name(path.name + ".part")
+    tmp.write_text(json.dumps(payload, indent=1, default=_json_default) + "\n", encoding="utf-8")
+    tmp.replace(path)
+
+
+def _partial_sweep(args: argparse.Namespace) -> int:
+    """After a Ctrl-C: ``sweep.json`` with the rows written so far, status ``interrupted``."""
+    out = Path(args.out)
+    rows = []
+    for f in sorted((out / "rows").glob("*.json")):
+        try:
+            rows.append(json.loads(f.read_text(encoding="utf-8")))
+        except (OSError, json.JSONDecodeError):
+            continue  # a row cut short by the interrupt is redone on --resume
+    out.mkdir(parents=True, exist_ok=True)
+    _write_json_quiet(out / "sweep.json", {"schema": JSON_SCHEMA, "status": "interrupted", "problem": args.file,
+                                           "rows": rows, "resume": "run the same command with --resume"})
+    return len(rows)
+
+
+def _run_sweep_interruptible(run_sweep, args: argparse.Namespace):
+    return run_sweep(
         args.file,
         pairs=args.pairs,
         seeds=args.seeds,
@@ -363,11 +592,6 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         scheduler=args.scheduler,
         out=args.out,
     )
-    print(res.table())
-    if args.out:
-        plot_sweep(res, Path(args.out) / "sweep.png")
-        print(f"wrote {Path(args.out) / 'sweep.json'} and {Path(args.out) / 'sweep.png'}")
-    return 0
 
 
 def _add_campaigns(sub: argparse._SubParsersAction) -> None:
@@ -378,9 +602,9 @@ def _add_campaigns(sub: argparse._SubParsersAction) -> None:
         "and P_u; each CERTAIN/ABSENT verdict is checked against the true centre linearization (pwa) or by "
         "closed-loop simulation of the true dynamics (nonlinear). Exit code 1 on any violation.",
     )
-    p.add_argument("--systems", type=int, default=20, help="random systems")
-    p.add_argument("--cases", type=int, default=4, help="cases (grids, references) per system")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--systems", type=positive_int, default=20, help="random systems")
+    p.add_argument("--cases", type=positive_int, default=4, help="cases (grids, references) per system")
+    p.add_argument("--seed", type=non_negative_int, default=0)
     p.add_argument("--dim", type=int, nargs="+", choices=[2, 3, 4], default=[2, 3, 4], help="state dimensions")
     p.add_argument("--bounds", type=lambda v: _csv(v, ("paper", "tight"), "bounds"), default=("paper", "tight"))
     p.add_argument("--soundness", type=lambda v: _csv(v, ("pwa", "nonlinear"), "soundness"), default=("pwa", "nonlinear"))
@@ -396,9 +620,9 @@ def _add_campaigns(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_cmd_soundness)
     p = sub.add_parser("sweep", help="mission sweep: many reachable (start, target) pairs and seeds, a table and a plot")
     p.add_argument("file", help="problem file or shipped problem name")
-    p.add_argument("--pairs", type=int, default=20)
-    p.add_argument("--seeds", type=int, default=1)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--pairs", type=positive_int, default=20)
+    p.add_argument("--seeds", type=positive_int, default=1)
+    p.add_argument("--seed", type=non_negative_int, default=0)
     p.add_argument("--bounds", type=lambda v: _csv(v, ("paper", "tight"), "bounds"), default=("paper", "tight"))
     p.add_argument("--soundness", type=lambda v: _csv(v, ("pwa", "nonlinear"), "soundness"), default=("pwa",))
     p.add_argument("--planner", type=lambda v: _csv(v, ("recoverable", "paper"), "planner"), default=("recoverable",),
@@ -410,6 +634,7 @@ def _add_campaigns(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--workers", type=int, default=None)
     p.add_argument("--scheduler", default=None)
     p.add_argument("--out", default=None, help="directory for sweep.json, the mission logs and sweep.png")
+    add_gate_flags(p, constants=False)
     p.set_defaults(func=_cmd_sweep)
 
 
@@ -447,8 +672,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except PrtsError as e:
-        print(f"prts-verify: error: {type(e).__name__}: {e}", file=sys.stderr)
-        return 2
+        # one line: a typed error is bad input, not a bug, so no traceback
+        msg = " ".join(str(e).split())
+        print(f"prts-verify: error: {type(e).__name__}: {msg}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("prts-verify: interrupted (Ctrl-C); outputs written so far are consistent", file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":  # pragma: no cover

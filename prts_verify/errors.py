@@ -11,6 +11,8 @@ values, never exceptions.
 from __future__ import annotations
 
 __all__ = [
+    "AssumptionRefutedError",
+    "BudgetExceededError",
     "CertificateError",
     "DegeneratePolytopeError",
     "DimensionError",
@@ -21,6 +23,7 @@ __all__ = [
     "InexactInputError",
     "MissingDependencyError",
     "NonFiniteError",
+    "OutputPathError",
     "OutsideDomainError",
     "PartitionError",
     "ProblemFileError",
@@ -104,6 +107,21 @@ class UnsupportedExpressionError(PrtsError, NotImplementedError):
 
 class ResetNeededError(PrtsError, RuntimeError):
     """A world used before ``reset(x0)`` placed its system somewhere."""
+
+
+class OutputPathError(PrtsError, OSError):
+    """An output path that cannot be written (a directory where a file is wanted, a path under a
+    file, no permission); raised before any work starts."""
+
+
+class BudgetExceededError(PrtsError, RuntimeError):
+    """A command whose estimated cost (cells, LPs, memory, time) exceeds its budget; the message
+    gives the estimate and how to go on anyway (``--force``)."""
+
+
+class AssumptionRefutedError(PrtsError, ValueError):
+    """A stated constant (``L_df``, ``L_g``) that a rigorous lower bound shows to be too small:
+    every guarantee built on it is void."""
 
 
 class MissingDependencyError(PrtsError, ImportError):

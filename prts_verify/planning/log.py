@@ -165,6 +165,7 @@ class MissionLog:
         return {
             "problem": self.problem_name,
             "env": self.env,
+            "schema": "prts-verify/1",
             "status": self.status,
             "cells": [cell_key(c) for c in self.cells],
             "identifications": len(self.identifications),

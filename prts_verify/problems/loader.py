@@ -124,9 +124,14 @@ class Problem:
         if isinstance(P, GridPartition):
             box = " x ".join(f"[{a}, {b}]" for a, b in zip(P.lower, P.upper))
             lines.append(f"  partition grid {'x'.join(map(str, P.shape))} over {box}, cell width {', '.join(map(str, P.h))}")
+            # closed form: a 2000 x 2000 grid is summarized without building its 16 million edges
+            from prts_verify.problems.check import grid_counts
+
+            ncells, nedges = grid_counts(P.shape)
         else:
             lines.append(f"  partition {len(P.cells)} polytopic cells")
-        lines.append(f"            {len(P.cells)} cells, {len(P.candidate_edges())} candidate edges")
+            ncells, nedges = len(P.cells), len(P.candidate_edges())
+        lines.append(f"            {ncells} cells, {nedges} candidate edges")
         U = self.control_set
         if U.is_box:
             box = " x ".join(f"[{-U.b[2 * k]}, {U.b[2 * k + 1]}]" for k in range(U.n))

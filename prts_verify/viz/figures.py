@@ -30,7 +30,8 @@ from matplotlib.patches import Patch
 from prts_verify.errors import DimensionError
 from prts_verify.planning.log import MissionLog, parse_cell
 
-__all__ = ["figure1", "figure2", "draw_partition", "draw_edges", "save_figure", "parse_snapshot", "COLORS"]
+__all__ = ["figure1", "figure2", "draw_partition", "draw_edges", "save_figure", "clean_figures", "parse_snapshot", "COLORS",
+           "FIGURE_FILES"]
 
 COLORS = {
     "certain": "#1f5fd6",
@@ -196,6 +197,22 @@ def figure2(log: MissionLog, *, problem=None):
         fontsize=7,
     )
     return fig
+
+
+# Every file a mission's figures may write; removed first so a reused folder shows one mission.
+FIGURE_FILES = ("fig1.png", "fig1.pdf", "fig2.png", "fig2.pdf", "fig2_terrain.png", "fig2_terrain.pdf", "frame.png")
+
+
+def clean_figures(out_dir: str | Path) -> list[Path]:
+    """Remove the figure files of an earlier run from ``out_dir``; return what was removed."""
+    out = Path(out_dir)
+    gone = []
+    for name in FIGURE_FILES:
+        f = out / name
+        if f.is_file():
+            f.unlink()
+            gone.append(f)
+    return gone
 
 
 def save_figure(fig, out_dir: str | Path, stem: str) -> list[Path]:

@@ -28,6 +28,9 @@ BUILTIN_BASE = {
     "GraphError": ValueError,
     "UnsupportedExpressionError": NotImplementedError,
     "ResetNeededError": RuntimeError,
+    "OutputPathError": OSError,
+    "BudgetExceededError": RuntimeError,
+    "AssumptionRefutedError": ValueError,
 }
 
 

@@ -1,0 +1,187 @@
+"""Helpers shared by the ``prts-verify`` subcommands: output paths checked before any work,
+the budget and constants gates, progress lines, and consistent outputs on Ctrl-C.
+
+Kept apart from :mod:`prts_verify.cli` so that every subcommand uses the same rules and the
+argument lists there stay short.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import threading
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+from prts_verify.errors import AssumptionRefutedError, OutputPathError
+
+__all__ = [
+    "EXIT_BAD_INPUT",
+    "EXIT_INTERRUPTED",
+    "JSON_SCHEMA",
+    "add_gate_flags",
+    "check_output_dir",
+    "check_output_file",
+    "gate_constants",
+    "heartbeat",
+    "non_negative_int",
+    "positive_int",
+]
+
+EXIT_BAD_INPUT = 2
+EXIT_INTERRUPTED = 130  # 128 + SIGINT, what shells report for a command stopped by Ctrl-C
+# Version of every JSON object the command line writes (its "schema" key); bump on a change
+# of meaning or a removed key, not on an added one.
+JSON_SCHEMA = "prts-verify/1"
+
+
+# ----------------------------------------------------------------------------- argument types
+def positive_int(value: str) -> int:
+    """argparse type: an integer >= 1 (``--pairs 0`` would run nothing and report success)."""
+    try:
+        k = int(value)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value!r}") from e
+    if k < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value!r}")
+    return k
+
+
+def non_negative_int(value: str) -> int:
+    """argparse type: an integer >= 0 (seeds of numpy's generators are non-negative)."""
+    try:
+        k = int(value)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {value!r}") from e
+    if k < 0:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {value!r}")
+    return k
+
+
+def add_gate_flags(p: argparse.ArgumentParser, *, constants: bool = True) -> None:
+    """``--force`` (run beyond the cost budget) and ``--allow-unproved`` (run on refuted constants)."""
+    p.add_argument("--force", action="store_true", help="run even when the cost estimate exceeds the budget")
+    if constants:
+        p.add_argument("--allow-unproved", action="store_true",
+                       help="run even when `lipschitz` refutes L_df or L_g (the result then says so)")
+
+
+# ----------------------------------------------------------------------------- output paths
+def _writable_ancestor(p: Path) -> None:
+    """The deepest existing ancestor of ``p`` must be a writable directory."""
+    a = p.parent
+    while not a.exists():
+        if a == a.parent:
+            break
+        a = a.parent
+    if a.exists() and not a.is_dir():
+        raise OutputPathError(f"{p}: cannot be created, {a} is a file, not a directory")
+    if not os.access(a, os.W_OK | os.X_OK):
+        raise OutputPathError(f"{p}: cannot be created, no write permission in {a}")
+
+
+def check_output_file(path: str | os.PathLike | None, *, flag: str = "--json") -> Path | None:
+    """Check, before any work, that a file can be written at ``path`` (``None``: no output)."""
+    if path is None:
+        return None
+    p = Path(path)
+    if str(path).endswith(os.sep) or p.is_dir():
+        raise OutputPathError(f"{flag} {path}: is a directory; give a file name such as {p / 'result.json'}")
+    if p.exists() and not os.access(p, os.W_OK):
+        raise OutputPathError(f"{flag} {path}: the file exists and is not writable")
+    _writable_ancestor(p)
+    _probe(p.parent, f"{flag} {path}")
+    return p
+
+
+def check_output_dir(path: str | os.PathLike | None, *, flag: str = "--out") -> Path | None:
+    """Check, before any work, that ``path`` is (or can be created as) a writable directory."""
+    if path is None:
+        return None
+    p = Path(path)
+    if p.exists():
+        if not p.is_dir():
+            raise OutputPathError(f"{flag} {path}: is a file, not a directory")
+        if not os.access(p, os.W_OK | os.X_OK):
+            raise OutputPathError(f"{flag} {path}: the directory is not writable")
+        _probe(p, f"{flag} {path}")
+        return p
+    _writable_ancestor(p)
+    _probe(p, f"{flag} {path}")
+    return p
+
+
+def _probe(d: Path, what: str) -> None:
+    """Create ``d`` and a scratch file in it: permission bits do not tell (root, /proc, full disks)."""
+    import tempfile
+
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=d, prefix=".prts-verify-probe-"):
+            pass
+    except OSError as e:
+        raise OutputPathError(f"{what}: cannot be written ({e.strerror or e})") from e
+
+
+# ----------------------------------------------------------------------------- constants gate
+def gate_constants(problem: Any, *, allow: bool, say: Any = print, samples: int = 1000) -> dict[str, Any]:
+    """Check ``L_df``, ``L_g`` before a command builds on them.
+
+    Refuted (a rigorous lower bound above a stated constant): :class:`AssumptionRefutedError`
+    unless ``allow``; not proved: one warning line. Returns what the result should record.
+    """
+    from prts_verify.dynamics.lipschitz import check_lipschitz
+
+    V = problem.partition.domain.vertices_float
+    rep = check_lipschitz(problem.system(), V.min(axis=0), V.max(axis=0), problem.L_df, problem.L_g,
+                          samples=samples, seed=0)
+    status = "proved" if rep.proven else ("refuted" if not rep.ok else "not proved")
+    if not rep.ok:
+        msg = (f"the stated constants of {problem.name!r} are refuted (L_df = {rep.stated_L_df:g} vs a lower "
+               f"bound {rep.sampled_L_df:.4g}, L_g = {rep.stated_L_g:g} vs {rep.sampled_L_g:.4g}): every guarantee "
+               "would be void")
+        if not allow:
+            raise AssumptionRefutedError(msg + "; fix L_df/L_g (see `prts-verify lipschitz`) or pass --allow-unproved")
+        say(f"WARNING: {msg}; running anyway (--allow-unproved)")
+    elif not rep.proven:
+        say(f"warning: L_df = {rep.stated_L_df:g}, L_g = {rep.stated_L_g:g} are not proved on the state box "
+            "(not refuted either; see `prts-verify lipschitz`)")
+    return {"constants": status, "allow_unproved": bool(allow)}
+
+
+# ----------------------------------------------------------------------------- progress
+@contextmanager
+def heartbeat(label: str, estimate_s: float | None = None, *, every: float = 5.0,
+              stream: Any = None) -> Iterator[None]:
+    """Print ``label: N s elapsed, about M s left`` every ``every`` seconds while the block runs.
+
+    For the batch computations that have no progress hook of their own (the whole ground truth is
+    one vectorized call); on a terminal and in a log file alike, to stderr so that ``--json``-less
+    stdout stays the result.
+    """
+    out = stream if stream is not None else sys.stderr
+    stop = threading.Event()
+    t0 = time.perf_counter()
+
+    def run() -> None:
+        while not stop.wait(every):
+            el = time.perf_counter() - t0
+            if estimate_s is not None and estimate_s > el:
+                left = f", about {estimate_s - el:.0f} s left (estimate)"
+            elif estimate_s is not None:
+                left = ", past the estimate"
+            else:
+                left = ""
+            print(f"  {label}: {el:.0f} s elapsed{left}", file=out, flush=True)
+
+    th = threading.Thread(target=run, daemon=True)
+    th.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        th.join(timeout=1.0)
