@@ -40,6 +40,9 @@ def _write_json(path: str | None, payload: dict) -> None:
         p = Path(path)
         p.parent.mkdir(parents=True, exist_ok=True)
         payload = {"schema": JSON_SCHEMA, **payload}
+        if p.exists() and not p.is_file():  # /dev/stdout and the like
+            p.write_text(json.dumps(payload, indent=2, default=_json_default) + "\n", encoding="utf-8")
+            return
         # write then rename: an interrupted write never leaves half a JSON file behind
         tmp = p.with_name(p.name + ".part")
         tmp.write_text(json.dumps(payload, indent=2, default=_json_default) + "\n", encoding="utf-8")

@@ -93,6 +93,8 @@ def check_output_file(path: str | os.PathLike | None, *, flag: str = "--json") -
         raise OutputPathError(f"{flag} {path}: is a directory; give a file name such as {p / 'result.json'}")
     if p.exists() and not os.access(p, os.W_OK):
         raise OutputPathError(f"{flag} {path}: the file exists and is not writable")
+    if p.exists() and not p.is_file():
+        return p  # /dev/stdout and the like: written in place
     _writable_ancestor(p)
     _probe(p.parent, f"{flag} {path}")
     return p

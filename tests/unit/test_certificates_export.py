@@ -56,8 +56,9 @@ def _first(doc, kind):
 
 
 def test_tampered_certificates_are_rejected(exported, tmp_path, capsys):
-    doc = json.loads((exported / "pr" / "certificates.json").read_text())
-    vc, fk = _first(doc, "vertex controls"), _first(doc, "farkas")
+    pr = json.loads((exported / "pr" / "certificates.json").read_text())
+    gt = json.loads((exported / "gt" / "certificates.json").read_text())
+    vc, fk = _first(gt, "vertex controls"), _first(pr, "farkas")
     assert check_record(vc) and check_record(fk)
     tampered = []
     r = copy.deepcopy(vc)
