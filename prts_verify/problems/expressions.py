@@ -173,7 +173,7 @@ def _build(node: ast.AST, src: str, names: dict[str, sp.Symbol], key: str) -> sp
         if isinstance(node.value, bool) or not isinstance(node.value, (int, float)):
             raise ProblemFileError(f"{key}: {node.value!r} is not a number")
         literal = (ast.get_source_segment(src, node) or repr(node.value)).replace("_", "")
-        mant, _, expo = literal.lower().partition("e")
+        _mant, _, expo = literal.lower().partition("e")
         if (expo and abs(int(expo)) > 300) or abs(node.value) > MAX_CONSTANT:
             raise ProblemFileError(f"{key}: the number {_short(literal, 30)} is out of range (magnitudes up to 1e100, exponents up to e+-300)")
         return sp.Rational(literal)

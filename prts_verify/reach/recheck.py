@@ -53,30 +53,30 @@ class CheckResult:
         return "CheckResult(ok)" if self.ok else f"CheckResult(rejected: {self.reason})"
 
 
-class _Bad(Exception):
+class _RejectedError(Exception):
     pass
 
 
 def _num(x: Any, where: str) -> Fraction:
     if isinstance(x, bool) or not isinstance(x, (str, int)):
-        raise _Bad(f"{where}: expected an exact number as a string, got {x!r}")
+        raise _RejectedError(f"{where}: expected an exact number as a string, got {x!r}")
     try:
         return Fraction(x)
     except (ValueError, ZeroDivisionError) as e:
-        raise _Bad(f"{where}: {x!r} is not a rational number") from e
+        raise _RejectedError(f"{where}: {x!r} is not a rational number") from e
 
 
 def _vec(x: Any, where: str, n: int | None = None) -> Row:
     if not isinstance(x, list):
-        raise _Bad(f"{where}: expected an array")
+        raise _RejectedError(f"{where}: expected an array")
     if n is not None and len(x) != n:
-        raise _Bad(f"{where}: expected {n} entries, got {len(x)}")
+        raise _RejectedError(f"{where}: expected {n} entries, got {len(x)}")
     return tuple(_num(v, f"{where}[{k}]") for k, v in enumerate(x))
 
 
 def _mat(x: Any, where: str, cols: int | None = None) -> list[Row]:
     if not isinstance(x, list) or not x:
-        raise _Bad(f"{where}: expected a non-empty array of rows")
+        raise _RejectedError(f"{where}: expected a non-empty array of rows")
     return [_vec(r, f"{where}[{i}]", cols) for i, r in enumerate(x)]
 
 
@@ -87,7 +87,7 @@ def _dot(a: Sequence[Fraction], b: Sequence[Fraction]) -> Fraction:
 def _solve(M: list[list[Fraction]], rhs: list[Fraction]) -> list[Fraction] | None:
     """Exact Gaussian elimination; None when singular."""
     n = len(M)
-    a = [list(r) + [v] for r, v in zip(M, rhs)]
+    a = [[*list(r), v] for r, v in zip(M, rhs)]
     for col in range(n):
         piv = next((r for r in range(col, n) if a[r][col] != 0), None)
         if piv is None:
@@ -150,60 +150,60 @@ def check_record(rec: Any) -> CheckResult:
     """Re-verify one exported certificate record (see the module docstring)."""
     try:
         _check(rec)
-    except _Bad as e:
+    except _RejectedError as e:
         return CheckResult(False, str(e))
     return CheckResult(True)
 
 
 def _check(rec: Any) -> None:
     if not isinstance(rec, dict):
-        raise _Bad("a certificate record must be a JSON object")
+        raise _RejectedError("a certificate record must be a JSON object")
     if rec.get("schema") != "prts-verify-certificate/1":
-        raise _Bad(f"unknown schema {rec.get('schema')!r}")
+        raise _RejectedError(f"unknown schema {rec.get('schema')!r}")
     kind = rec.get("kind")
     if (kind, rec.get("class")) not in (("vertex controls", "certain"), ("farkas", "absent")):
-        raise _Bad(f"kind {kind!r} does not prove class {rec.get('class')!r}")
+        raise _RejectedError(f"kind {kind!r} does not prove class {rec.get('class')!r}")
     cell = rec.get("cell")
     if not isinstance(cell, dict):
-        raise _Bad("cell: expected an object")
+        raise _RejectedError("cell: expected an object")
     NA = _mat(cell.get("A"), "cell.A")
     n = len(NA[0])
     if n == 0 or any(len(r) != n for r in NA):
-        raise _Bad("cell.A: rows of equal positive length expected")
+        raise _RejectedError("cell.A: rows of equal positive length expected")
     Nb = _vec(cell.get("b"), "cell.b", len(NA))
     V = _mat(cell.get("vertices"), "cell.vertices", n)
     if set(V) != _vertices(NA, Nb) or len(set(V)) != len(V):
-        raise _Bad("cell.vertices: not exactly the vertices of {x : A x <= b}")
+        raise _RejectedError("cell.vertices: not exactly the vertices of {x : A x <= b}")
     K = len(NA)
     W = [tuple(i for i in range(K) if _dot(NA[i], v) == Nb[i]) for v in V]
     e = rec.get("exit_facet")
     if isinstance(e, bool) or not isinstance(e, int) or not 0 <= e < K:
-        raise _Bad(f"exit_facet: expected a facet index in 0..{K - 1}, got {e!r}")
+        raise _RejectedError(f"exit_facet: expected a facet index in 0..{K - 1}, got {e!r}")
     nb = _vec(rec.get("norm_upper"), "norm_upper", K)
     for i in range(K):
         if nb[i] < 0 or nb[i] * nb[i] < _dot(NA[i], NA[i]):
-            raise _Bad(f"norm_upper[{i}] = {nb[i]} is not an upper bound of ||n_{i}||")
+            raise _RejectedError(f"norm_upper[{i}] = {nb[i]} is not an upper bound of ||n_{i}||")
     model = rec.get("model")
     if not isinstance(model, dict):
-        raise _Bad("model: expected an object")
+        raise _RejectedError("model: expected an object")
     A = _mat(model.get("A"), "model.A", n)
     if len(A) != n:
-        raise _Bad(f"model.A: expected {n} rows")
+        raise _RejectedError(f"model.A: expected {n} rows")
     B = _mat(model.get("B"), "model.B")
     m = len(B[0])
     if len(B) != n or any(len(r) != m for r in B):
-        raise _Bad(f"model.B: expected {n} rows of equal length")
+        raise _RejectedError(f"model.B: expected {n} rows of equal length")
     c = _vec(model.get("c"), "model.c", n)
     pu = rec.get("P_u")
     if not isinstance(pu, dict):
-        raise _Bad("P_u: expected an object")
+        raise _RejectedError("P_u: expected an object")
     H = _mat(pu.get("A"), "P_u.A", m)
     h = _vec(pu.get("b"), "P_u.b", len(H))
     eps = _num(rec.get("eps_B"), "eps_B")
     rho = _num(rec.get("rho"), "rho")
     delta = _vec(rec.get("delta"), "delta", len(V))
     if eps < 0 or rho < 0 or any(d < 0 for d in delta):
-        raise _Bad("eps_B, rho and delta must be non-negative")
+        raise _RejectedError("eps_B, rho and delta must be non-negative")
     nB = [[sum((NA[i][k] * B[k][l] for k in range(n)), Fraction(0)) for l in range(m)] for i in range(K)]
 
     def row(j: int, i: int, narrowed: bool, sigma: Sequence[int] | None) -> tuple[list[Fraction], Fraction]:
@@ -215,58 +215,58 @@ def _check(rec: Any) -> None:
         g = list(nB[i])
         if eps != 0:
             if sigma is None:
-                raise _Bad("a piece sigma = null (all of P_u) needs eps_B = 0")
+                raise _RejectedError("a piece sigma = null (all of P_u) needs eps_B = 0")
             g = [gl + sgn * nb[i] * eps * s for gl, s in zip(g, sigma)]
         return g, r
 
     if kind == "vertex controls":
         U = _mat(rec.get("controls"), "controls", m)
         if len(U) != len(V):
-            raise _Bad(f"controls: expected one control per vertex ({len(V)}), got {len(U)}")
+            raise _RejectedError(f"controls: expected one control per vertex ({len(V)}), got {len(U)}")
         for j, u in enumerate(U):
             if not all(_dot(a, u) <= bi for a, bi in zip(H, h)):
-                raise _Bad(f"controls[{j}] is not in P_u")
+                raise _RejectedError(f"controls[{j}] is not in P_u")
             sigma = tuple(1 if x >= 0 else -1 for x in u)
             g, r = row(j, e, True, sigma)
             if not _dot(g, u) + r > 0:
-                raise _Bad(f"vertex {j}: the narrowed exit row is not > 0")
+                raise _RejectedError(f"vertex {j}: the narrowed exit row is not > 0")
             for i in W[j]:
                 if i == e:
                     continue
                 g, r = row(j, i, True, sigma)
                 if not _dot(g, u) + r <= 0:
-                    raise _Bad(f"vertex {j}: the narrowed row of facet {i} is not <= 0")
+                    raise _RejectedError(f"vertex {j}: the narrowed row of facet {i} is not <= 0")
         return
     j = rec.get("vertex")
     if isinstance(j, bool) or not isinstance(j, int) or not 0 <= j < len(V):
-        raise _Bad(f"vertex: expected an index in 0..{len(V) - 1}, got {j!r}")
+        raise _RejectedError(f"vertex: expected an index in 0..{len(V) - 1}, got {j!r}")
     ns = [i for i in W[j] if i != e]
     if rec.get("nonstrict_facets") != ns:
-        raise _Bad(f"nonstrict_facets: expected {ns} (the facets through vertex {j} other than the exit facet)")
+        raise _RejectedError(f"nonstrict_facets: expected {ns} (the facets through vertex {j} other than the exit facet)")
     pieces = rec.get("pieces")
     if not isinstance(pieces, list) or not pieces:
-        raise _Bad("pieces: expected a non-empty array")
+        raise _RejectedError("pieces: expected a non-empty array")
     full = {s for s in itertools.product((1, -1), repeat=m) if _piece(H, h, s) is not None}
     given: dict[tuple[int, ...] | None, Row] = {}
     for k, p in enumerate(pieces):
         if not isinstance(p, dict):
-            raise _Bad(f"pieces[{k}]: expected an object")
+            raise _RejectedError(f"pieces[{k}]: expected an object")
         s = p.get("sigma")
         if s is not None:
             if not isinstance(s, list) or len(s) != m or any(x not in (1, -1) or isinstance(x, bool) for x in s):
-                raise _Bad(f"pieces[{k}].sigma: expected {m} signs +-1 or null")
+                raise _RejectedError(f"pieces[{k}].sigma: expected {m} signs +-1 or null")
             s = tuple(s)
         given[s] = _vec(p.get("y"), f"pieces[{k}].y", len(ns))
     if eps > 0:
         if None in given or not full <= set(given):
-            raise _Bad("pieces: with eps_B > 0 every full-dimensional orthant piece of P_u needs multipliers")
+            raise _RejectedError("pieces: with eps_B > 0 every full-dimensional orthant piece of P_u needs multipliers")
     elif not (None in given or full <= set(given)):
-        raise _Bad("pieces: neither all of P_u nor every orthant piece is covered")
+        raise _RejectedError("pieces: neither all of P_u nor every orthant piece is covered")
     use = [None] if None in given and eps == 0 else sorted(full)
     for s in use:
         y = given[s]
         if any(yi < 0 for yi in y):
-            raise _Bad(f"piece {s}: negative multiplier")
+            raise _RejectedError(f"piece {s}: negative multiplier")
         Wv = _piece(H, h, s)
         if Wv is None:
             continue
@@ -277,4 +277,4 @@ def _check(rec: Any) -> None:
             coef = [ck - yi * gk for ck, gk in zip(coef, gi)]
             const -= yi * ri
         if not max(_dot(coef, w) + const for w in Wv) <= 0:
-            raise _Bad(f"piece {s}: the multipliers do not refute the expanded exit row at vertex {j}")
+            raise _RejectedError(f"piece {s}: the multipliers do not refute the expanded exit row at vertex {j}")

@@ -122,13 +122,13 @@ FILE_CASES = [
 ]
 
 
-class _Hang(Exception):
+class _HangError(Exception):
     pass
 
 
 def _run(argv: list[str], capsys) -> tuple[int, str, str, float]:
     def on_alarm(*_a):
-        raise _Hang(f"over {LIMIT_S} s: {argv}")
+        raise _HangError(f"over {LIMIT_S} s: {argv}")
 
     old = signal.signal(signal.SIGALRM, on_alarm)
     signal.alarm(LIMIT_S)
@@ -231,9 +231,9 @@ def test_bad_command_line_is_one_typed_line(tmp_path, capsys, k):
 def test_big_grid_problem_show_is_quick(tmp_path, capsys):
     big = tmp_path / "big.toml"
     big.write_text(_variant("shape = [4, 4]", "shape = [2000, 2000]"))
-    rc, out, err, t = _run(["problem", "show", str(big)], capsys)
+    rc, out, _err, t = _run(["problem", "show", str(big)], capsys)
     assert rc == 0 and "4000000 cells" in out and t < 10
-    rc, out, err, t = _run(["problem", "check", str(big), "--samples", "200"], capsys)
+    rc, out, _err, t = _run(["problem", "check", str(big), "--samples", "200"], capsys)
     assert rc == 0 and "over budget (need --force): ground-truth, predict, mission" in out and t < 15
 
 
@@ -265,7 +265,7 @@ def test_reused_mission_folder_has_no_stale_figures(tmp_path, capsys):
     out.mkdir()
     stale = out / "fig2_terrain.png"
     stale.write_bytes(b"old")
-    rc, _o, err, _t = _run(["mission", "pendulum", "--out", str(out), "--quiet"], capsys)
+    rc, _o, _err, _t = _run(["mission", "pendulum", "--out", str(out), "--quiet"], capsys)
     assert rc in (0, 3) and not stale.exists() and (out / "fig1.png").is_file()
 
 
