@@ -40,6 +40,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import sympy as sp
 
 from prts_verify.dynamics.interval import Interval, UnsupportedExpressionError, evaluate_interval
 from prts_verify.dynamics.system import ControlAffineSystem
@@ -331,8 +332,12 @@ def rigorous_lipschitz(
     nb = blo.shape[0]
     hess = [system.hessian_expr[i][j, k] for i in range(n) for j in range(n) for k in range(n)]
     dg = [system.g_derivative_expr[k][i, j] for i in range(n) for j in range(m) for k in range(n)]
-    L_df = _tensor_bound(hess, (n, n, n), env, nb, "second derivatives of f")
-    L_g = _tensor_bound(dg, (n, m, n), env, nb, "first derivatives of g")
+    # a derivative tensor that is identically zero (affine f, constant g) has the exact constant
+    # 0; the interval bound would only give a tiny positive number (rounding of 0 upward)
+    zero_h = all(sp.sympify(e).is_zero for e in hess)
+    zero_g = all(sp.sympify(e).is_zero for e in dg)
+    L_df = 0.0 if zero_h else _tensor_bound(hess, (n, n, n), env, nb, "second derivatives of f")
+    L_g = 0.0 if zero_g else _tensor_bound(dg, (n, m, n), env, nb, "first derivatives of g")
     return L_df, L_g
 
 
