@@ -60,8 +60,13 @@ __all__ = [
 
 
 class CertificateKind(enum.Enum):
+    """What a certificate consists of: vertex controls checked on the L1 rows (CERTAIN), Farkas
+    multipliers (ABSENT), or vertex controls checked on the SOCP rows of Prop. 1
+    (:mod:`prts_verify.reach.socp`, CERTAIN)."""
+
     VERTEX_CONTROLS = "vertex controls"
     FARKAS = "farkas"
+    SOCP = "socp vertex controls"
 
 
 # ----------------------------------------------------------------------------- float path

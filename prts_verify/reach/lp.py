@@ -120,6 +120,30 @@ class LPBackend(Protocol):
     def solve(self, batch: LPBatch) -> LPResult: ...
 
 
+# ----------------------------------------------------------------------------- Clarabel
+_CLARABEL_STATUS: dict | None = None
+
+
+def clarabel_status(status: object) -> LPStatus:
+    """Clarabel's ``SolverStatus`` in the small vocabulary of :class:`LPStatus` (the one map:
+    ``Solved`` is OPTIMAL, the ``Almost*`` answers are INACCURATE and never used, anything
+    unknown is ERROR)."""
+    global _CLARABEL_STATUS
+    if _CLARABEL_STATUS is None:
+        import clarabel
+
+        S = clarabel.SolverStatus
+        _CLARABEL_STATUS = {
+            S.Solved: LPStatus.OPTIMAL,
+            S.PrimalInfeasible: LPStatus.INFEASIBLE,
+            S.DualInfeasible: LPStatus.UNBOUNDED,
+            S.AlmostSolved: LPStatus.INACCURATE,
+            S.AlmostPrimalInfeasible: LPStatus.INACCURATE,
+            S.AlmostDualInfeasible: LPStatus.INACCURATE,
+        }
+    return _CLARABEL_STATUS.get(status, LPStatus.ERROR)
+
+
 # ----------------------------------------------------------------------------- enumeration
 def _solve_small(M: np.ndarray, r: np.ndarray, *, tol: float) -> tuple[np.ndarray, np.ndarray]:
     """Solve batched ``M x = r`` for tiny square ``M`` (..., p, p); return ``(x, ok)`` with
@@ -291,15 +315,6 @@ class ClarabelBackend:
         st = clarabel.DefaultSettings()
         st.verbose = False
         self._settings = st
-        S = clarabel.SolverStatus
-        self._map = {
-            S.Solved: LPStatus.OPTIMAL,
-            S.PrimalInfeasible: LPStatus.INFEASIBLE,
-            S.DualInfeasible: LPStatus.UNBOUNDED,
-            S.AlmostSolved: LPStatus.INACCURATE,
-            S.AlmostPrimalInfeasible: LPStatus.INACCURATE,
-            S.AlmostDualInfeasible: LPStatus.INACCURATE,
-        }
 
     def solve(self, batch: LPBatch) -> LPResult:
         cl, sp = self._clarabel, self._sparse
@@ -315,7 +330,7 @@ class ClarabelBackend:
                 sol = solver.solve()
             except Exception:  # noqa: BLE001 - any solver failure is an ERROR status, never a verdict
                 continue
-            st = self._map.get(sol.status, LPStatus.ERROR)
+            st = clarabel_status(sol.status)
             status[l] = int(st)
             if st is LPStatus.OPTIMAL:
                 x_out[l] = np.asarray(sol.x)
@@ -349,15 +364,12 @@ def solve_block_diagonal(batch: LPBatch) -> LPResult:
     A = sparse.csc_matrix((batch.G[nz], (rows[nz], cols[nz])), shape=(L * R, L * p))
     st = clarabel.DefaultSettings()
     st.verbose = False
-    S = clarabel.SolverStatus
-    smap = {S.Solved: LPStatus.OPTIMAL, S.PrimalInfeasible: LPStatus.INFEASIBLE,
-            S.DualInfeasible: LPStatus.UNBOUNDED, S.AlmostSolved: LPStatus.INACCURATE}
     try:
         sol = clarabel.DefaultSolver(sparse.csc_matrix((L * p, L * p)), -batch.c.reshape(-1), A,
                                      batch.h.reshape(-1), [clarabel.NonnegativeConeT(L * R)], st).solve()
     except Exception:  # noqa: BLE001 - any solver failure is an ERROR status, never a verdict
         return LPResult(status, x_out, v_out)
-    code = smap.get(sol.status, LPStatus.ERROR)
+    code = clarabel_status(sol.status)
     status[:] = int(code)
     if code is LPStatus.OPTIMAL:
         x_out = np.asarray(sol.x, dtype=np.float64).reshape(L, p)

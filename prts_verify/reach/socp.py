@@ -76,7 +76,9 @@ import numpy as np
 from prts_verify.dynamics.affine import AffineModel
 from prts_verify.errors import CertificateError, DimensionError, MissingDependencyError, NonFiniteError
 from prts_verify.graph import EdgeClass
+from prts_verify.reach.certificates import CertificateKind
 from prts_verify.reach.conditions import CellGeometry, EdgeProblem, edge_problem
+from prts_verify.reach.lp import LPStatus, clarabel_status
 from prts_verify.reach.predict import _delta
 from prts_verify.reach.rigorous import sqrt_upper
 from prts_verify.reach.verdict import EdgeVerdict
@@ -86,7 +88,7 @@ __all__ = ["SocpCertificate", "predict_edge_socp", "socp_vertex_value", "solve_s
 # Relative tightening of the non-strict and P_u rows of the proposal, tried in turn.
 _TIGHTEN = (1e-9, 1e-6)
 
-SOCP_KIND = "socp vertex controls"
+SOCP_KIND = CertificateKind.SOCP
 
 
 # ----------------------------------------------------------------------------- exact check
@@ -176,7 +178,7 @@ class SocpCertificate:
 
     problem: EdgeProblem
     controls: np.ndarray
-    kind: str = SOCP_KIND
+    kind: CertificateKind = SOCP_KIND
 
     def __post_init__(self) -> None:
         if not isinstance(self.problem, EdgeProblem):
@@ -188,7 +190,7 @@ class SocpCertificate:
         U.setflags(write=False)
         object.__setattr__(self, "controls", U)
         if self.kind != SOCP_KIND:
-            raise CertificateError(f"SocpCertificate: kind must be {SOCP_KIND!r}, got {self.kind!r}")
+            raise CertificateError(f"SocpCertificate: kind must be {SOCP_KIND}, got {self.kind!r}")
 
     def verify(self, *, exact: bool = True) -> bool:
         """Re-verify from scratch, exactly in rationals (``exact`` is accepted for interface
@@ -202,11 +204,13 @@ class SocpCertificate:
 
 
 # ----------------------------------------------------------------------------- proposal
-def solve_socp(q: np.ndarray, A: Any, b: np.ndarray, n_lin: int, soc_dims: list[int]) -> tuple[str, np.ndarray | None]:
+def solve_socp(q: np.ndarray, A: Any, b: np.ndarray, n_lin: int, soc_dims: list[int]
+               ) -> tuple[LPStatus, np.ndarray | None]:
     """One Clarabel call: minimize ``q^T x`` s.t. ``b - A x`` in ``R_+^{n_lin} x Q^{d_1} x ...``.
 
-    Returns ``(status, x)`` with status ``"solved"``, ``"inaccurate"``, ``"infeasible"`` or
-    ``"error"`` (``x`` is None unless solved). A proposal only: the caller checks it exactly.
+    Returns ``(status, x)``: the :class:`~prts_verify.reach.lp.LPStatus` of the answer (the
+    one Clarabel status map, :func:`~prts_verify.reach.lp.clarabel_status`) and ``x`` (None
+    unless OPTIMAL). A proposal only: the caller checks it exactly.
     """
     try:
         import clarabel
@@ -220,15 +224,9 @@ def solve_socp(q: np.ndarray, A: Any, b: np.ndarray, n_lin: int, soc_dims: list[
     try:
         sol = clarabel.DefaultSolver(sparse.csc_matrix((nx, nx)), q, sparse.csc_matrix(A), b, cones, st).solve()
     except Exception:  # noqa: BLE001 - any solver failure is UNCERTAIN, never a verdict
-        return "error", None
-    S = clarabel.SolverStatus
-    if sol.status == S.Solved:
-        return "solved", np.asarray(sol.x, dtype=np.float64)
-    if sol.status == S.PrimalInfeasible:
-        return "infeasible", None
-    if sol.status in (S.AlmostSolved, S.AlmostPrimalInfeasible, S.AlmostDualInfeasible):
-        return "inaccurate", None
-    return "error", None
+        return LPStatus.ERROR, None
+    status = clarabel_status(sol.status)
+    return status, (np.asarray(sol.x, dtype=np.float64) if status is LPStatus.OPTIMAL else None)
 
 
 def _build(problem: EdgeProblem, tighten: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, int, list[int], np.ndarray]:
@@ -326,8 +324,8 @@ def predict_edge_socp(
     for tighten in _TIGHTEN:
         q, A, b, n_lin, socs, r0 = _build(prob, tighten)
         status, x = solve_socp(q, A, b, n_lin, socs)
-        if status != "solved":
-            return _uncertain(facet, f"solver {status}")
+        if status is not LPStatus.OPTIMAL:
+            return _uncertain(facet, f"solver {status.name.lower()}")
         xa = np.asarray(x, dtype=np.float64).reshape(-1) if x is not None else np.zeros(0)
         if xa.shape != (M * p,) or not np.all(np.isfinite(xa)):
             return _uncertain(facet, "malformed solver answer")

@@ -22,6 +22,7 @@ from prts_verify.partition import GridPartition
 from prts_verify.problems import builtin_problem
 from prts_verify.reach import ControlSet, edge_problem, ground_truth, predict_edges
 from prts_verify.reach.certificates import verify_controls_exact
+from prts_verify.reach.lp import LPStatus
 from prts_verify.reach.socp import SocpCertificate, predict_edge_socp
 
 CERTAIN = EdgeClass.CERTAIN
@@ -164,24 +165,24 @@ def test_lying_solver_gives_uncertain(paper, monkeypatch):
         _st, x = res
         X = x.reshape(M, p).copy()
         X[:, :-1] = -100.0 * np.sign(q.reshape(M, p)[:, :-1])  # along n_e^T B_r: slack up by ~100
-        return "solved", X.reshape(-1)
+        return LPStatus.OPTIMAL, X.reshape(-1)
 
     def cone_cheat(res, q):  # claim s = 0 for a u scaled far beyond the box
         _st, x = res
         X = x.reshape(M, p).copy()
         X[:, :-1] *= 1e3
         X[:, -1] = 0.0
-        return "solved", X.reshape(-1)
+        return LPStatus.OPTIMAL, X.reshape(-1)
 
     cases = [
         liar(blown_up),
         liar(cone_cheat),
-        liar(lambda res, q: ("solved", np.full_like(res[1], np.nan))),
-        liar(lambda res, q: ("solved", res[1][:-1])),
-        liar(lambda res, q: ("solved", None)),
-        liar(lambda res, q: ("inaccurate", None)),
-        liar(lambda res, q: ("error", res[1])),
-        liar(lambda res, q: ("infeasible", None)),
+        liar(lambda res, q: (LPStatus.OPTIMAL, np.full_like(res[1], np.nan))),
+        liar(lambda res, q: (LPStatus.OPTIMAL, res[1][:-1])),
+        liar(lambda res, q: (LPStatus.OPTIMAL, None)),
+        liar(lambda res, q: (LPStatus.INACCURATE, None)),
+        liar(lambda res, q: (LPStatus.ERROR, res[1])),
+        liar(lambda res, q: (LPStatus.INFEASIBLE, None)),
     ]
     for fake in cases:
         monkeypatch.setattr(socp, "solve_socp", fake)
@@ -202,7 +203,7 @@ def test_lying_solver_gives_uncertain(paper, monkeypatch):
 
         def corner_solver(q, A, b, n_lin, soc_dims, corner=corner):
             X = np.tile(np.append(corner, np.linalg.norm(corner)), M)
-            return "solved", X
+            return LPStatus.OPTIMAL, X
 
         monkeypatch.setattr(socp, "solve_socp", corner_solver)
         out = predict_edge_socp(G.cell(kk[1]), ii, mdl, bb, U)
