@@ -175,6 +175,38 @@ class ControlSet:
         best = max(sum((x * x for x in w), Fraction(0)) for w in self.polytope.vertices)
         return float_up(sqrt_upper(best))
 
+    def tightened_rows(self, tighten: float, sigma: tuple[int, ...] | None = None
+                       ) -> tuple[np.ndarray, np.ndarray] | None:
+        """Float rows ``D u <= d`` of :math:`P_u` (intersected with the closed orthant ``sigma``)
+        with every side of :math:`P_u` moved inward by ``tighten * (1 + |row| + |rhs|)`` -- the
+        one place the proposal LPs' margin on :math:`P_u` is written (the orthant sides are not
+        moved). Boxes give ``[I; -I]`` rows with the orthant folded into the bounds; ``None`` when
+        the tightened piece is empty. The proposals made inside it satisfy :math:`P_u` exactly
+        (and are checked exactly anyway)."""
+        m = self.m
+        if self.is_box:
+            lo = np.array([float(x) for x in self.lo])
+            hi = np.array([float(x) for x in self.hi])
+            lo_t = lo + tighten * (1.0 + np.abs(lo))
+            hi_t = hi - tighten * (1.0 + np.abs(hi))
+            if sigma is not None:
+                sg = np.asarray(sigma)
+                lo_t = np.where(sg > 0, np.where(lo >= 0, lo_t, 0.0), lo_t)
+                hi_t = np.where(sg < 0, np.where(hi <= 0, hi_t, 0.0), hi_t)
+            if np.any(lo_t > hi_t):
+                return None
+            return np.concatenate([np.eye(m), -np.eye(m)]), np.concatenate([hi_t, -lo_t])
+        H, d = self.tightened_hrep(tighten)
+        if sigma is None:
+            return H, d
+        return np.concatenate([H, -np.diag(np.asarray(sigma, dtype=float))]), np.concatenate([d, np.zeros(m)])
+
+    def tightened_hrep(self, tighten: float) -> tuple[np.ndarray, np.ndarray]:
+        """The H-rows of :math:`P_u` (boxes too) with each side moved inward as in
+        :meth:`tightened_rows`: ``(H, h - tighten (sum_l |H_kl| + |h_k|))``."""
+        H, h = self.H_float, self.h_float
+        return H, h - tighten * (np.abs(H).sum(axis=1) + np.abs(h))
+
     @cached_property
     def abs_max_upper(self) -> np.ndarray:
         """Rigorous entrywise upper bound :math:`\\bar u_k \\ge \\max_{u \\in P_u} |u_k|` (read-only),

@@ -76,30 +76,8 @@ class Decision:
 
 
 def _domain_rows(P_u: ControlSet, sigma: tuple[int, ...] | None, tighten: float) -> tuple[np.ndarray, np.ndarray] | None:
-    """Float rows ``D u <= d`` of the tightened piece (P_u sides tightened, orthant sides not)."""
-    m = P_u.m
-    if P_u.is_box:
-        lo = np.array([float(x) for x in P_u.lo])
-        hi = np.array([float(x) for x in P_u.hi])
-        tl = tighten * (1.0 + np.abs(lo))
-        th = tighten * (1.0 + np.abs(hi))
-        lo_t, hi_t = lo + tl, hi - th
-        if sigma is not None:
-            s = np.asarray(sigma)
-            lo_t = np.where(s > 0, np.where(lo >= 0, lo_t, 0.0), lo_t)
-            hi_t = np.where(s < 0, np.where(hi <= 0, hi_t, 0.0), hi_t)
-        if np.any(lo_t > hi_t):
-            return None
-        D = np.concatenate([np.eye(m), -np.eye(m)])
-        d = np.concatenate([hi_t, -lo_t])
-        return D, d
-    H, h = P_u.H_float, P_u.h_float
-    d = h - tighten * (np.abs(H).sum(axis=1) + np.abs(h))
-    D = H
-    if sigma is not None:
-        D = np.concatenate([H, -np.diag(np.asarray(sigma, dtype=float))])
-        d = np.concatenate([d, np.zeros(m)])
-    return D, d
+    """Float rows ``D u <= d`` of the tightened piece (:meth:`ControlSet.tightened_rows`)."""
+    return P_u.tightened_rows(tighten, sigma)
 
 
 def _tightening(g: np.ndarray, rg: np.ndarray, tighten: float) -> np.ndarray:

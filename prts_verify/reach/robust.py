@@ -58,9 +58,10 @@ def balanced_certificate(certificate: Certificate, *, backend: LPBackend | None 
     if prob.eps_B > 0 or not prob.P_u.is_box or orig_c1 is None:
         return certificate, orig_c1 if orig_c1 is not None else Fraction(0)
     be = backend or EnumerationBackend()
-    lo = np.array([float(x) for x in prob.P_u.lo])
-    hi = np.array([float(x) for x in prob.P_u.hi])
+    dom = prob.P_u.tightened_rows(LP_TIGHTEN)  # a box: [I; -I] rows, sides moved inward
     m = prob.model.m
+    if dom is None:
+        return certificate, orig_c1
     U = np.array(certificate.controls, dtype=float)
     for rows in flatten([prob]).values():
         a, r, g, rg = rows.coefficients(Side.NARROWED, None)
@@ -75,12 +76,9 @@ def balanced_certificate(certificate: Certificate, *, backend: LPBackend | None 
         Gs[:, 1 : 1 + R, m] = rows.nbs
         hs[:, 1 : 1 + R] = -rg
         k = 1 + R
-        tl = LP_TIGHTEN * (1.0 + np.abs(lo))
-        th = LP_TIGHTEN * (1.0 + np.abs(hi))
-        Gs[:, k : k + m, :m] = np.eye(m)
-        hs[:, k : k + m] = hi - th
-        Gs[:, k + m : k + 2 * m, :m] = -np.eye(m)
-        hs[:, k + m : k + 2 * m] = -(lo + tl)
+        D, d = dom
+        Gs[:, k : k + 2 * m, :m] = D
+        hs[:, k : k + 2 * m] = d
         Gs[:, -2, m] = 1.0
         hs[:, -2] = _S_CAP
         Gs[:, -1, m] = -1.0

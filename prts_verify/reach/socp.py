@@ -237,8 +237,7 @@ def _build(problem: EdgeProblem, tighten: float) -> tuple[np.ndarray, np.ndarray
     p = m + 1  # (u, s) per vertex
     Nf, V, nb = geom.normals_float, geom.vertices_float, geom.norm_ub
     eps = problem.eps_B
-    H, h = U.H_float, U.h_float
-    Hn = np.abs(H).sum(axis=1)
+    H, h_t = U.tightened_hrep(tighten)
     s_cap = U.norm_max_upper + 1.0
     lin_A: list[np.ndarray] = []
     lin_b: list[float] = []
@@ -264,7 +263,7 @@ def _build(problem: EdgeProblem, tighten: float) -> tuple[np.ndarray, np.ndarray
             row = np.zeros(M * p)
             row[off:off + m] = H[k]
             lin_A.append(row)
-            lin_b.append(float(h[k]) - tighten * (Hn[k] + abs(float(h[k]))))
+            lin_b.append(float(h_t[k]))
         row = np.zeros(M * p)
         row[off + m] = 1.0
         lin_A.append(row)
