@@ -572,6 +572,30 @@ def decide_rows(
     return BatchOutcome(P_u, off, cls, U, marg, lower, ref, upper, ys, why, eps_pos)
 
 
+def _piece(P_u: ControlSet, sigma: tuple[int, ...] | None) -> tuple[np.ndarray, bool]:
+    """Float vertices of a (full-dimensional) piece and whether they are its exact vertices: the
+    float Farkas check evaluates the bound there, which is rigorous only in that case (else
+    every proposal goes to the exact check)."""
+    Wx = P_u.piece_vertices(sigma)
+    return np.array([[float(x) for x in w] for w in Wx]), is_float_exact(Wx)
+
+
+def _refutation_outputs(Q: int, R: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(ok, upper, y, bad)`` of Q vertex systems before any proposal: nothing refuted."""
+    return np.zeros(Q, dtype=bool), np.full(Q, np.inf), np.full((Q, R), np.nan), np.zeros(Q, dtype=bool)
+
+
+def _check_into(sub: VertexRows, idx: np.ndarray, sigma: tuple[int, ...] | None, Wf: np.ndarray, w_exact: bool,
+                yk: np.ndarray, ok: np.ndarray, up: np.ndarray, y: np.ndarray) -> None:
+    """Check the proposals ``yk[idx]`` rigorously and record them in ``ok, up, y``."""
+    if idx.size == 0:
+        return
+    okk, upk = check_farkas_float(_select(sub, idx), sigma, Wf, yk[idx])
+    ok[idx] = okk & w_exact
+    up[idx] = upk
+    y[idx] = yk[idx]
+
+
 def _refute_piece(sub: VertexRows, sigma: tuple[int, ...] | None, P_u: ControlSet, be: LPBackend,
                   problem_of: Callable[[int], EdgeProblem], exact_fallback: bool,
                   pre: tuple | None = None,
@@ -596,16 +620,9 @@ def _refute_piece(sub: VertexRows, sigma: tuple[int, ...] | None, P_u: ControlSe
     if pre is not None and sub.R > 0:
         return _refute_reused(sub, sigma, P_u, be, problem_of, exact_fallback, pre)
     Q, R = sub.Q, sub.R
-    Wx = P_u.piece_vertices(sigma)
-    Wf = np.array([[float(x) for x in w] for w in Wx])
-    # the float check evaluates the bound at the float piece vertices: rigorous only when they
-    # are the exact ones (else every proposal goes to the exact check below)
-    w_exact = is_float_exact(Wx)
+    Wf, w_exact = _piece(P_u, sigma)
     sarr = None if sigma is None else np.asarray(sigma, dtype=float)
-    ok = np.zeros(Q, dtype=bool)
-    up = np.full(Q, np.inf)
-    y = np.full((Q, R), np.nan)
-    bad = np.zeros(Q, dtype=bool)
+    ok, up, y, bad = _refutation_outputs(Q, R)
     # primal screen with KKT multipliers
     dom = _domain_rows(P_u, sigma, 0.0)
     if dom is None:
@@ -625,13 +642,7 @@ def _refute_piece(sub: VertexRows, sigma: tuple[int, ...] | None, P_u: ControlSe
     if R == 0:
         try_k = ~clear
         yk = np.zeros((Q, 0))
-    if try_k.any():
-        idx = np.nonzero(try_k)[0]
-        okk, upk = check_farkas_float(_select(sub, idx), sigma, Wf, yk[idx])
-        okk &= w_exact
-        ok[idx] = okk
-        up[idx] = upk
-        y[idx] = yk[idx]
+    _check_into(sub, np.nonzero(try_k)[0], sigma, Wf, w_exact, yk, ok, up, y)
     rest = np.nonzero(~clear & ~ok)[0]
     if rest.size:
         sv = _select(sub, rest)
@@ -666,17 +677,12 @@ def _refute_reused(sub: VertexRows, sigma: None, P_u: ControlSet, be: LPBackend,
         # where delta = 0
         r = r + 2.0 * sub.nbe * sub.delta
         rg = rg - 2.0 * sub.nbs * sub.delta[:, None]
-    ok = np.zeros(Q, dtype=bool)
-    up = np.full(Q, np.inf)
-    y = np.full((Q, R), np.nan)
-    bad = np.zeros(Q, dtype=bool)
+    ok, up, y, bad = _refutation_outputs(Q, R)
     dom = _domain_rows(P_u, sigma, 0.0)
     if dom is None:
         return _refute_piece(sub, sigma, P_u, be, problem_of, exact_fallback)
     D, d = dom
-    Wx = P_u.piece_vertices(sigma)
-    Wf = np.array([[float(x) for x in w] for w in Wx])
-    w_exact = is_float_exact(Wx)
+    Wf, w_exact = _piece(P_u, sigma)
     opt = same & (st == int(LPStatus.OPTIMAL))
     clear = opt & (nmg > LP_MARGIN_TOL * (1.0 + np.abs(r)))
     yk = np.full((Q, R), np.nan)
@@ -687,13 +693,7 @@ def _refute_reused(sub: VertexRows, sigma: None, P_u: ControlSet, be: LPBackend,
     ph = np.nonzero(same & (st == int(LPStatus.INFEASIBLE)))[0]
     if ph.size:
         yk[ph] = _phase1_farkas(g[ph], rg[ph], a[ph], r[ph], D, d, Wf, be)
-    tr = np.nonzero(np.all(np.isfinite(yk), axis=1))[0]
-    if tr.size:
-        okk, upk = check_farkas_float(_select(sub, tr), sigma, Wf, yk[tr])
-        okk &= w_exact
-        ok[tr] = okk
-        up[tr] = upk
-        y[tr] = yk[tr]
+    _check_into(sub, np.nonzero(np.all(np.isfinite(yk), axis=1))[0], sigma, Wf, w_exact, yk, ok, up, y)
     rest = np.nonzero(~clear & ~ok)[0]
     if rest.size:
         ok2, up2, y2, bad2 = _refute_piece(_select(sub, rest), sigma, P_u, be, problem_of, exact_fallback)
