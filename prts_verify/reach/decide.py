@@ -27,7 +27,7 @@ from prts_verify.reach.conditions import (
     edge_problem,
     nonlinear_rho,
 )
-from prts_verify.reach.engine import Decision, decide
+from prts_verify.reach.engine import Decision, VerdictCode, decide
 from prts_verify.reach.structured import (
     JobResults,
     LinearizedModels,
@@ -199,7 +199,7 @@ def classify_edges(
     return _verdicts(todo, res, cls, marg, slack, reasons, "own model", None)
 
 
-_CLASS = (EdgeClass.CERTAIN, EdgeClass.ABSENT, EdgeClass.UNCERTAIN)
+_CLASS = tuple(c.edge_class for c in VerdictCode)  # index = the engine's code
 
 
 def _own_radii(partition: Any, sources: list, encs: list, U: ControlSet) -> np.ndarray:
@@ -250,7 +250,7 @@ def _fill(out: dict, todo: list, cls: np.ndarray, marg: np.ndarray, slack: np.nd
         if r is None:
             r = pre[(ref, why)] = f"{prefix}: {why}" if refs is None else f"{prefix} from {ref}: {why}"
         key = (s, t) if refs is None else (ref, s, t)
-        out[key] = new(s, t, i, _CLASS[c], _Deferred(cert, (k,)) if c != 2 else None, mg, r, ref, sl)
+        out[key] = new(s, t, i, _CLASS[c], _Deferred(cert, (k,)) if c != VerdictCode.UNCERTAIN else None, mg, r, ref, sl)
 
 
 @dataclass(frozen=True, eq=False)

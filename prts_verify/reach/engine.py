@@ -23,6 +23,7 @@ rationals (``exact_fallback``), so floating point never decides a close case eit
 
 from __future__ import annotations
 
+import enum
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -44,7 +45,7 @@ from prts_verify.reach.lp import LPBackend, LPBatch, LPResult, LPStatus, get_bac
 from prts_verify.reach.rigorous import float_up, is_float_exact
 from prts_verify.reach.rows import VertexRows, flatten
 
-__all__ = ["BatchOutcome", "Decision", "decide", "decide_rows"]
+__all__ = ["BatchOutcome", "Decision", "VerdictCode", "decide", "decide_rows"]
 
 # Cap on the normalized Farkas multipliers of the dual LP (rows scaled to max-abs 1). Large
 # enough that an infeasible non-strict part drives the bound far below zero, small enough to
@@ -54,6 +55,22 @@ _DUAL_CAP = 1e6
 # Reuse the narrowed LP's optimal vertex on the ABSENT side where eps_B = delta = rho = 0
 # (decide_rows, _refute_piece). Off: the expanded primal LP is solved as before (tests compare).
 _REUSE_NARROWED = True
+
+
+class VerdictCode(enum.IntEnum):
+    """The engine's per-problem class in its int8 arrays (``BatchOutcome.cls``); ``edge_class``
+    gives the :class:`~prts_verify.graph.EdgeClass` it stands for."""
+
+    CERTAIN = 0
+    ABSENT = 1
+    UNCERTAIN = 2
+
+    @property
+    def edge_class(self) -> EdgeClass:
+        return _CLASSES[int(self)]
+
+
+_CERTAIN, _ABSENT, _UNCERTAIN = int(VerdictCode.CERTAIN), int(VerdictCode.ABSENT), int(VerdictCode.UNCERTAIN)
 
 
 @dataclass(frozen=True, eq=False)
@@ -287,7 +304,7 @@ def _kkt_multipliers(status: np.ndarray, act: np.ndarray, G: np.ndarray, a: np.n
 class BatchOutcome:
     """Array form of the decisions of one batch (certificates are built on demand).
 
-    ``cls`` (N,) int: 0 CERTAIN, 1 ABSENT, 2 UNCERTAIN; ``off`` (N+1,) vertex offsets;
+    ``cls`` (N,) int8 :class:`VerdictCode` values; ``off`` (N+1,) vertex offsets;
     ``U`` (Ntot, m) proposed narrowed controls; ``marg``/``lower`` (Ntot,) proposed / rigorous
     narrowed slacks; ``ref`` (N,) refuting vertex (-1); ``upper`` (Ntot,) ABSENT bounds;
     ``ys`` sigma -> (Ntot, Rmax) Farkas multipliers; ``why`` (N,) reason code of UNCERTAIN.
@@ -315,9 +332,9 @@ class BatchOutcome:
     def margin(self, k: int) -> float:
         c = int(self.cls[k])
         sl = slice(int(self.off[k]), int(self.off[k + 1]))
-        if c == 0:
+        if c == _CERTAIN:
             return float(self.marg[sl].min())
-        if c == 1:
+        if c == _ABSENT:
             return float(self.upper[int(self.off[k]) + int(self.ref[k])])
         vm = self.marg[sl]
         return float(vm.min()) if np.all(np.isfinite(vm)) else float("nan")
@@ -328,8 +345,8 @@ class BatchOutcome:
         mn = np.minimum.reduceat(self.marg, self.off[:-1]) if N else np.zeros(0)
         fin = np.logical_and.reduceat(np.isfinite(self.marg), self.off[:-1]) if N else np.zeros(0, bool)
         out = np.where(fin, mn, np.nan)
-        out = np.where(self.cls == 0, mn, out)
-        ab = self.cls == 1
+        out = np.where(self.cls == _CERTAIN, mn, out)
+        ab = self.cls == _ABSENT
         if ab.any():
             out[ab] = self.upper[self.off[:-1][ab] + self.ref[ab]]
         return out
@@ -337,13 +354,13 @@ class BatchOutcome:
     def slack_lowers(self) -> np.ndarray:
         N = len(self)
         lo = np.minimum.reduceat(self.lower, self.off[:-1]) if N else np.zeros(0)
-        return np.where(self.cls == 0, lo, np.nan)
+        return np.where(self.cls == _CERTAIN, lo, np.nan)
 
     def reason(self, k: int) -> str:
         c = int(self.cls[k])
-        if c == 0:
+        if c == _CERTAIN:
             return "vertex controls verified"
-        if c == 1:
+        if c == _ABSENT:
             return f"expanded system infeasible at vertex {int(self.ref[k])}"
         return _WHY[int(self.why[k])]
 
@@ -352,20 +369,20 @@ class BatchOutcome:
         memo: dict[tuple[int, int], str] = {}
         out = []
         for c, j, w in zip(self.cls.tolist(), self.ref.tolist(), self.why.tolist()):
-            key = (c, j if c == 1 else w)
+            key = (c, j if c == _ABSENT else w)
             r = memo.get(key)
             if r is None:
-                r = memo[key] = ("vertex controls verified" if c == 0 else
-                                 f"expanded system infeasible at vertex {j}" if c == 1 else _WHY[w])
+                r = memo[key] = ("vertex controls verified" if c == _CERTAIN else
+                                 f"expanded system infeasible at vertex {j}" if c == _ABSENT else _WHY[w])
             out.append(r)
         return out
 
     def certificate(self, k: int, problem: EdgeProblem) -> Certificate | None:
         c = int(self.cls[k])
         sl = slice(int(self.off[k]), int(self.off[k + 1]))
-        if c == 0:
+        if c == _CERTAIN:
             return Certificate(CertificateKind.VERTEX_CONTROLS, problem, controls=self.U[sl])
-        if c == 1:
+        if c == _ABSENT:
             j = int(self.ref[k])
             p = int(self.off[k]) + j
             sigmas = self.P_u.signs if problem.eps_B > 0 else [None]
@@ -377,7 +394,7 @@ class BatchOutcome:
     def decision(self, k: int, problem: EdgeProblem) -> Decision:
         sl = slice(int(self.off[k]), int(self.off[k + 1]))
         c = int(self.cls[k])
-        slack = float(self.lower[sl].min()) if c == 0 else float("nan")
+        slack = float(self.lower[sl].min()) if c == _CERTAIN else float("nan")
         return Decision(_CLASSES[c], self.certificate(k, problem), self.margin(k), slack, self.reason(k),
                         self.marg[sl].copy())
 
@@ -527,10 +544,10 @@ def decide_rows(
                 upper[pos] = np.where(all_ok, worst, np.inf)
                 done[sub.job[all_ok]] = True
 
-    cls = np.full(N, 2, dtype=np.int8)
+    cls = np.full(N, _UNCERTAIN, dtype=np.int8)
     ref = np.full(N, -1, dtype=np.intp)
     why = np.zeros(N, dtype=np.int8)
-    cls[certain] = 0
+    cls[certain] = _CERTAIN
     rest = np.nonzero(~certain)[0]
     if rest.size and np.all(Ms > 0):
         # refuting vertex: the one with the most negative rigorous bound (first one on ties,
@@ -544,7 +561,7 @@ def decide_rows(
         jpos = np.full(N, -1, dtype=np.intp)
         jpos[seg[first]] = first
         isab = ~certain & (jpos >= 0) & np.isfinite(segmin) & refuted[np.maximum(jpos, 0)]
-        cls[isab] = 1
+        cls[isab] = _ABSENT
         ref[isab] = jpos[isab] - off[:-1][isab]
         unc = ~certain & ~isab
         anybad = np.logical_or.reduceat(vbad | fbad, off[:-1])
@@ -557,7 +574,7 @@ def decide_rows(
             sl = ub[off[k]:off[k + 1]]
             j = int(np.argmin(sl))
             if np.isfinite(sl[j]) and refuted[off[k] + j]:
-                cls[k] = 1
+                cls[k] = _ABSENT
                 ref[k] = j
             else:
                 s_ = slice(off[k], off[k + 1])

@@ -276,7 +276,7 @@ def run_jobs(
     ``delta``; an UNCERTAIN job whose narrowed margin lies within a few radii of zero gets the
     reason ``model enclosure`` (the float model alone might have decided it, its exact
     linearization cannot be told apart within the rounding of its evaluation)."""
-    from prts_verify.reach.engine import decide_rows
+    from prts_verify.reach.engine import VerdictCode, decide_rows
     from prts_verify.reach.lp import get_backend
 
     be = get_backend(backend)
@@ -310,7 +310,7 @@ def run_jobs(
         slack[sl] = out.slack_lowers()
         reasons.extend(out.reasons())
     if mu is not None and N:
-        near = (cls == 2) & (mu > 0) & np.isfinite(marg) & (np.abs(marg) <= ENCLOSURE_REASON_RADII * mu)
+        near = (cls == VerdictCode.UNCERTAIN) & (mu > 0) & np.isfinite(marg) & (np.abs(marg) <= ENCLOSURE_REASON_RADII * mu)
         for k in np.nonzero(near)[0].tolist():
             reasons[k] = (f"model enclosure: undecided within {ENCLOSURE_REASON_RADII:g} radii "
                           f"(mu = {float(mu[k]):.2e}) of the rounded linearization")
