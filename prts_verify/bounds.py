@@ -57,7 +57,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from prts_verify.errors import DimensionError, NonFiniteError
+from prts_verify.errors import DimensionError, NonFiniteError, OptionError
 from prts_verify.numeric import NORM_ROUND_REL, nonnegative_constant, readonly, round_up
 
 __all__ = ["BoundKind", "DifferenceBound", "difference_bound", "difference_bounds_batch", "nonlinear_margin",
@@ -241,7 +241,7 @@ def difference_bound(
     try:
         kind = BoundKind(bounds)
     except ValueError as e:
-        raise DimensionError(f"difference_bound: bounds must be 'paper' or 'tight', got {bounds!r}") from e
+        raise OptionError(f"difference_bound: bounds must be 'paper' or 'tight', got {bounds!r}") from e
     xr = _vector(x_r, "difference_bound: x_r")
     n = xr.shape[0]
     xs = _vector(x_s, "difference_bound: x_s", n)

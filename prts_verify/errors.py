@@ -23,6 +23,7 @@ __all__ = [
     "InexactInputError",
     "MissingDependencyError",
     "NonFiniteError",
+    "OptionError",
     "OutputPathError",
     "OutsideDomainError",
     "PartitionError",
@@ -107,6 +108,11 @@ class UnsupportedExpressionError(PrtsError, NotImplementedError):
 
 class ResetNeededError(PrtsError, RuntimeError):
     """A world used before ``reset(x0)`` placed its system somewhere."""
+
+
+class OptionError(PrtsError, ValueError):
+    """An option (keyword argument or command-line value) outside its closed vocabulary: an
+    unknown backend, formulation, bounds kind or soundness level; the message lists the choices."""
 
 
 class OutputPathError(PrtsError, OSError):

@@ -54,7 +54,7 @@ import numpy as np
 from prts_verify.dynamics.affine import AffineModel
 from prts_verify.dynamics.random_systems import RandomSystemBatch, random_system_batch
 from prts_verify.envs.ode_world import ODEWorld
-from prts_verify.errors import DimensionError, PrtsError
+from prts_verify.errors import DimensionError, OptionError, PrtsError
 from prts_verify.geometry import Polytope
 from prts_verify.graph import EdgeClass
 from prts_verify.numeric import SIM_EVENT_TOL
@@ -162,11 +162,11 @@ class CampaignSettings:
         if not self.dims or any(d not in (2, 3, 4) for d in self.dims):
             raise DimensionError(f"campaign: dims must be a non-empty subset of (2, 3, 4), got {self.dims}")
         if not self.bounds or any(b not in ("paper", "tight") for b in self.bounds):
-            raise DimensionError(f"campaign: bounds must be 'paper' and/or 'tight', got {self.bounds}")
+            raise OptionError(f"campaign: bounds must be 'paper' and/or 'tight', got {self.bounds}")
         if not self.soundness or any(s not in ("pwa", "nonlinear") for s in self.soundness):
-            raise DimensionError(f"campaign: soundness must be 'pwa' and/or 'nonlinear', got {self.soundness}")
+            raise OptionError(f"campaign: soundness must be 'pwa' and/or 'nonlinear', got {self.soundness}")
         if self.family not in ("random", "adversarial"):
-            raise DimensionError(f"campaign: family must be 'random' or 'adversarial', got {self.family!r}")
+            raise OptionError(f"campaign: family must be 'random' or 'adversarial', got {self.family!r}")
         if not 0.0 <= self.problem_fraction <= 1.0:
             raise DimensionError(f"campaign: problem_fraction must be in [0, 1], got {self.problem_fraction}")
 

@@ -40,6 +40,7 @@ from prts_verify.errors import (
     DimensionError,
     EmptyPolytopeError,
     NonFiniteError,
+    OptionError,
     PartitionError,
     UnboundedError,
 )
@@ -73,7 +74,7 @@ class Soundness(enum.Enum):
         try:
             return cls(value)
         except ValueError as e:
-            raise DimensionError(f"soundness must be 'pwa' or 'nonlinear', got {value!r}") from e
+            raise OptionError(f"soundness must be 'pwa' or 'nonlinear', got {value!r}") from e
 
 
 class Side(enum.Enum):

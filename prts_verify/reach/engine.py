@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from prts_verify.errors import DimensionError
+from prts_verify.errors import DimensionError, OptionError
 from prts_verify.graph import EdgeClass
 from prts_verify.numeric import LP_MARGIN_TOL, LP_TIGHTEN, ROW_OVERFLOW_LIMIT
 from prts_verify.reach.certificates import (
@@ -436,7 +436,7 @@ def decide_rows(
     """The engine on already flattened rows (see :func:`decide`); ``problem_of(k)`` builds the
     :class:`EdgeProblem` of problem ``k`` for the (rare) exact re-checks."""
     if formulation not in ("orthant", "t"):
-        raise DimensionError(f"formulation must be 'orthant' or 't', got {formulation!r}")
+        raise OptionError(f"formulation must be 'orthant' or 't', got {formulation!r}")
     be = get_backend(backend)
     N = int(Ms.shape[0])
     # vertex systems whose numbers are near the float64 limit are not decided (reason 3): drop
@@ -785,7 +785,7 @@ def decide(
     Paper: conditions (1a)-(2b), Prop. 1 (narrow ineq), Prop. 2 (expand ineq); SPEC errata 2, 5.
     """
     if formulation not in ("orthant", "t"):
-        raise DimensionError(f"formulation must be 'orthant' or 't', got {formulation!r}")
+        raise OptionError(f"formulation must be 'orthant' or 't', got {formulation!r}")
     if not problems:
         return []
     P_u = problems[0].P_u

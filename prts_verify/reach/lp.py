@@ -30,7 +30,7 @@ from typing import Protocol
 
 import numpy as np
 
-from prts_verify.errors import DimensionError, MissingDependencyError, NonFiniteError
+from prts_verify.errors import DimensionError, MissingDependencyError, NonFiniteError, OptionError
 from prts_verify.numeric import LP_FEAS_TOL
 
 __all__ = [
@@ -427,7 +427,7 @@ def get_backend(backend: object) -> LPBackend:
     if isinstance(backend, str):
         table = {"enumeration": EnumerationBackend, "clarabel": ClarabelBackend, "cvxpy": CvxpyBackend}
         if backend not in table:
-            raise DimensionError(f"unknown LP backend {backend!r}; expected one of {sorted(table)}")
+            raise OptionError(f"unknown LP backend {backend!r}; expected one of {sorted(table)}")
         return table[backend]()
     if not hasattr(backend, "solve"):
         raise DimensionError(f"LP backend must have a solve(batch) method, got {type(backend).__name__}")

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from prts_verify.bounds import BoundKind, difference_bound, matrix_norm_upper, nonlinear_margin
-from prts_verify.errors import DimensionError, NonFiniteError
+from prts_verify.errors import DimensionError, NonFiniteError, OptionError
 
 A_r = np.array([[-0.05, 0.1], [-0.06, 0.02]])
 
@@ -83,7 +83,7 @@ def test_matrix_norm_upper_bounds_the_2_norm() -> None:
         ({"A_r": np.eye(3)}, DimensionError, r"A_r must have shape \(2, 2\)"),
         ({"A_r": np.full((2, 2), np.nan)}, NonFiniteError, "A_r has non-finite"),
         ({"x_r": [np.nan, 0.0]}, NonFiniteError, "x_r has non-finite"),
-        ({"bounds": "loose"}, DimensionError, "bounds must be 'paper' or 'tight'"),
+        ({"bounds": "loose"}, OptionError, "bounds must be 'paper' or 'tight'"),
     ],
 )
 def test_bad_inputs_raise_typed_errors(kwargs: dict, error: type, match: str) -> None:

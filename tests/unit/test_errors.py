@@ -31,6 +31,7 @@ BUILTIN_BASE = {
     "OutputPathError": OSError,
     "BudgetExceededError": RuntimeError,
     "AssumptionRefutedError": ValueError,
+    "OptionError": ValueError,
 }
 
 

@@ -10,6 +10,7 @@ from prts_verify.errors import (
     CertificateError,
     DimensionError,
     EmptyPolytopeError,
+    OptionError,
     PartitionError,
     UnboundedError,
 )
@@ -162,7 +163,7 @@ def test_bad_input_typed_errors():
         ControlSet.box([1, 0], [0, 1])
     with pytest.raises(UnboundedError, match="bounded"):
         ControlSet.box([-np.inf, 0], [1, 1])
-    with pytest.raises(DimensionError, match="soundness"):
+    with pytest.raises(OptionError, match="soundness"):
         classify_edge(G.cell((0, 0)), 1, models[(0, 0)], U, soundness="exact")
     with pytest.raises(DimensionError, match="Lipschitz"):
         classify_edge(G.cell((0, 0)), 1, models[(0, 0)], U, soundness="nonlinear")
