@@ -417,9 +417,18 @@ def _add_campaigns(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_cmd_sweep)
 
 
+# ----------------------------------------------------------------------------- spec
+def _add_spec(sub: argparse._SubParsersAction) -> None:
+    from prts_verify.problems import load_problem
+    from prts_verify.specs.cli import add_spec_command
+
+    add_spec_command(sub, _write_json, load_problem)
+
+
 # One entry per subcommand; each adds its own parser.
 _COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
     _add_problem,
+    _add_spec,
     _add_lipschitz,
     _add_reach,
     _add_mission,

@@ -15,6 +15,8 @@ need_apt=()
 [ -f /usr/include/gmp.h ] || [ -f /usr/include/x86_64-linux-gnu/gmp.h ] || [ -n "$(ls /usr/include/*/gmp.h 2>/dev/null)" ] || need_apt+=(libgmp-dev)
 # Offscreen rendering of MuJoCo frames (optional figures); installed when apt is at hand.
 [ -n "$(ls /usr/lib/*/libOSMesa.so* 2>/dev/null)" ] || need_apt+=(libosmesa6)
+# MONA builds the automata of LTLf specifications (ltlf2dfa calls the `mona` program).
+command -v mona >/dev/null 2>&1 || need_apt+=(mona)
 
 if [ ${#need_apt[@]} -gt 0 ]; then
   if [ "$(id -u)" -ne 0 ]; then

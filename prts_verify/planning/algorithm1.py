@@ -22,7 +22,8 @@ The loop always ends, with one of the statuses
 - ``stuck`` -- the identification failed, or ``stuck_limit`` consecutive segments ended
   without leaving the cell (the ``ending`` says which);
 - ``budget_exhausted`` -- ``max_iterations`` or the simulated-time budget ran out;
-- ``left_domain``, ``diverged``, ``fell`` -- the world ended the run (its log is saved).
+- ``left_domain``, ``diverged``, ``fell`` -- the world ended the run (its log is saved);
+- ``violated`` -- the trace can no longer satisfy the problem's specification (SPEC section 5).
 
 This module does no mathematics of its own; it calls ``dynamics.sysid``, ``reach``,
 ``graph`` and the world.
@@ -242,6 +243,7 @@ class MissionStatus(enum.StrEnum):
     LEFT_DOMAIN = "left_domain"
     DIVERGED = "diverged"
     FELL = "fell"
+    VIOLATED = "violated"  # the trace can no longer satisfy the specification (SPEC section 5)
 
 
 _WORLD_ENDINGS = {"left_domain": MissionStatus.LEFT_DOMAIN, "diverged": MissionStatus.DIVERGED, "fell": MissionStatus.FELL}
@@ -326,7 +328,8 @@ class Mission:
         self.problem, self.env, self.cfg, self.part = problem, env, cfg, part
         self.x0, self.xstar = x0, xstar
         self.true_system = true_system
-        self.goal: Goal = goal if goal is not None else TargetCellGoal(target_cell)
+        self.goal: Goal = goal if goal is not None else _default_goal(problem, target_cell)
+        violation = self.goal.on_enter(start_cell)  # the start cell is the trace's first letter
         self.planner: Planner = planner if planner is not None else make_planner(cfg.planner)
         self.L_df = problem.L_df if cfg.L_df is None else cfg.L_df
         self.L_g = problem.L_g if cfg.L_g is None else cfg.L_g
@@ -370,6 +373,8 @@ class Mission:
         env.reset(x0, seed=cfg.seed)
         self.log.cells.append(start_cell)
         st.visited.append(start_cell)
+        if violation:
+            st.end(MissionStatus.VIOLATED, violation)
 
     # ------------------------------------------------------------------ the loop
     def run(self) -> MissionResult:
@@ -675,7 +680,7 @@ class Mission:
     def finish(self) -> MissionResult:
         """Final approach when reached; close the log (ending, trajectory, times)."""
         st, log = self.state, self.log
-        if st.status is MissionStatus.REACHED and self.cfg.final_approach:
+        if st.status is MissionStatus.REACHED and self.cfg.final_approach and self.goal.approach_target(st.current):
             self.final_approach()
         final = np.asarray(self.env.state, dtype=float)
         log.status = st.status.value
@@ -707,7 +712,12 @@ class Mission:
             log.notes.append(note)
         a = st.current
         st.prev, st.current = a, cell
+        if self.goal.forbidden(cell):  # never planned: an unintended entry the formula forbids
+            log.safety_violations += 1
+        violation = self.goal.on_enter(cell)
         log.cells.append(cell)
+        if violation and st.status is MissionStatus.RUNNING:
+            st.end(MissionStatus.VIOLATED, violation, cell=cell_key(cell))
         if cell not in st.visited:
             st.visited.append(cell)
         st.just_entered = True
@@ -810,6 +820,16 @@ def run_mission(
         problem, env, config, env_name=env_name, true_system=true_system, progress=progress, start=start,
         target=target, ground_truth_edges=ground_truth_edges, goal=goal, planner=planner,
     ).run()
+
+
+def _default_goal(problem: Problem, target_cell: Any) -> Goal:
+    """``F target`` unless the problem file states a ``[specification]`` (SPEC section 5)."""
+    spec = getattr(problem, "specification", None)
+    if spec is not None and spec.explicit:
+        from prts_verify.specs import SpecGoal
+
+        return SpecGoal(spec, problem.partition.cells)
+    return TargetCellGoal(target_cell)
 
 
 def _cells_reaching(edges: Any, goals: list[Any]) -> set[Any]:

@@ -139,6 +139,7 @@ class MissionLog:
     identifications: list[IdentificationRecord] = field(default_factory=list)
     iterations: list[IterationRecord] = field(default_factory=list)
     unintended_transitions: int = 0
+    safety_violations: int = 0  # entries into cells the specification forbade (never planned)
     flips: list[dict[str, Any]] = field(default_factory=list)
     conflicts: list[dict[str, Any]] = field(default_factory=list)
     final_distance: float | None = None
@@ -169,6 +170,7 @@ class MissionLog:
             "cells": [cell_key(c) for c in self.cells],
             "identifications": len(self.identifications),
             "unintended_transitions": self.unintended_transitions,
+            "safety_violations": self.safety_violations,
             "final_distance": self.final_distance,
             "sim_time": self.sim_time,
             "wall_time": self.wall_time,
@@ -269,6 +271,7 @@ def load_log(path: str | Path) -> MissionLog:
         identifications=[IdentificationRecord.from_json(r) for r in data["identification_records"]],
         iterations=[IterationRecord.from_json(r) for r in data["iterations"]],
         unintended_transitions=data["unintended_transitions"],
+        safety_violations=data.get("safety_violations", 0),
         flips=data["flip_records"],
         conflicts=data["conflict_records"],
         final_distance=data["final_distance"],

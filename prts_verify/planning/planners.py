@@ -89,7 +89,9 @@ class Goal(Protocol):
 
     ``is_goal(cell)`` ends the navigation (the final approach follows); ``forbidden(cell)``
     cells are never planned into. A specification (SPEC section 5) plugs in here without
-    touching the loop.
+    touching the loop: ``on_enter(cell)`` is called for every cell the state enters (the start
+    cell first) and returns a reason when the goal can no longer be met (status ``violated``);
+    ``approach_target(cell)`` says whether the final approach to ``x*`` follows.
     """
 
     def is_goal(self, cell: CellId) -> bool: ...
@@ -99,6 +101,10 @@ class Goal(Protocol):
     def goal_cells(self, cells: Iterable[CellId]) -> list[CellId]: ...
 
     def describe(self) -> str: ...
+
+    def on_enter(self, cell: CellId) -> str | None: ...
+
+    def approach_target(self, cell: CellId) -> bool: ...
 
 
 @dataclass(frozen=True)
@@ -118,6 +124,12 @@ class TargetCellGoal:
 
     def describe(self) -> str:
         return f"target cell {self.target_cell}"
+
+    def on_enter(self, cell: CellId) -> str | None:
+        return None  # reaching a cell never rules the target out
+
+    def approach_target(self, cell: CellId) -> bool:
+        return True
 
 
 @dataclass(frozen=True)
