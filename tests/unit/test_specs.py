@@ -143,7 +143,7 @@ def test_specification_table_is_validated():
     doc = _doc()
     del doc["mission"]
     doc["specification"] = {"formula": "G !obstacle & F target"}
-    with pytest.raises(ProblemFileError, match="needs \\[mission\\].target"):
+    with pytest.raises(ProblemFileError, match=r"needs \[mission\]\.target"):
         parse_problem(doc)
 
 

@@ -1,0 +1,98 @@
+"""Missions under specifications on the paper's dynamics: a reach-avoid wall and a three-goal
+sequence reach in the ODE world (and in MuJoCo), with no planned move into a forbidden cell."""
+
+from __future__ import annotations
+
+import shutil
+from dataclasses import dataclass, field
+
+import pytest
+
+from prts_verify.envs.ode_world import ODEWorld
+from prts_verify.planning import PlannerConfig, run_mission
+from prts_verify.planning.planners import Choice, make_planner
+from prts_verify.problems import builtin_problem, parse_problem
+
+pytestmark = pytest.mark.skipif(shutil.which("mona") is None, reason="the mona program is not installed")
+
+
+@dataclass
+class CheckingPlanner:
+    """The problem's planner, with every planned move checked against the specification."""
+
+    inner: object
+    planned: list = field(default_factory=list)
+
+    @property
+    def kind(self):
+        return self.inner.kind
+
+    def choose(self, view):
+        choice = self.inner.choose(view)
+        if isinstance(choice, Choice):
+            # The move is planned from the automaton state of the trace so far.
+            assert not view.goal.forbidden(choice.next_cell), (view.current, choice)
+            self.planned.append((view.current, choice.next_cell))
+        return choice
+
+
+def _run(problem):
+    system = problem.system()
+    env = ODEWorld(system, domain=([-10, -10], [10, 10]))
+    cfg = PlannerConfig.from_problem(problem)
+    planner = CheckingPlanner(make_planner(cfg.planner))
+    return run_mission(problem, env, cfg, true_system=system, planner=planner), planner
+
+
+def _replay(problem, cells):
+    A, L = problem.specification.automaton, problem.specification.labelling
+    return A.run(L.trace(cells))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["paper_reach_avoid", "paper_sequence"])
+def test_specification_missions_reach_in_the_ode_world(name):
+    problem = builtin_problem(name)
+    res, planner = _run(problem)
+    log = res.log
+    assert res.status == "reached", (log.summary(), log.notes)
+    assert log.safety_violations == 0 and planner.planned
+    assert problem.specification.automaton.accepts(problem.specification.labelling.trace(log.cells))
+    assert log.final_distance < 0.05  # both formulas end in target: the final approach ran
+    L = problem.specification.labelling
+    if name == "paper_reach_avoid":
+        assert not set(log.cells) & L.cells["obstacle"]
+    else:  # the subgoals in order
+        first = lambda lab: next(k for k, c in enumerate(log.cells) if c in L.cells[lab])  # noqa: E731
+        assert first("charger") < first("dock") < len(log.cells) - 1
+    # The automaton state never left the states that can still accept.
+    live = problem.specification.automaton.distances()
+    assert all(q in live for q in _replay(problem, log.cells))
+
+
+def test_an_unintended_entry_into_a_forbidden_cell_ends_the_mission_violated():
+    # A start cell inside the obstacle: the trace violates G !obstacle at its first letter.
+    doc = dict(builtin_problem("paper_reach_avoid").raw)
+    doc["mission"] = dict(doc["mission"], start=[-3.5, -8.5])
+    problem = parse_problem(doc)
+    system = problem.system()
+    res = run_mission(problem, ODEWorld(system, domain=([-10, -10], [10, 10])), PlannerConfig.from_problem(problem))
+    assert res.status == "violated" and "can no longer be satisfied" in res.log.ending["reason"]
+    assert res.log.summary()["safety_violations"] == 0  # the start was given, not entered
+
+
+@pytest.mark.slow
+@pytest.mark.mujoco
+@pytest.mark.parametrize("name", ["paper_reach_avoid", "paper_sequence"])
+def test_specification_missions_reach_in_mujoco(name):
+    from prts_verify.planning.worlds import make_world
+
+    problem = builtin_problem(name)
+    setup = make_world(problem, "mujoco", seed=0, probe_grid=3)
+    cfg = PlannerConfig.from_problem(
+        problem, L_df=setup.L_df, L_g=setup.L_g, sysid_dt=setup.sysid_dt, sysid_ridge=setup.sysid_ridge, sysid_hold=True
+    )
+    planner = CheckingPlanner(make_planner(cfg.planner))
+    res = run_mission(problem, setup.env, cfg, env_name="mujoco", planner=planner)
+    assert res.status == "reached", (res.log.summary(), res.log.notes)
+    assert res.log.safety_violations == 0
