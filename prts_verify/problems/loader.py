@@ -33,12 +33,13 @@ from prts_verify.numeric import to_exact_fraction
 from prts_verify.partition import GridPartition, Partition, PolytopePartition
 from prts_verify.problems.expressions import parse_formula
 from prts_verify.problems.smooth import check_smooth_on_box
+from prts_verify.specs.labels import Specification, parse_specification
 
 __all__ = ["Problem", "MissionSpec", "load_problem", "parse_problem", "builtin_problem", "BUILTIN_DIR"]
 
 BUILTIN_DIR = Path(__file__).resolve().parent
 
-_TOP_KEYS = {"name", "description", "system", "partition", "control_set", "mission"}
+_TOP_KEYS = {"name", "description", "system", "partition", "control_set", "mission", "labels", "specification"}
 _SYSTEM_KEYS = {"state", "control", "f", "g", "L_df", "L_g"}
 _MISSION_KEYS = {"start", "target", "gamma", "sysid_samples", "sysid_dt", "sysid_u_scale", "seed", "max_iterations", "bounds", "soundness", "planner"}
 
@@ -85,6 +86,7 @@ class Problem:
     description: str = ""
     source: str = ""
     raw: Mapping[str, Any] = field(default_factory=dict, repr=False)
+    specification: Specification | None = None  # [labels] / [specification] (SPEC section 5); None: F target
 
     @property
     def n(self) -> int:
@@ -355,6 +357,8 @@ def parse_problem(doc: Mapping[str, Any], *, source: str = "") -> Problem:
                         + [(f"system.g[{i}][{j}]", e) for i, r in enumerate(g) for j, e in enumerate(r)],
                         xs, V.min(axis=0), V.max(axis=0))
 
+    spec = parse_specification(doc.get("labels"), doc.get("specification"), partition,
+                               mission.target if mission is not None else None)
     description = doc.get("description", "")
     if not isinstance(description, str):
         raise ProblemFileError("description: expected a string")
@@ -372,6 +376,7 @@ def parse_problem(doc: Mapping[str, Any], *, source: str = "") -> Problem:
         description=description,
         source=source,
         raw=dict(doc),
+        specification=spec,
     )
 
 
