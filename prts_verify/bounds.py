@@ -144,6 +144,7 @@ class DifferenceBound:
 
     @property
     def n(self) -> int:
+        """State dimension."""
         return int(self.x_s.shape[0])
 
     def delta(self, v: object, *, v_err: float = 0.0) -> np.ndarray:

@@ -665,6 +665,7 @@ _COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``prts-verify`` argument parser with every subcommand."""
     parser = argparse.ArgumentParser(
         prog="prts-verify",
         description=(

@@ -55,9 +55,11 @@ class Partition:
 
     @property
     def cells(self) -> tuple[CellId, ...]:
+        """The cell ids, in partition order."""
         raise NotImplementedError
 
     def cell(self, cid: CellId) -> Polytope:
+        """The exact polytope of a cell."""
         raise NotImplementedError
 
     def neighbor(self, cid: CellId, facet: int) -> CellId | None:
@@ -65,6 +67,7 @@ class Partition:
         raise NotImplementedError
 
     def locate(self, x: object) -> CellId:
+        """The id of the cell containing the point ``x`` (ties: see the subclass)."""
         raise NotImplementedError
 
     # -- shared behaviour ---------------------------------------------------------
@@ -79,6 +82,7 @@ class Partition:
         return self.cell(cid).centroid
 
     def center_float(self, cid: CellId) -> np.ndarray:
+        """The float of the cell's linearization centre."""
         return self.cell(cid).centroid_float
 
     def neighbors(self, cid: CellId) -> dict[int, CellId]:
@@ -208,10 +212,12 @@ class GridPartition(Partition):
         return P
 
     def center(self, cid: CellId) -> tuple[Fraction, ...]:
+        """The exact centre of a grid cell (SPEC section 1)."""
         self._check_cell(cid)
         return tuple(a + (i + Fraction(1, 2)) * h for a, i, h in zip(self.lower, cid, self.h))
 
     def center_float(self, cid: CellId) -> np.ndarray:
+        """The float of the exact centre (cached, read-only)."""
         c = self._center_cache.get(cid)
         if c is None:
             c = readonly(np.array([float(v) for v in self.center(cid)]))
@@ -219,6 +225,7 @@ class GridPartition(Partition):
         return c
 
     def neighbor(self, cid: CellId, facet: int) -> CellId | None:
+        """The cell across facet ``facet`` of ``cid`` (None on the boundary of the box)."""
         self._check_cell(cid)
         if not _is_index(facet) or not 0 <= facet < 2 * self.n:
             raise PartitionError(f"facet index {facet!r} out of range for a grid cell (it has {2 * self.n} facets)")
@@ -229,6 +236,7 @@ class GridPartition(Partition):
         return (*(int(c) for c in cid[:k]), j, *(int(c) for c in cid[k + 1 :]))
 
     def neighbors(self, cid: CellId) -> dict[int, CellId]:
+        """``{facet index: neighbour}`` over the facets of a cell that are not on the boundary."""
         out = {}
         for i in range(2 * self.n):
             t = self.neighbor(cid, i)
@@ -237,6 +245,7 @@ class GridPartition(Partition):
         return out
 
     def shared_facet(self, s: CellId, t: CellId) -> tuple[int, int]:
+        """The facet indices ``(i in s, j in t)`` of the facet two adjacent cells share."""
         self._check_cell(s)
         self._check_cell(t)
         diff = [b - a for a, b in zip(s, t)]
@@ -362,6 +371,7 @@ class PolytopePartition(Partition):
 
     @cached_property
     def cells(self) -> tuple[int, ...]:
+        """The cell ids ``0..N-1``."""
         return tuple(range(len(self._polys)))
 
     def _check_cell(self, cid: CellId) -> None:
@@ -370,10 +380,12 @@ class PolytopePartition(Partition):
             raise PartitionError(f"{cid!r} is not a cell of this partition (ids are 0..{len(self._polys) - 1})")
 
     def cell(self, cid: CellId) -> Polytope:
+        """The polytope of cell ``cid``."""
         self._check_cell(cid)
         return self._polys[int(cid)]
 
     def neighbor(self, cid: CellId, facet: int) -> CellId | None:
+        """The cell across facet ``facet`` of ``cid`` (None when none shares it)."""
         self._check_cell(cid)
         self._check_facet(cid, facet)
         return self._nbr[(int(cid), int(facet))]

@@ -55,14 +55,17 @@ class AdversarialSystem:
 
     @property
     def m(self) -> int:
+        """Number of controls."""
         return len(self.G0[0])
 
     @property
     def L_df(self) -> Q:
+        """The exact Lipschitz constant of grad f: 2|q|."""
         return 2 * abs(self.q)
 
     @property
     def L_g(self) -> Q:
+        """The exact Lipschitz constant of g: |s|."""
         return abs(self.s)
 
     def exact_linearization(self, x: tuple[Q, Q]) -> tuple[list[list[Q]], list[list[Q]], list[Q]]:

@@ -172,17 +172,21 @@ class CampaignSettings:
 
     @property
     def chunks(self) -> int:
+        """Number of chunks (tasks) of ``chunk_size`` systems."""
         return -(-self.systems // self.chunk_size)
 
     def to_json(self) -> dict[str, Any]:
+        """The settings as a JSON object (tuples as lists)."""
         return {k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(self).items()}
 
     @classmethod
     def from_json(cls, d: dict[str, Any]) -> CampaignSettings:
+        """Settings from :meth:`to_json` (unknown keys are ignored)."""
         names = {f.name for f in dataclasses.fields(cls)}
         return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in d.items() if k in names})
 
     def digest(self) -> str:
+        """A short hash of the settings (checkpoints must match it)."""
         return hashlib.sha256(json.dumps(self.to_json(), sort_keys=True).encode()).hexdigest()[:16]
 
 
@@ -775,10 +779,12 @@ class CampaignResult:
 
     @property
     def complete(self) -> bool:
+        """Whether every chunk has run."""
         return self.chunks_done == self.settings.chunks
 
     @property
     def verdicts(self) -> dict[str, int]:
+        """Verdict counts per class over all settings."""
         out = _empty_counts()
         for c in self.counts.values():
             for k, v in c.items():
@@ -787,10 +793,12 @@ class CampaignResult:
 
     @property
     def total_verdicts(self) -> int:
+        """Number of verdicts checked."""
         return sum(self.verdicts.values())
 
     @property
     def decided_fraction(self) -> float:
+        """Fraction of verdicts that are CERTAIN or ABSENT."""
         v = self.verdicts
         return (v["certain"] + v["absent"]) / max(1, sum(v.values()))
 
@@ -814,6 +822,7 @@ class CampaignResult:
         }
 
     def to_json(self) -> dict[str, Any]:
+        """The SPEC section 4 ``soundness`` object, with throughput and the reproducing command."""
         d = self.deterministic_json()
         for vc, f in zip(d["violation_cases"], self.reproducer_files or [None] * len(self.violations)):
             vc["file"] = f
@@ -832,6 +841,7 @@ class CampaignResult:
         return d
 
     def summary(self) -> str:
+        """One line for the CLI: cases, verdicts, violations, throughput."""
         v = self.verdicts
         c = self.checks
         return (f"{self.cases} cases, {sum(v.values())} verdicts (certain {v['certain']}, absent {v['absent']}, "

@@ -25,10 +25,12 @@ class InProcessExecutor:
     workers = 1
 
     def imap_unordered(self, fn: Callable[..., Any], tasks: Sequence[tuple]) -> Iterator[Any]:
+        """Run ``fn`` on every item here, in order, yielding each result."""
         for args in tasks:
             yield fn(*args)
 
     def close(self) -> None:
+        """Nothing to release."""
         return None
 
     def __enter__(self) -> InProcessExecutor:
@@ -73,6 +75,7 @@ class DaskExecutor:
         self.workers = max(1, len(self._client.scheduler_info().get("workers", {})) or int(workers or 1))
 
     def imap_unordered(self, fn: Callable[..., Any], tasks: Sequence[tuple]) -> Iterator[Any]:
+        """Submit ``fn`` on every item to the cluster and yield results as they complete."""
         from dask.distributed import as_completed
 
         if not tasks:
@@ -83,6 +86,7 @@ class DaskExecutor:
             fut.release()
 
     def close(self) -> None:
+        """Close the client (and the local cluster this executor started)."""
         self._client.close()
         if self._cluster is not None:
             self._cluster.close()

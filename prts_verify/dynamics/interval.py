@@ -51,6 +51,7 @@ class Interval:
 
     @classmethod
     def point(cls, value: float) -> Interval:
+        """The degenerate interval ``[value, value]``."""
         return cls(value, value)
 
     def magnitude(self) -> np.ndarray:

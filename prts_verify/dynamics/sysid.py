@@ -108,10 +108,12 @@ class Identification:
 
     @property
     def n(self) -> int:
+        """State dimension."""
         return int(self.X.shape[1])
 
     @property
     def m(self) -> int:
+        """Control dimension."""
         return int(self.U.shape[1])
 
     def regressor(self) -> np.ndarray:

@@ -106,10 +106,12 @@ class Facet:
 
     @property
     def normal_float(self) -> np.ndarray:
+        """The exact outward normal as floats (read-only)."""
         return fractions_to_float(self.normal)
 
     @property
     def unit_normal_float(self) -> np.ndarray:
+        """The outward normal scaled to unit Euclidean length (float, a derived view)."""
         v = self.normal_float
         return readonly(v / np.linalg.norm(v))
 
@@ -309,10 +311,12 @@ class Polytope:
 
     @property
     def num_facets(self) -> int:
+        """Number of facets (rows of the minimal H-representation)."""
         return len(self.A)
 
     @property
     def num_vertices(self) -> int:
+        """Number of vertices."""
         return len(self.vertices)
 
     @cached_property
@@ -446,6 +450,7 @@ class Polytope:
 
     @cached_property
     def is_box(self) -> bool:
+        """Whether the polytope is an axis-aligned box (rows +-e_k only)."""
         n = self.n
         if len(self.A) != 2 * n:
             return False
@@ -474,6 +479,7 @@ class Polytope:
 
     @cached_property
     def centroid_float(self) -> np.ndarray:
+        """The vertex centroid as floats (read-only)."""
         return fractions_to_float(self.centroid)
 
     @cached_property

@@ -77,6 +77,7 @@ class CostEstimate:
     megabytes: dict[str, float]
 
     def format(self) -> str:
+        """A human-readable table of the estimate."""
         lines = [f"cost estimate: {self.cells} cells, {self.candidate_edges} candidate edges, "
                  f"{self.vertices} vertices per cell, {self.pieces} orthant pieces of P_u"]
         for c in Command:
@@ -86,6 +87,7 @@ class CostEstimate:
         return "\n".join(lines)
 
     def to_json(self) -> dict[str, Any]:
+        """The estimate as a JSON object."""
         return {"cells": self.cells, "candidate_edges": self.candidate_edges, "vertices": self.vertices,
                 "pieces": self.pieces, "systems": dict(self.systems), "seconds": dict(self.seconds),
                 "megabytes": dict(self.megabytes),

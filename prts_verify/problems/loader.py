@@ -62,10 +62,12 @@ class MissionSpec:
 
     @property
     def start_float(self) -> np.ndarray:
+        """The start state as floats."""
         return np.array([float(v) for v in self.start])
 
     @property
     def target_float(self) -> np.ndarray:
+        """The target state as floats."""
         return np.array([float(v) for v in self.target])
 
 
@@ -90,10 +92,12 @@ class Problem:
 
     @property
     def n(self) -> int:
+        """State dimension."""
         return len(self.state_symbols)
 
     @property
     def m(self) -> int:
+        """Control dimension."""
         return len(self.control_symbols)
 
     @property

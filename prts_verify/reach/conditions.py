@@ -69,6 +69,7 @@ class Soundness(enum.Enum):
 
     @classmethod
     def parse(cls, value: object) -> Soundness:
+        """A :class:`Soundness` from its name (``OptionError`` for an unknown one)."""
         if isinstance(value, cls):
             return value
         try:
@@ -152,22 +153,27 @@ class ControlSet:
 
     @property
     def m(self) -> int:
+        """Control dimension."""
         return self.polytope.n
 
     @property
     def is_box(self) -> bool:
+        """Whether ``P_u`` is a box (its bounds are then in ``lo``, ``hi``)."""
         return self.lo is not None
 
     @cached_property
     def H_float(self) -> np.ndarray:
+        """The H-rows of ``P_u`` as floats (``H u <= h``)."""
         return self.polytope.A_float
 
     @cached_property
     def h_float(self) -> np.ndarray:
+        """The right-hand sides of the H-rows as floats."""
         return self.polytope.b_float
 
     @cached_property
     def float_exact(self) -> bool:
+        """Whether the H-representation is exactly representable in floats."""
         return is_float_exact(self.polytope.A) and is_float_exact(self.polytope.b)
 
     @cached_property
@@ -262,6 +268,7 @@ class ControlSet:
         return out
 
     def contains_exact(self, u: Row) -> bool:
+        """Exact membership of a rational control ``u``."""
         return all(sum((a * x for a, x in zip(row, u)), Fraction(0)) <= bi
                    for row, bi in zip(self.polytope.A, self.polytope.b))
 
@@ -285,38 +292,47 @@ class CellGeometry:
 
     @cached_property
     def n(self) -> int:
+        """State dimension."""
         return self.polytope.n
 
     @cached_property
     def M(self) -> int:
+        """Number of vertices."""
         return len(self.polytope.vertices)
 
     @cached_property
     def K(self) -> int:
+        """Number of facets."""
         return len(self.polytope.A)
 
     @property
     def vertices(self) -> tuple[Row, ...]:
+        """The exact vertices ``v_j``."""
         return self.polytope.vertices
 
     @property
     def normals(self) -> tuple[Row, ...]:
+        """The exact outward normals ``n_i`` (H-rows)."""
         return self.polytope.A
 
     @property
     def W(self) -> tuple[tuple[int, ...], ...]:
+        """``W[j]``: the facets at vertex ``j``."""
         return self.polytope.W
 
     @property
     def V(self) -> tuple[tuple[int, ...], ...]:
+        """``V[i]``: the vertices of facet ``i``."""
         return self.polytope.V
 
     @cached_property
     def vertices_float(self) -> np.ndarray:
+        """The vertices as floats (their rounding error: :attr:`vertex_error`)."""
         return self.polytope.vertices_float
 
     @cached_property
     def normals_float(self) -> np.ndarray:
+        """The normals as floats."""
         return self.polytope.A_float
 
     @cached_property

@@ -264,15 +264,18 @@ class GroundTruth:
 
     @property
     def existing(self) -> list[tuple[CellId, CellId]]:
+        """The edges that exist (CERTAIN under the true linearization)."""
         return [k for k, v in self.verdicts.items() if v.edge_class is EdgeClass.CERTAIN]
 
     def counts(self) -> dict[str, int]:
+        """Verdict counts per class."""
         out = {c.value: 0 for c in EdgeClass}
         for v in self.verdicts.values():
             out[v.edge_class.value] += 1
         return out
 
     def to_json(self) -> dict[str, Any]:
+        """The SPEC section 4 ``ground-truth`` object."""
         c = self.counts()
         return {
             "problem": self.problem,
@@ -286,6 +289,7 @@ class GroundTruth:
         }
 
     def dumps(self) -> str:
+        """``to_json`` as a JSON string."""
         return json.dumps(self.to_json())
 
 

@@ -67,6 +67,7 @@ class VerdictCode(enum.IntEnum):
 
     @property
     def edge_class(self) -> EdgeClass:
+        """The edge class this code stands for."""
         return _CLASSES[int(self)]
 
 
@@ -327,9 +328,11 @@ class BatchOutcome:
 
     @property
     def edge_classes(self) -> list[EdgeClass]:
+        """The class of every problem of the batch."""
         return [_CLASSES[c] for c in self.cls.tolist()]
 
     def margin(self, k: int) -> float:
+        """The ``margin`` of :class:`Decision` for problem ``k``."""
         c = int(self.cls[k])
         sl = slice(int(self.off[k]), int(self.off[k + 1]))
         if c == _CERTAIN:
@@ -352,11 +355,13 @@ class BatchOutcome:
         return out
 
     def slack_lowers(self) -> np.ndarray:
+        """Per problem: the rigorous lower bound of the narrowed strict row (CERTAIN), else NaN."""
         N = len(self)
         lo = np.minimum.reduceat(self.lower, self.off[:-1]) if N else np.zeros(0)
         return np.where(self.cls == _CERTAIN, lo, np.nan)
 
     def reason(self, k: int) -> str:
+        """The reason string of problem ``k``."""
         c = int(self.cls[k])
         if c == _CERTAIN:
             return "vertex controls verified"
@@ -378,6 +383,7 @@ class BatchOutcome:
         return out
 
     def certificate(self, k: int, problem: EdgeProblem) -> Certificate | None:
+        """The certificate of problem ``k`` (None when UNCERTAIN), built now."""
         c = int(self.cls[k])
         sl = slice(int(self.off[k]), int(self.off[k + 1]))
         if c == _CERTAIN:
@@ -392,6 +398,7 @@ class BatchOutcome:
         return None
 
     def decision(self, k: int, problem: EdgeProblem) -> Decision:
+        """The :class:`Decision` of problem ``k``."""
         sl = slice(int(self.off[k]), int(self.off[k + 1]))
         c = int(self.cls[k])
         slack = float(self.lower[sl].min()) if c == _CERTAIN else float("nan")

@@ -56,10 +56,12 @@ class FeedbackLaw:
 
     @property
     def n(self) -> int:
+        """State dimension."""
         return self.vertices.shape[1]
 
     @property
     def m(self) -> int:
+        """Control dimension."""
         return self.controls.shape[1]
 
     def barycentric(self, x: np.ndarray) -> np.ndarray:

@@ -85,14 +85,17 @@ class LPBatch:
 
     @property
     def L(self) -> int:
+        """Number of LPs in the batch."""
         return self.c.shape[0]
 
     @property
     def p(self) -> int:
+        """Number of variables per LP."""
         return self.c.shape[1]
 
     @property
     def R(self) -> int:
+        """Number of inequality rows per LP."""
         return self.G.shape[1]
 
 
@@ -109,6 +112,7 @@ class LPResult:
     active: np.ndarray | None = None
 
     def status_of(self, l: int) -> LPStatus:
+        """The :class:`LPStatus` of LP ``l``."""
         return LPStatus(int(self.status[l]))
 
 
@@ -117,7 +121,9 @@ class LPBackend(Protocol):
 
     name: str
 
-    def solve(self, batch: LPBatch) -> LPResult: ...
+    def solve(self, batch: LPBatch) -> LPResult:
+        """Solve every LP of the batch: statuses, solutions and optimal values (proposals)."""
+        ...
 
 
 # ----------------------------------------------------------------------------- Clarabel
@@ -213,6 +219,7 @@ class EnumerationBackend:
         return self._combos[key]
 
     def solve(self, batch: LPBatch) -> LPResult:
+        """Solve the batch by vectorized enumeration of the candidate vertices (closed form for two variables)."""
         if self.specialize and batch.p == 2 and batch.R >= 2 and batch.L > 0:
             return self._solve_p2(batch)
         return self._solve_general(batch)
@@ -317,6 +324,7 @@ class ClarabelBackend:
         self._settings = st
 
     def solve(self, batch: LPBatch) -> LPResult:
+        """Solve the LPs one Clarabel call each (the naive baseline)."""
         cl, sp = self._clarabel, self._sparse
         L, p = batch.L, batch.p
         status = np.full(L, int(LPStatus.ERROR), dtype=np.int8)
@@ -392,6 +400,7 @@ class CvxpyBackend:
         self.solver = solver
 
     def solve(self, batch: LPBatch) -> LPResult:
+        """Solve the LPs one cvxpy problem each (a cross-check)."""
         cp = self._cp
         L, p = batch.L, batch.p
         status = np.full(L, int(LPStatus.ERROR), dtype=np.int8)

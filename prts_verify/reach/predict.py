@@ -338,9 +338,11 @@ class PredictionReport:
 
     @property
     def unsound(self) -> list[tuple[CellId, CellId, CellId]]:
+        """The (r, s, t) verdicts contradicted by the ground truth."""
         return [k for k, v in self.verdicts.items() if _unsound(v.edge_class, self.truth[(k[1], k[2])])]
 
     def to_json(self) -> dict[str, Any]:
+        """The SPEC section 4 ``predict`` object."""
         c = _counts(v.edge_class for v in self.verdicts.values())
         cc = _counts(self.combined.values())
         cu = sum(_unsound(v, self.truth[k]) for k, v in self.combined.items())
@@ -365,6 +367,7 @@ class PredictionReport:
         }
 
     def dumps(self) -> str:
+        """``to_json`` as a JSON string."""
         return json.dumps(self.to_json())
 
 

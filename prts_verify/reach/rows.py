@@ -49,10 +49,12 @@ class VertexRows:
 
     @property
     def Q(self) -> int:
+        """Number of vertex systems."""
         return self.job.shape[0]
 
     @property
     def R(self) -> int:
+        """Number of non-strict rows of each system."""
         return self.ns.shape[1]
 
     # float coefficients (proposals only) ----------------------------------------------

@@ -228,6 +228,7 @@ class JobResults:
         self._zeros: dict[int, np.ndarray] = {}
 
     def problem(self, k: int) -> Any:
+        """The :class:`EdgeProblem` of job ``k``, built as the per-edge API would."""
         from prts_verify.numeric import readonly
         from prts_verify.reach.conditions import EdgeProblem
 
@@ -248,6 +249,7 @@ class JobResults:
         raise IndexError(k)
 
     def certificate(self, k: int) -> Any:
+        """The certificate of job ``k``'s decision."""
         kk, out = self._locate(k)
         return out.certificate(kk, self.problem(k))
 

@@ -87,6 +87,7 @@ class EdgeVerdict:
     slack_lower: float = math.nan
 
     def to_json(self) -> dict[str, Any]:
+        """The verdict as a JSON object (cells as lists)."""
         return {
             "source": _jsonable_cell(self.source),
             "target": _jsonable_cell(self.target),

@@ -76,10 +76,12 @@ class Automaton:
 
     @property
     def num_states(self) -> int:
+        """Number of automaton states."""
         return len(self.delta)
 
     @property
     def states(self) -> range:
+        """The state numbers."""
         return range(len(self.delta))
 
     def letter_index(self, letter: Iterable[str]) -> int:

@@ -76,10 +76,12 @@ class SpecGoal:
 
     @property
     def accepted(self) -> bool:
+        """Whether the trace so far satisfies the formula."""
         return self.q in self.spec.automaton.accepting
 
     @property
     def violated(self) -> bool:
+        """Whether the trace can no longer satisfy the formula."""
         return self.q not in self.distance
 
     # ------------------------------------------------------------------ the Goal protocol
@@ -106,4 +108,5 @@ class SpecGoal:
         return self.spec.ends_in_target and cell in self.spec.labelling.cells.get(TARGET, ())
 
     def describe(self) -> str:
+        """A one-line description for logs."""
         return f"specification {self.spec.formula!r} (automaton state q{self.q})"

@@ -61,6 +61,7 @@ class Labelling:
 
     @property
     def names(self) -> tuple[str, ...]:
+        """The label names."""
         return tuple(sorted(self.cells))
 
     def letter(self, cell: CellId) -> frozenset[str]:
