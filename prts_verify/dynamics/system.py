@@ -237,6 +237,12 @@ class ControlAffineSystem:
         label = f"{self.name!r}, " if self.name else ""
         return f"ControlAffineSystem({label}n={self.n}, m={self.m})"
 
+    def _repr_html_(self) -> str:
+        xs = ", ".join(map(str, self.state))
+        us = ", ".join(map(str, self.control))
+        return (f"<b>ControlAffineSystem</b> {self.name or ''} (state {xs}; control {us})<br>"
+                f"$$\\dot x = f(x) + g(x) u,\\quad f = {sp.latex(self.f_expr)},\\quad g = {sp.latex(self.g_expr)}$$")
+
     # -- derived symbolic objects (lazily, used by the Lipschitz tools) ---------------------
     @cached_property
     def hessian_expr(self) -> tuple[sp.ImmutableMatrix, ...]:

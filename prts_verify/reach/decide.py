@@ -292,6 +292,25 @@ class GroundTruth:
         """``to_json`` as a JSON string."""
         return json.dumps(self.to_json())
 
+    def __repr__(self) -> str:
+        c = self.counts()
+        name = f"{self.problem!r}, " if self.problem else ""
+        return (f"GroundTruth({name}{self.cells} cells, {len(self.verdicts)} candidate edges: "
+                f"{c['certain']} exist, {c['absent']} absent, {c['uncertain']} undecided)")
+
+    def _repr_html_(self) -> str:
+        c = self.counts()
+        reasons: dict[str, int] = {}
+        for v in self.verdicts.values():
+            if v.edge_class is EdgeClass.UNCERTAIN:
+                key = v.reason.split(":")[1].strip() if ":" in v.reason else v.reason
+                reasons[key] = reasons.get(key, 0) + 1
+        rows = "".join(f"<tr><td>{k}</td><td>{n}</td></tr>" for k, n in sorted(reasons.items(), key=lambda x: -x[1]))
+        why = f"<br><i>undecided, by reason</i><table>{rows}</table>" if rows else ""
+        return (f"<b>GroundTruth</b> {self.problem or ''}: {self.cells} cells, {len(self.verdicts)} candidate edges"
+                f"<table><tr><th>exist (certain)</th><th>no certificate (absent)</th><th>undecided</th></tr>"
+                f"<tr><td>{c['certain']}</td><td>{c['absent']}</td><td>{c['uncertain']}</td></tr></table>{why}")
+
 
 def ground_truth(partition: Any, system: Any, P_u: object, *, name: str = "", backend: object = "enumeration",
                  ) -> GroundTruth:

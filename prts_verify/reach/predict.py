@@ -370,6 +370,27 @@ class PredictionReport:
         """``to_json`` as a JSON string."""
         return json.dumps(self.to_json())
 
+    def __repr__(self) -> str:
+        j = self.to_json()
+        cb = j["combined"]
+        return (f"PredictionReport(bounds={self.bounds!r}, soundness={self.soundness!r}: {j['classifications']} "
+                f"classifications, combined {cb['certain']} certain / {cb['absent']} absent / {cb['uncertain']} "
+                f"uncertain of {cb['edges']} edges, unsound {j['unsound']}, conflicts {cb['conflicts']})")
+
+    def _repr_html_(self) -> str:
+        j = self.to_json()
+        cb = j["combined"]
+
+        def row(label: str, d: dict) -> str:
+            return (f"<tr><td>{label}</td><td>{d['certain']}</td><td>{d['absent']}</td><td>{d['uncertain']}</td>"
+                    f"<td>{d['unsound']}</td></tr>")
+
+        return (f"<b>PredictionReport</b> (Prop. 1-2, bounds={self.bounds}, soundness={self.soundness})"
+                "<table><tr><th></th><th>certain</th><th>absent</th><th>uncertain</th><th>unsound</th></tr>"
+                + row(f"per (reference, source) pair ({j['classifications']})", j)
+                + row(f"combined per edge ({cb['edges']})", cb)
+                + f"</table>decided: {cb['decided_fraction']:.1%}; conflicts: {cb['conflicts']}")
+
 
 def predict_all(
     partition: Any,
