@@ -6,9 +6,10 @@
 - :func:`draw_edges`, :func:`draw_partition` -- building blocks for notebooks (the graph at
   any iteration).
 
-Colours follow the paper: start cell yellow, target cell green, certain edges blue,
-absent edges red, uncertain edges no arrow. "Absent" means no vertex-control certificate
-of the form (1a)-(2b) exists (SPEC erratum 2), not "provably unreachable".
+One colour per role in every figure: the start (its cell filled light, its marker full) green,
+the target purple, certain edges blue, absent edges red, uncertain edges no arrow, the
+trajectory black. Axes carry the problem's state names. "Absent" means no vertex-control
+certificate of the form (1a)-(2b) exists, not "provably unreachable".
 """
 
 from __future__ import annotations
@@ -36,13 +37,35 @@ __all__ = ["figure1", "figure2", "draw_partition", "draw_edges", "save_figure", 
 COLORS = {
     "certain": "#1f5fd6",
     "absent": "#d62728",
-    "start": "#ffd92f",
-    "target": "#4daf4a",
+    "start": "#bfe5b8",  # the start cell: a light tint of the start marker's green
+    "target": "#dccbef",  # the target cell: a light tint of the target marker's purple
     "path": "#00b7ff",
     "traj": "#222222",
     "start_marker": "#2ca02c",
     "target_marker": "#9467bd",
 }
+
+
+def _axis_names(problem: Any) -> tuple[str, str]:
+    """The problem's state names as axis labels (``x_1``, ``x_2`` when it has none)."""
+    import re
+
+    names = [str(s) for s in getattr(problem, "state_symbols", ())][:2] if problem is not None else []
+    if len(names) < 2:
+        return "$x_1$", "$x_2$"
+    greek = {"alpha", "beta", "gamma", "delta", "theta", "phi", "psi", "omega", "rho", "sigma", "tau", "mu", "nu",
+             "lambda", "eta", "xi", "zeta", "kappa", "chi", "epsilon"}
+
+    def tex(n: str) -> str:
+        m = re.fullmatch(r"([A-Za-z]+)_?(\d+)", n)
+        base, sub = (m.group(1), m.group(2)) if m else (n, "")
+        if base.lower() in greek:
+            base = "\\" + base
+        elif len(base) > 1 or not base.isalpha():
+            return n if not sub else f"{n}"
+        return f"${base}_{{{sub}}}$" if sub else f"${base}$"
+
+    return tex(names[0]), tex(names[1])
 
 
 def parse_snapshot(snapshot: Mapping[str, str]) -> dict[tuple[Any, Any], str]:
@@ -69,8 +92,9 @@ def _polygons(partition) -> tuple[list[Any], list[np.ndarray]]:
     return cells, polys
 
 
-def draw_partition(ax, partition, *, start_cell=None, target_cell=None, face="none", lw=0.4) -> None:
-    """Draw the cells (outlines), the start cell yellow and the target cell green."""
+def draw_partition(ax, partition, *, start_cell=None, target_cell=None, face="none", lw=0.4,
+                   axis_names: tuple[str, str] = ("$x_1$", "$x_2$")) -> None:
+    """Draw the cells (outlines), the start and target cells tinted in their role colours."""
     cells, polys = _polygons(partition)
     faces = []
     for c in cells:
@@ -86,8 +110,8 @@ def draw_partition(ax, partition, *, start_cell=None, target_cell=None, face="no
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
     ax.set_aspect("equal")
-    ax.set_xlabel("$x_1$")
-    ax.set_ylabel("$x_2$")
+    ax.set_xlabel(axis_names[0])
+    ax.set_ylabel(axis_names[1])
 
 
 def draw_edges(ax, partition, edges: Iterable[tuple[Any, Any]], *, color: str, scale: float = 0.42, width: float = 0.004) -> int:
@@ -112,7 +136,8 @@ def draw_edges(ax, partition, edges: Iterable[tuple[Any, Any]], *, color: str, s
 
 
 def _legend(ax, handles) -> None:
-    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2, fontsize=7, frameon=False)
+    # below the x-label (not on it): anchored at the top, far enough under the axis
+    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=2, fontsize=7, frameon=False)
 
 
 def figure1(log: MissionLog, *, iteration: int = -1, ground_truth_caption: str | None = None, problem=None):
@@ -123,10 +148,11 @@ def figure1(log: MissionLog, *, iteration: int = -1, ground_truth_caption: str |
     part = problem.partition
     start_cell = part.locate(problem.mission.start) if problem.mission else None
     target_cell = part.locate(problem.mission.target) if problem.mission else None
-    fig, axes = plt.subplots(1, 3, figsize=(10.5, 4.2), constrained_layout=True)
+    fig, axes = plt.subplots(1, 3, figsize=(10.5, 4.4), constrained_layout=True)
+    names = _axis_names(problem)
 
     ax = axes[0]
-    draw_partition(ax, part, start_cell=start_cell, target_cell=target_cell)
+    draw_partition(ax, part, start_cell=start_cell, target_cell=target_cell, axis_names=names)
     gt = [(parse_cell(s), parse_cell(t)) for s, t in (log.ground_truth or [])]
     k = draw_edges(ax, part, gt, color=COLORS["certain"])
     if log.ground_truth is None:
@@ -136,7 +162,7 @@ def figure1(log: MissionLog, *, iteration: int = -1, ground_truth_caption: str |
     _legend(ax, [Line2D([], [], color=COLORS["certain"], marker=">", lw=1, label=f"edge exists ({k})")])
 
     ax = axes[1]
-    draw_partition(ax, part, start_cell=start_cell, target_cell=target_cell)
+    draw_partition(ax, part, start_cell=start_cell, target_cell=target_cell, axis_names=names)
     snap = parse_snapshot(log.snapshot_at(iteration)) if log.iterations else {}
     cert = [e for e, c in snap.items() if c == "CERTAIN"]
     absent = [e for e, c in snap.items() if c == "ABSENT"]
@@ -159,7 +185,7 @@ def figure1(log: MissionLog, *, iteration: int = -1, ground_truth_caption: str |
     )
 
     ax = axes[2]
-    draw_partition(ax, part, start_cell=start_cell, target_cell=target_cell)
+    draw_partition(ax, part, start_cell=start_cell, target_cell=target_cell, axis_names=names)
     _trajectory(ax, log)
     ax.set_title(f"trajectory ({log.env}, status: {log.status})", fontsize=9)
     _legend(
@@ -181,10 +207,10 @@ def _trajectory(ax, log: MissionLog) -> None:
 
 
 def figure2(log: MissionLog, *, problem=None):
-    """Fig. 2: the trajectory of the robot, green start and purple target markers."""
+    """Fig. 2: the trajectory of the robot, start (green) and target (purple) markers."""
     problem = problem or log.problem()
     fig, ax = plt.subplots(figsize=(4.2, 4.2), constrained_layout=True)
-    draw_partition(ax, problem.partition)
+    draw_partition(ax, problem.partition, axis_names=_axis_names(problem))
     _trajectory(ax, log)
     ax.set_title(f"trajectory ({log.env}): {log.status}, final distance {log.final_distance:.3g}" if log.final_distance is not None else f"trajectory ({log.env}): {log.status}", fontsize=9)
     ax.legend(
