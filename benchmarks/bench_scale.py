@@ -27,7 +27,7 @@ SIZES = {"2d": [(10, 10), (20, 20), (50, 50), (100, 100)], "3d": [(10,) * 3, (20
 def _setup(shape):
     import numpy as np
 
-    from prts_verify.campaigns.campaign import _BatchMember
+    from prts_verify.campaigns.sampling import _BatchMember
     from prts_verify.dynamics.random_systems import random_system_batch
     from prts_verify.partition import GridPartition
     from prts_verify.reach import ControlSet

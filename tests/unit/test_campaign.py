@@ -10,6 +10,8 @@ import json
 import pytest
 
 import prts_verify.campaigns.campaign as camp
+import prts_verify.campaigns.checks as checks
+import prts_verify.campaigns.sampling as sampling
 from prts_verify.campaigns import CampaignSettings, replay_reproducer, run_case, run_soundness_campaign
 
 TINY = dict(seed=11, dims=(2,), problems=(), pairs=6, starts=1, max_trajectories=2, oracle_checks=4)
@@ -61,12 +63,12 @@ def test_resume_gives_the_uninterrupted_result(tiny, tmp_path):
 
 def test_understated_constants_are_caught(monkeypatch, tmp_path):
     """Negative control: with L_df = L_g = 0 the bounds are wrong and the checks must say so."""
-    orig = camp._draw_system.__wrapped__
+    orig = sampling._draw_system.__wrapped__
 
     def understated(*args):
         return dataclasses.replace(orig(*args), L_df=0.0, L_g=0.0)
 
-    monkeypatch.setattr(camp, "_draw_system", understated)
+    monkeypatch.setattr(checks, "_draw_system", understated)  # where one case looks it up
     s = CampaignSettings(systems=3, cases=2, seed=5, dims=(2,), problems=(), pairs=8, bounds=("tight",),
                          soundness=("pwa",))
     out = run_case(s, 1, 1)

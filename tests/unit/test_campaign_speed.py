@@ -6,17 +6,18 @@ from __future__ import annotations
 
 import math
 
-import prts_verify.campaigns.campaign as camp
+import prts_verify.campaigns.checks as checks
+import prts_verify.campaigns.oracles as oracles
 from prts_verify.campaigns import run_soundness_campaign
 
 
 def test_batched_checks_equal_the_reference(monkeypatch):
     seen = {"oracle": 0, "infeasible": 0, "verify": 0}
     bad = []
-    fast_oracle, batch_verify = camp._oracle_vertex_margin_fast, camp._verify_controls_float_batch
+    fast_oracle, batch_verify = oracles._oracle_vertex_margin_fast, oracles._verify_controls_float_batch
 
     def oracle(*args):
-        x, y = fast_oracle(*args), camp._oracle_vertex_margin(*args)
+        x, y = fast_oracle(*args), oracles._oracle_vertex_margin(*args)
         seen["oracle"] += 1
         seen["infeasible"] += x == -math.inf
         if not (x == y or (math.isnan(x) and math.isnan(y))):
@@ -30,18 +31,19 @@ def test_batched_checks_equal_the_reference(monkeypatch):
             bad.append(("verify", got, ref))
         return got
 
-    monkeypatch.setattr(camp, "_oracle_vertex_margin_fast", oracle)
-    monkeypatch.setattr(camp, "_verify_controls_float_batch", verify)
+    # patched where one case looks them up
+    monkeypatch.setattr(checks, "_oracle_vertex_margin_fast", oracle)
+    monkeypatch.setattr(checks, "_verify_controls_float_batch", verify)
     run_soundness_campaign(4, 2, seed=1, dims=(2, 3), soundness=("pwa",), pairs=24, oracle_checks=-1, progress=False)
-    assert camp._fast_highs() is not None
+    assert oracles._fast_highs() is not None
     assert not bad
     assert seen["oracle"] > 100 and seen["infeasible"] > 0 and seen["verify"] > 20
 
 
 def test_fast_oracle_answers_without_linprog_when_optimal_or_infeasible(monkeypatch):
     calls = []
-    ref = camp._oracle_vertex_margin
-    monkeypatch.setattr(camp, "_oracle_vertex_margin", lambda *a: calls.append(a) or ref(*a))
+    ref = oracles._oracle_vertex_margin
+    monkeypatch.setattr(oracles, "_oracle_vertex_margin", lambda *a: calls.append(a) or ref(*a))
     res = run_soundness_campaign(2, 1, seed=1, dims=(2,), soundness=("pwa",), pairs=12, oracle_checks=-1,
                                  progress=False)
     assert res.checks["absent_oracle"] > 0 and not calls
