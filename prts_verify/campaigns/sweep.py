@@ -1,8 +1,9 @@
 """Mission sweeps: Algorithm 1 on many (start, target) pairs, seeds and bound settings.
 
-Pairs are drawn so that the target is reachable in the ground-truth graph (the CERTAIN edges
-under the true centre linearizations, :func:`prts_verify.reach.ground_truth`, checked with
-``networkx.has_path``): a mission that fails there fails because of the method, not because
+Pairs are drawn so that the target is reachable in the ground-truth graph *at the sweep's
+soundness level* (the CERTAIN edges under the true centre linearizations,
+:func:`prts_verify.planning.worlds.true_ground_truth`, with the nonlinear margin at
+``"nonlinear"``): a mission that fails there fails because of the method, not because
 no certified path exists. Start and target states are random points in the inner half of
 their cells. Every mission runs on a fresh ODE world of the problem's true system.
 
@@ -75,8 +76,12 @@ def reachable_pairs(problem: Any, edges: list, *, kind: str | PairsKind = "rando
 
 
 def choose_pairs(problem: Any, k: int, seed: int = 0, *, edges: list | None = None,
-                 kind: str | PairsKind = "random") -> list[dict[str, Any]]:
+                 kind: str | PairsKind = "random", soundness: str = "pwa") -> list[dict[str, Any]]:
     """``k`` distinct (start, target) pairs whose target cell is reachable in the ground truth.
+
+    The ground truth is taken at ``soundness`` (:func:`prts_verify.planning.worlds.true_ground_truth`):
+    a sweep at ``"nonlinear"`` draws from the edges that survive the nonlinear margin, so that
+    every pair is a task some certified plan can solve.
 
     Returns a list of ``{"start": x0, "target": x*, "start_cell", "target_cell", "hops",
     "manhattan", "detour"}`` (``hops``: the ground-truth shortest path length in cells;
@@ -87,17 +92,17 @@ def choose_pairs(problem: Any, k: int, seed: int = 0, *, edges: list | None = No
     DimensionError
         More pairs asked than exist (the message says how many do).
     """
-    from prts_verify.reach import ControlSet, ground_truth
+    from prts_verify.planning.worlds import true_ground_truth
 
     pk = kind if isinstance(kind, PairsKind) else PairsKind(kind)
     part = problem.partition
     if edges is None:
-        edges = ground_truth(part, problem.system(), ControlSet.from_polytope(problem.P_u)).existing
+        edges = true_ground_truth(problem, soundness=soundness)
     pool = reachable_pairs(problem, edges, kind=pk)
     if k > len(pool):
         raise DimensionError(
             f"{k} pairs asked, but the ground truth of {problem.name!r} has only {len(pool)} "
-            f"{'detour' if pk is PairsKind.DETOUR else 'reachable'} (start, target) cell pairs"
+            f"{'detour' if pk is PairsKind.DETOUR else 'reachable'} (start, target) cell pairs at soundness {soundness!r}"
         )
     hops = {(s, t): h for s, t, h in pool}
     rng = np.random.default_rng(np.random.SeedSequence([seed, 0x5EE9]))
@@ -311,11 +316,12 @@ def run_sweep(
         raise DimensionError("resume: needs the output directory of the interrupted sweep (out=...)")
     t0 = time.perf_counter()
     problem = _problem(source)
-    chosen = choose_pairs(problem, pairs, seed, kind=pairs_kind)
+    # Pairs per soundness level: each level is scored on the tasks its own ground truth can solve.
+    chosen = {s: choose_pairs(problem, pairs, seed, kind=pairs_kind, soundness=s) for s in tup(soundness)}
     seed_list = [seed + i for i in range(int(seeds))]
     out_dir = str(out) if out is not None else None
-    tasks = [(source, i, p, sd, b, s, out_dir, pl, env) for i, p in enumerate(chosen) for sd in seed_list
-             for pl in tup(planners) for b in tup(bounds) for s in tup(soundness)]
+    tasks = [(source, i, p, sd, b, s, out_dir, pl, env) for s in tup(soundness) for i, p in enumerate(chosen[s])
+             for sd in seed_list for pl in tup(planners) for b in tup(bounds)]
     rows = []
     if resume:
         todo = []
@@ -338,7 +344,8 @@ def run_sweep(
         if own:
             ex.close()
     rows.sort(key=lambda r: (r.get("planner", ""), r["bounds"], r["soundness"], r["pair"], r["seed"]))
-    res = SweepResult(problem.name, chosen, rows, seed_list, time.perf_counter() - t0,
+    flat = [dict(p, soundness=s, index=i) for s in tup(soundness) for i, p in enumerate(chosen[s])]
+    res = SweepResult(problem.name, flat, rows, seed_list, time.perf_counter() - t0,
                       {"source": source, "pairs": pairs, "seeds": seeds, "seed": seed, "bounds": list(tup(bounds)),
                        "soundness": list(tup(soundness)), "planners": list(tup(planners)), "pairs_kind": pairs_kind,
                        "env": env})

@@ -72,7 +72,7 @@ from prts_verify.reach import (
 )
 from prts_verify.reach.robust import balanced_verdict
 
-__all__ = ["Mission", "MissionResult", "MissionState", "MissionStatus", "PlannerConfig", "run_mission"]
+__all__ = ["HoldLaw", "Mission", "MissionResult", "MissionState", "MissionStatus", "PlannerConfig", "run_mission"]
 
 
 @dataclass(frozen=True)
@@ -139,6 +139,11 @@ class PlannerConfig:
     settle_time : float
         On entering an unexplored cell, steer toward its centre for this long with the
         model of the cell the state came from, before identifying (0 disables).
+    settle_law : {"clip", "hold"}
+        The settling law: ``"clip"`` clips the approach law's control coordinatewise (the
+        earlier behaviour); ``"hold"`` (:class:`HoldLaw`) cancels the drift first and scales
+        the correction toward the centre so the control stays in ``P_u`` without turning its
+        direction. Neither is certified.
     predict_radius : float or None
         After each identification, predict (Prop. 1-2) the uncertain edges of unexplored
         cells whose centres lie within this distance of the new reference (``None``: all).
@@ -176,6 +181,7 @@ class PlannerConfig:
     bounce_limit: int = 3
     planner: str = "paper"
     lookahead_radius: float = 2.0
+    settle_law: str = "clip"
 
     def __post_init__(self) -> None:
         make_planner(self.planner)  # a typo in the planner's name fails here, not mid-mission
@@ -345,7 +351,13 @@ class Mission:
         self.P_u = ControlSet.from_polytope(problem.P_u)
         gt_pairs = None
         if true_system is not None and cfg.ground_truth:
-            gt_pairs = ground_truth(part, true_system, self.P_u, name=problem.name).existing
+            # At the mission's own soundness level: under "nonlinear" an edge of the pwa ground
+            # truth that no nonlinear certificate can cover is not a way out of a sink.
+            gt = ground_truth(part, true_system, self.P_u, name=problem.name)
+            gt_pairs = gt.existing
+            if cfg.soundness != "pwa":
+                nl = classify_edges(part, gt.models, self.P_u, soundness=cfg.soundness, L_df=self.L_df, L_g=self.L_g)
+                gt_pairs = [e for e, v in nl.items() if v.edge_class is EdgeClass.CERTAIN]
         elif ground_truth_edges is not None:
             gt_pairs = [(s, t) for s, t in ground_truth_edges]
         self._gt_good: set | None = None
@@ -363,7 +375,7 @@ class Mission:
             combine=cfg.combine,
         )
         self.hints: dict[tuple[Any, Any], EdgeClass] = {}
-        self._hint_dist: dict[tuple[Any, Any], float] = {}
+        self.hint_margins: dict[tuple[Any, Any], float] = {}
         self.state = MissionState(current=start_cell)
         st = self.state
         st.ts, st.xs, st.us = [np.array([0.0])], [x0[None, :]], [np.zeros((1, problem.m))]
@@ -428,7 +440,9 @@ class Mission:
         model = st.models.get(st.current, st.models.get(st.prev))
         if model is None or cfg.settle_time <= 0:
             return True
-        law = approach_law(model, self.problem.P_u, self.centers[st.current], gain=cfg.final_gain)
+        law: Any = approach_law(model, self.problem.P_u, self.centers[st.current], gain=cfg.final_gain)
+        if cfg.settle_law == "hold":
+            law = HoldLaw.of(law)
         roll = self.env.run_feedback(law, t_max=cfg.settle_time, region=self._region(st.current))
         _append_rollout(roll, st.ts, st.xs, st.us)
         st.just_entered = False
@@ -475,6 +489,7 @@ class Mission:
             avoided=frozenset(st.avoided),
             tried=tuple(st.tried),
             hints=self.hints,
+            hint_margins=self.hint_margins,
         )
         return self.planner.choose(view)
 
@@ -632,32 +647,46 @@ class Mission:
                 by_source.setdefault(s, {})[t] = _edge_info(v, len(graph.explored), bounds=cfg.bounds)
             for s, vs in by_source.items():
                 graph.update_predicted(s, cell, vs)
-        if cfg.lookahead_radius > 0:
+        if cfg.lookahead_radius > 0 and self.planner.kind is not PlannerKind.PAPER:
+            # The paper's planner never reads the hints: do not pay for them.
             self._nominal_lookahead(cell, ident.model)
 
     def _nominal_lookahead(self, cell: Any, model: AffineModel) -> None:
-        """Classify the edges of unexplored cells near ``cell`` under its model, as if it held there.
+        """Classify the edges of unexplored cells near ``cell`` under *nominal* models (a guess).
 
-        Not a verdict (nothing bounds the model's error in another cell): the planner only
-        ranks moves with it (:class:`~prts_verify.planning.planners.SearchView` ``hints``). The
-        nearest explored cell's model wins.
+        The nominal model of an unexplored cell ``s`` is the nearest explored model ``(A, B, c)``
+        with its input matrix moved along the gradient of ``g`` fitted to all identified
+        ``B`` so far (:func:`_input_gradient`): an affine model has a constant ``B``, so
+        extrapolating it alone cannot see the control authority fade (on the paper's example
+        ``g_11 = 1 + 0.02 x_1``: the drift of 4.5 cannot be beaten westward of a certain column,
+        and the nearest model's extrapolation called every such edge CERTAIN, measured). Not a
+        verdict -- nothing bounds a nominal model's error: the planner only ranks moves with it
+        (:class:`~prts_verify.planning.planners.SearchView` ``hints`` and ``hint_margins``).
+        Classified at the mission's soundness level, so at ``"nonlinear"`` a nominal UNCERTAIN
+        means "no nonlinear certificate expected here".
         """
         st, cfg, part = self.state, self.cfg, self.part
         c_r = self.centers[cell]
         h = _cell_width(part)
         near = [s for s in part.cells if s not in st.models
                 and np.linalg.norm(self.centers[s] - c_r) <= cfg.lookahead_radius * h + 1e-9]
-        edges = [(s, t) for s in near for t in part.neighbors(s).values()
-                 if self.graph.edge_class(s, t) is EdgeClass.UNCERTAIN]
-        if not edges:
+        if not near:
             return
-        verdicts = classify_edges(part, {s: model for s in near}, self.P_u, soundness=cfg.soundness, L_df=self.L_df,
+        explored = list(st.models)
+        X = np.array([self.centers[r] for r in explored])
+        G = _input_gradient(X, [st.models[r].B for r in explored])
+        models = {}
+        for s in near:
+            k = int(np.argmin(np.linalg.norm(X - self.centers[s], axis=1)))
+            m = st.models[explored[k]]
+            B = m.B if G is None else m.B + np.tensordot(G, self.centers[s] - X[k], axes=([0], [0]))
+            models[s] = AffineModel(m.A, B, m.c, x_e=self.centers[s], source="nominal")
+        edges = [(s, t) for s in near for t in part.neighbors(s).values()]
+        verdicts = classify_edges(part, models, self.P_u, soundness=cfg.soundness, L_df=self.L_df,
                                   L_g=self.L_g, edges=edges, backend=cfg.lp_backend)
         for e, v in verdicts.items():
-            d = float(np.linalg.norm(self.centers[e[0]] - c_r))
-            if d <= self._hint_dist.get(e, math.inf):
-                self._hint_dist[e] = d
-                self.hints[e] = v.edge_class
+            self.hints[e] = v.edge_class
+            self.hint_margins[e] = float(v.margin)
 
     def final_approach(self) -> None:
         """Drive the state toward ``x*`` inside the goal cell (Problem 1, SPEC erratum 12)."""
@@ -752,6 +781,46 @@ class Mission:
         self.say(f"[{it:3d}] cell {st.current}: {st.ending['reason']}")
 
 
+@dataclass(frozen=True, eq=False)
+class HoldLaw:
+    """Settling law: cancel the model's drift, then head for the centre as fast as ``P_u`` allows.
+
+    ``u = u_0 + s u_1`` with ``u_0 = B^+(-(A x + c))`` (the model's drift cancelled, clipped to
+    the box when even that is out of reach) and ``u_1 = B^+ k (x^* - x)``; ``s in [0, 1]`` is the
+    largest step keeping ``u`` in the box. Clipping ``u_0 + u_1`` coordinatewise instead (the
+    plain approach law) turns the closed-loop velocity: near a drift the controls can barely
+    resist, a saturated coordinate gives up exactly the authority that holds the state off the
+    side facet (on the paper's example with ``g``'s cross terms, the state entering a cell of
+    column 6 slid into the sink west of it while "settling", measured). Not certified: a
+    best-effort law for the few tenths of a second before the cell is identified.
+    """
+
+    A: np.ndarray
+    B_pinv: np.ndarray
+    c: np.ndarray
+    x_star: np.ndarray
+    gain: float
+    lo: np.ndarray
+    hi: np.ndarray
+
+    @classmethod
+    def of(cls, law: Any) -> HoldLaw:
+        """The hold law with the data of an :class:`~prts_verify.reach.feedback.ApproachLaw`."""
+        return cls(law.A, law.B_pinv, law.c, law.x_star, law.gain, law.lo, law.hi)
+
+    def __call__(self, x: object) -> np.ndarray:
+        xa = np.asarray(x, dtype=np.float64)
+        u0 = np.clip(-(xa @ self.A.T + self.c) @ self.B_pinv.T, self.lo, self.hi)
+        u1 = (self.gain * (self.x_star - xa)) @ self.B_pinv.T
+        s = 1.0
+        for k in range(u0.shape[0]):
+            if u1[k] > 0:
+                s = min(s, (self.hi[k] - u0[k]) / u1[k])
+            elif u1[k] < 0:
+                s = min(s, (self.lo[k] - u0[k]) / u1[k])
+        return u0 + max(s, 0.0) * u1
+
+
 def run_mission(
     problem: Problem,
     env: Environment,
@@ -829,6 +898,24 @@ def _cells_reaching(edges: Any, goals: list[Any]) -> set[Any]:
 
 
 # ------------------------------------------------------------------------------- helpers
+def _input_gradient(X: np.ndarray, Bs: list[np.ndarray]) -> np.ndarray | None:
+    """Least-squares gradient ``G[k] = dB/dx_k`` of the identified input matrices (``None``: too few).
+
+    Fits ``B_i = B_0 + sum_k X[i, k] G[k]`` over the explored centres, the minimum-norm solution:
+    along directions the centres do not span (a mission along one row) the gradient is 0, along
+    the others it is the data's. Needs two centres (else ``None``: the nearest ``B`` is used as
+    it is).
+    """
+    N, n = X.shape
+    if N < 2:
+        return None
+    R = np.hstack([np.ones((N, 1)), X - X.mean(axis=0)])
+    Y = np.stack([np.asarray(B, dtype=float).ravel() for B in Bs])
+    coef, *_ = np.linalg.lstsq(R, Y, rcond=None)
+    m = np.asarray(Bs[0]).shape
+    return coef[1:].reshape((n, *m))
+
+
 def _problem_text(problem: Problem) -> str:
     if problem.source:
         try:

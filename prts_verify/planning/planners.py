@@ -44,6 +44,7 @@ from prts_verify.errors import GraphError
 from prts_verify.graph import EdgeClass, PredictiveGraph
 
 __all__ = [
+    "CautiousPlanner",
     "Choice",
     "Goal",
     "MoveKind",
@@ -65,6 +66,7 @@ class PlannerKind(enum.Enum):
 
     PAPER = "paper"
     RECOVERABLE = "recoverable"
+    CAUTIOUS = "cautious"
 
 
 class MoveKind(enum.Enum):
@@ -128,7 +130,8 @@ class SearchView:
     loop stopped using (repeated bounces); ``tried``: moves ``(cell, next)`` already taken since
     the graph last changed; ``hints``: *nominal* classes of uncertain edges out of unexplored
     cells, decided under the model of the nearest explored cell as if it held there (a
-    lookahead, never a verdict: it only ranks moves, it certifies nothing).
+    lookahead, never a verdict: it only ranks moves, it certifies nothing); ``hint_margins``:
+    the slack of those nominal classifications (positive: nominally CERTAIN by that much).
     """
 
     graph: PredictiveGraph
@@ -138,6 +141,7 @@ class SearchView:
     avoided: frozenset[tuple[CellId, CellId]] = frozenset()
     tried: tuple[tuple[CellId, CellId], ...] = ()
     hints: Mapping[tuple[CellId, CellId], EdgeClass] = field(default_factory=dict)
+    hint_margins: Mapping[tuple[CellId, CellId], float] = field(default_factory=dict)
 
     def tried_count(self, move: tuple[CellId, CellId]) -> int:
         """How often ``move`` was taken since the graph last changed."""
@@ -414,9 +418,96 @@ def _frontier_search(c: CellId, Wc: Weights, out_c: dict[CellId, list[CellId]],
     return dist, parent
 
 
+@dataclass(frozen=True)
+class CautiousPlanner:
+    """Dijkstra on nominal weights; never a move into a cell the nominal lookahead marks a sink.
+
+    The paper's failure on its own example at ``soundness="nonlinear"`` is a *planned* move into
+    a cell from which the goal is unreachable (measured: most sink entries of the paper planner
+    are planned ``Path(1)`` moves along CERTAIN edges): the drift helps moves along it, so the
+    shortest optimistic path goes with the drift first and against it later, where the
+    controls may no longer beat it. Nothing in the graph warns, because the uncertain edges
+    beyond the next cell all weigh alike. This planner
+
+    1. weighs an edge by what is known or expected of it: CERTAIN 1 (own model or Prop. 1),
+       UNCERTAIN by the nominal lookahead (the nearest explored model extrapolated to the
+       unexplored cell -- a first-order Taylor guess, never a class): nominally CERTAIN
+       ``nominal_cost``, no hint ``uncertain_cost``, nominally ABSENT ``absent_cost``;
+    2. keeps the goal *plausibly* reachable (idea of irreversibility): among the moves out of the
+       current cell, one into a cell from which the goal is reachable over CERTAIN and
+       not-nominally-ABSENT edges always beats one into a cell from which it is not, whatever
+       the weights say; only when no such move exists does it take the cheapest one (labelled
+       :attr:`MoveKind.RISK`);
+    3. does not repeat a move more than ``retries`` times per graph version (each ended
+       somewhere unplanned), so it cannot cycle without learning.
+
+    Every move it plans leaves the current cell over one of its own-model edges, so the loop
+    runs a certified feedback for it (the planner never touches certificates).
+
+    Parameters
+    ----------
+    nominal_cost, uncertain_cost, absent_cost : float
+        Weights of UNCERTAIN edges that the lookahead calls CERTAIN, does not reach, calls ABSENT.
+    retries : int
+        See :class:`RecoverablePlanner`.
+    """
+
+    nominal_cost: float = 1.5
+    uncertain_cost: float = 3.0
+    absent_cost: float = 30.0
+    retries: int = 3
+    kind: PlannerKind = PlannerKind.CAUTIOUS
+
+    def _weight(self, g: PredictiveGraph, e: tuple[CellId, CellId], hint: EdgeClass | None) -> float:
+        if g.edge_class(*e) is EdgeClass.CERTAIN:
+            return 1.0
+        if hint is None:
+            return self.uncertain_cost
+        # A nominal UNCERTAIN counts as doubtful: at soundness "nonlinear" it means that even
+        # the nominal model has no certificate with the margin rho, so the cell's own model
+        # will most likely not have one either.
+        return self.nominal_cost if hint is EdgeClass.CERTAIN else self.absent_cost
+
+    def choose(self, view: SearchView) -> Choice | NoMove:
+        g, c = view.graph, view.current
+        targets = view.goal.goal_cells(g.nodes)
+        W = {e: self._weight(g, e, view.hints.get(e))
+             for e in _usable_weights(view) if view.tried_count(e) < self.retries}
+        # Plausible: what is certain or nominally not absent.
+        Wp = {e: w for e, w in W.items()
+              if g.edge_class(*e) is EdgeClass.CERTAIN or view.hints.get(e) in (None, EdgeClass.CERTAIN)}
+        Wc = {e: w for e, w in W.items() if g.edge_class(*e) is EdgeClass.CERTAIN}
+        opt = distances_to(targets, W)
+        plaus = distances_to(targets, Wp)
+        cert = distances_to(targets, Wc)
+        order = {v: k for k, v in enumerate(g.nodes)}
+        out = _out_lists(W)
+        moves = [v for v in out.get(c, ()) if v in opt]
+        if not moves:
+            return _no_move(view, "no path to the goal from this cell in the optimistic graph", opt)
+
+        def key(v: CellId) -> tuple[int, float, int]:
+            if v in cert and (c, v) in Wc:
+                return (0, W[(c, v)] + cert[v], order[v])
+            if v in plaus and (c, v) in Wp:
+                return (1, W[(c, v)] + plaus[v], order[v])
+            return (2, W[(c, v)] + opt[v], order[v])
+
+        n = min(moves, key=key)
+        tier = key(n)[0]
+        if tier == 0 and cert.get(c, math.inf) < math.inf and W[(c, n)] + cert[n] <= cert[c] + 1e-9:
+            return Choice(n, _descend(c, cert, Wc, _out_lists(Wc), n), MoveKind.NAVIGATE, "all-CERTAIN path to the goal")
+        if tier <= 1:
+            return Choice(n, _descend(c, plaus, Wp, _out_lists(Wp), n), MoveKind.EXPLORE,
+                          "cheapest path over CERTAIN and nominally possible edges")
+        return Choice(n, _descend(c, opt, W, out, n), MoveKind.RISK,
+                      "every way to the goal uses an edge the nominal lookahead calls absent")
+
+
 _FACTORIES: dict[PlannerKind, Callable[[], Planner]] = {
     PlannerKind.PAPER: PaperPlanner,
     PlannerKind.RECOVERABLE: RecoverablePlanner,
+    PlannerKind.CAUTIOUS: CautiousPlanner,
 }
 
 

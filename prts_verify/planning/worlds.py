@@ -32,9 +32,9 @@ from prts_verify.dynamics.sysid import identify
 from prts_verify.errors import DimensionError
 from prts_verify.graph import EdgeClass
 from prts_verify.problems import Problem
-from prts_verify.reach import ControlSet, classify_edges
+from prts_verify.reach import ControlSet, classify_edges, ground_truth
 
-__all__ = ["WorldSetup", "make_world", "identified_ground_truth", "MUJOCO_SAFETY"]
+__all__ = ["WorldSetup", "make_world", "identified_ground_truth", "true_ground_truth", "MUJOCO_SAFETY"]
 
 #: Safety factor applied to probed Lipschitz estimates in MuJoCo missions (an engineering
 #: margin for curvature between probe points and friction seams; a judgement, not a bound).
@@ -110,6 +110,28 @@ def make_world(
         )
         return WorldSetup(world, "mujoco", None, L_df, L_g, 2 * world.control_dt, tuple(notes), sysid_ridge=MUJOCO_RIDGE)
     raise DimensionError(f"unknown world {env!r}: expected 'ode' or 'mujoco'")
+
+
+def true_ground_truth(problem: Problem, system: Any = None, *, soundness: str = "pwa",
+                      L_df: float | None = None, L_g: float | None = None) -> list[tuple[Any, Any]]:
+    """The ground-truth edges of a problem *at a soundness level*.
+
+    ``"pwa"``: the vertex conditions under the true centre linearizations
+    (:func:`prts_verify.reach.ground_truth`, Fig. 1 left). ``"nonlinear"``: the same
+    linearizations classified with the nonlinear margin ``rho`` (SPEC section 1) -- the edges a
+    planner working at ``nonlinear`` can ever certify, even with a perfect model. A sweep at
+    ``nonlinear`` draws its pairs from this set and counts sink entries against it; drawing them
+    from the ``pwa`` set would count tasks that no certified plan can solve (on the paper's grid
+    888 of the 1041 ``pwa`` edges survive).
+    """
+    system = problem.system() if system is None else system
+    P_u = ControlSet.from_polytope(problem.P_u)
+    gt = ground_truth(problem.partition, system, P_u, name=problem.name)
+    if soundness == "pwa":
+        return gt.existing
+    verdicts = classify_edges(problem.partition, gt.models, P_u, soundness=soundness,
+                              L_df=problem.L_df if L_df is None else L_df, L_g=problem.L_g if L_g is None else L_g)
+    return [e for e, v in verdicts.items() if v.edge_class is EdgeClass.CERTAIN]
 
 
 def identified_ground_truth(
