@@ -121,14 +121,17 @@ class PlannerConfig:
     balanced_controls : bool
         Interpolate re-centred certified vertex controls (:mod:`prts_verify.reach.robust`)
         instead of the classification LP's, whose invariance rows sit at equality.
-    planner : {"recoverable", "paper"}
-        How the next move is chosen (:mod:`prts_verify.planning.planners`): ``"paper"`` is
-        Algorithm 1 as written (Dijkstra, ``Path(1)``); ``"recoverable"`` (default) explores
+    planner : {"paper", "cautious", "recoverable"}
+        How the next move is chosen (:mod:`prts_verify.planning.planners`): ``"paper"``
+        (default) is Algorithm 1 as written (Dijkstra, ``Path(1)``); ``"cautious"`` ranks by
+        a nominal lookahead and never plans into a predicted sink; ``"recoverable"`` explores
         only where a certified way back exists and backtracks.
-    lookahead_radius : float
-        After each identification, classify the uncertain edges of unexplored cells within
-        this many cell widths under the new model (a nominal lookahead for the planner's
-        ranking only, never an edge class; 0 disables).
+    lookahead_radius : float or None
+        After each identification, classify the edges of unexplored cells within this many
+        cell widths under nominal models (a lookahead for the planner's ranking only, never an
+        edge class; 0 disables). ``None``: the planner's own default (``recoverable``: 2, as
+        measured in docs/planning.md; ``cautious``: the whole grid, which it needs to see a
+        sink coming; ``paper``: none, it never reads the hints).
     bounce_limit : int
         After the state has entered a cell and come straight back this many times over one
         edge, the search avoids that edge (SPEC erratum 11: an edge of the model that the true
@@ -180,8 +183,9 @@ class PlannerConfig:
     lp_backend: str = "enumeration"
     bounce_limit: int = 3
     planner: str = "paper"
-    lookahead_radius: float = 2.0
+    lookahead_radius: float | None = None
     settle_law: str = "clip"
+    slip_fraction: float = 0.15
 
     def __post_init__(self) -> None:
         make_planner(self.planner)  # a typo in the planner's name fails here, not mid-mission
@@ -337,6 +341,8 @@ class Mission:
         self.L_df = problem.L_df if cfg.L_df is None else cfg.L_df
         self.L_g = problem.L_g if cfg.L_g is None else cfg.L_g
         self.max_it = cfg.max_iterations or 2 * len(part.cells)
+        self.lookahead_radius = (cfg.lookahead_radius if cfg.lookahead_radius is not None
+                                 else _LOOKAHEAD.get(self.planner.kind, 0.0))
         self.say = progress or (lambda _msg: None)
         self.wall0 = time.perf_counter()
         self.log = MissionLog(
@@ -376,6 +382,12 @@ class Mission:
         )
         self.hints: dict[tuple[Any, Any], EdgeClass] = {}
         self.hint_margins: dict[tuple[Any, Any], float] = {}
+        self.slips: dict[Any, tuple[Any, ...]] = {}
+        self._u_box = _box_bounds(problem)
+        self._hint_dist: dict[Any, float] = {}
+        self._hint_G: np.ndarray | None = None
+        # Facet normals and neighbours per cell, for the slip test (read once, not per model).
+        self._facets = {c: (np.asarray(part.cell(c).A_float), part.neighbors(c)) for c in part.cells}
         self.state = MissionState(current=start_cell)
         st = self.state
         st.ts, st.xs, st.us = [np.array([0.0])], [x0[None, :]], [np.zeros((1, problem.m))]
@@ -490,6 +502,7 @@ class Mission:
             tried=tuple(st.tried),
             hints=self.hints,
             hint_margins=self.hint_margins,
+            slips=self.slips,
         )
         return self.planner.choose(view)
 
@@ -617,6 +630,7 @@ class Mission:
             backend=cfg.lp_backend,
         )
         st.own_verdicts[cell] = own
+        self.slips[cell] = self._slip_neighbours(cell, ident.model)
         graph.update_own(cell, {t: _edge_info(v, len(graph.explored)) for (_s, t), v in own.items()})
         # Predict only what can still change: unexplored sources near the new reference that
         # still have an uncertain edge (Prop. 1-2 weaken with the distance d to the reference).
@@ -647,7 +661,7 @@ class Mission:
                 by_source.setdefault(s, {})[t] = _edge_info(v, len(graph.explored), bounds=cfg.bounds)
             for s, vs in by_source.items():
                 graph.update_predicted(s, cell, vs)
-        if cfg.lookahead_radius > 0 and self.planner.kind is not PlannerKind.PAPER:
+        if self.lookahead_radius > 0:
             # The paper's planner never reads the hints: do not pay for them.
             self._nominal_lookahead(cell, ident.model)
 
@@ -668,13 +682,30 @@ class Mission:
         st, cfg, part = self.state, self.cfg, self.part
         c_r = self.centers[cell]
         h = _cell_width(part)
-        near = [s for s in part.cells if s not in st.models
-                and np.linalg.norm(self.centers[s] - c_r) <= cfg.lookahead_radius * h + 1e-9]
-        if not near:
-            return
         explored = list(st.models)
         X = np.array([self.centers[r] for r in explored])
         G = _input_gradient(X, [st.models[r].B for r in explored])
+        # Incremental (idea 6): redo every cell in the radius only when the fitted gradient moved
+        # by more than a fifth since the last full pass; otherwise only the cells whose nearest
+        # explored model is now this one (their nominal model changed; the others' hardly).
+        full = (self._hint_G is None) != (G is None) or (
+            G is not None and np.linalg.norm(G - self._hint_G) > 0.2 * max(np.linalg.norm(self._hint_G), 1e-12))
+        near = []
+        for s in part.cells:
+            if s in st.models:
+                continue
+            d = float(np.linalg.norm(self.centers[s] - c_r))
+            if d > self.lookahead_radius * h + 1e-9:
+                continue
+            closer = d < self._hint_dist.get(s, math.inf)
+            if closer:
+                self._hint_dist[s] = d
+            if full or closer:
+                near.append(s)
+        if full:
+            self._hint_G = G
+        if not near:
+            return
         models = {}
         for s in near:
             k = int(np.argmin(np.linalg.norm(X - self.centers[s], axis=1)))
@@ -687,6 +718,27 @@ class Mission:
         for e, v in verdicts.items():
             self.hints[e] = v.edge_class
             self.hint_margins[e] = float(v.margin)
+        for s, m in models.items():
+            self.slips[s] = self._slip_neighbours(s, m)
+
+    def _slip_neighbours(self, cell: Any, model: AffineModel) -> tuple[Any, ...]:
+        """Neighbours across facets the controls can barely push away from, under ``model``.
+
+        For each facet ``n_i^T x <= b_i`` of the cell: the largest velocity away from it at the
+        centre, ``r_i = max_{u in P_u} -n_i^T (A x_c + B u + c)``, as a fraction of the control
+        authority ``max_u |n_i^T B u|``. Below ``slip_fraction`` the state cannot be held off
+        that facet for long -- while settling and identifying (Algorithm 2 needs the state to
+        stay in the cell), a side exit of the true system there is likely (measured on the
+        paper's example: every unplanned sink entry of the cautious planner happened that way).
+        A ranking heuristic for the planner, never a verdict.
+        """
+        H, nbs = self._facets[cell]
+        lo, hi = self._u_box
+        drift = model.A @ self.centers[cell] + model.c
+        a = -(H @ model.B)
+        best = -(H @ drift) + np.maximum(a * lo, a * hi).sum(axis=1)
+        auth = np.maximum(np.abs(a * lo), np.abs(a * hi)).sum(axis=1)
+        return tuple(nb for i, nb in nbs.items() if auth[i] > 0 and best[i] < self.cfg.slip_fraction * auth[i])
 
     def final_approach(self) -> None:
         """Drive the state toward ``x*`` inside the goal cell (Problem 1, SPEC erratum 12)."""
@@ -898,6 +950,10 @@ def _cells_reaching(edges: Any, goals: list[Any]) -> set[Any]:
 
 
 # ------------------------------------------------------------------------------- helpers
+#: Lookahead radius (cell widths) per planner when the config leaves it open.
+_LOOKAHEAD = {PlannerKind.RECOVERABLE: 2.0, PlannerKind.CAUTIOUS: math.inf, PlannerKind.PAPER: 0.0}
+
+
 def _input_gradient(X: np.ndarray, Bs: list[np.ndarray]) -> np.ndarray | None:
     """Least-squares gradient ``G[k] = dB/dx_k`` of the identified input matrices (``None``: too few).
 

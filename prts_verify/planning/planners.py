@@ -131,7 +131,9 @@ class SearchView:
     the graph last changed; ``hints``: *nominal* classes of uncertain edges out of unexplored
     cells, decided under the model of the nearest explored cell as if it held there (a
     lookahead, never a verdict: it only ranks moves, it certifies nothing); ``hint_margins``:
-    the slack of those nominal classifications (positive: nominally CERTAIN by that much).
+    the slack of those nominal classifications (positive: nominally CERTAIN by that much);
+    ``slips``: per cell, the neighbours across facets the (own or nominal) model can barely push
+    the state away from -- where a slip of the true system is likely (a heuristic as well).
     """
 
     graph: PredictiveGraph
@@ -142,6 +144,7 @@ class SearchView:
     tried: tuple[tuple[CellId, CellId], ...] = ()
     hints: Mapping[tuple[CellId, CellId], EdgeClass] = field(default_factory=dict)
     hint_margins: Mapping[tuple[CellId, CellId], float] = field(default_factory=dict)
+    slips: Mapping[CellId, tuple[CellId, ...]] = field(default_factory=dict)
 
     def tried_count(self, move: tuple[CellId, CellId]) -> int:
         """How often ``move`` was taken since the graph last changed."""
@@ -455,6 +458,7 @@ class CautiousPlanner:
     nominal_cost: float = 1.5
     uncertain_cost: float = 3.0
     absent_cost: float = 30.0
+    slip_cost: float = 10.0
     retries: int = 3
     kind: PlannerKind = PlannerKind.CAUTIOUS
 
@@ -476,9 +480,18 @@ class CautiousPlanner:
         # Plausible: what is certain or nominally not absent.
         Wp = {e: w for e, w in W.items()
               if g.edge_class(*e) is EdgeClass.CERTAIN or view.hints.get(e) in (None, EdgeClass.CERTAIN)}
+        plaus = distances_to(targets, Wp)
+        # A cell from which the state is likely to slip into a cell that reaches the goal only
+        # over doubtful edges costs `slip_cost` more to enter: settling and identification
+        # need the state to stay put, and a slip there is not a planned move (idea 4).
+        risky = {v for v, nbs in view.slips.items()
+                 if not view.goal.is_goal(v) and any(u not in plaus and not view.goal.is_goal(u) for u in nbs)}
+        if risky and self.slip_cost > 0:
+            W = {e: w + (self.slip_cost if e[1] in risky else 0.0) for e, w in W.items()}
+            Wp = {e: w + (self.slip_cost if e[1] in risky else 0.0) for e, w in Wp.items()}
+            plaus = distances_to(targets, Wp)
         Wc = {e: w for e, w in W.items() if g.edge_class(*e) is EdgeClass.CERTAIN}
         opt = distances_to(targets, W)
-        plaus = distances_to(targets, Wp)
         cert = distances_to(targets, Wc)
         order = {v: k for k, v in enumerate(g.nodes)}
         out = _out_lists(W)

@@ -338,8 +338,8 @@ def parse_problem(doc: Mapping[str, Any], *, source: str = "") -> Problem:
         if soundness not in ("pwa", "nonlinear"):
             raise ProblemFileError(f"mission.soundness: expected 'pwa' or 'nonlinear', got {soundness!r}")
         planner = md.get("planner")
-        if planner is not None and planner not in ("paper", "recoverable"):
-            raise ProblemFileError(f"mission.planner: expected 'paper' or 'recoverable', got {planner!r}")
+        if planner is not None and planner not in ("paper", "recoverable", "cautious"):
+            raise ProblemFileError(f"mission.planner: expected 'paper', 'recoverable' or 'cautious', got {planner!r}")
         mission = MissionSpec(start, target, gamma, N, seed=seed, max_iterations=max_it, bounds=bounds,
                               soundness=soundness, planner=planner, **opt)
 

@@ -12,6 +12,7 @@ from prts_verify.graph import EdgeClass, PredictiveGraph
 from prts_verify.planning import PlannerConfig, run_mission
 from prts_verify.planning.algorithm1 import MissionStatus
 from prts_verify.planning.planners import (
+    CautiousPlanner,
     MoveKind,
     NoMove,
     PaperPlanner,
@@ -30,7 +31,7 @@ def corridor():
     return p, p.system()
 
 
-@pytest.fixture(scope="module", params=["paper", "recoverable"])
+@pytest.fixture(scope="module", params=["paper", "recoverable", "cautious"])
 def corridor_mission(request, corridor):
     p, s = corridor
     part = p.partition
@@ -41,7 +42,9 @@ def corridor_mission(request, corridor):
 def test_corridor_mission_counts_its_sink_entry_against_the_ground_truth(corridor_mission, corridor):
     # Known answer: the straight way north crosses the band where the westward current beats
     # the controls; the ground truth reaches the target only around the band's eastern end.
-    # Both planners walk into the band today (a finding of issue 12, see docs/planning.md).
+    # Every planner walks into the band today (a finding of issue 12, see docs/planning.md): the
+    # band's Gaussian profile is invisible from the start cell, to Prop. 1-2 and to the nominal
+    # (first-order) lookahead alike.
     planner, res = corridor_mission
     log = res.log
     assert log.planner == planner
@@ -100,7 +103,7 @@ def test_planners_report_no_move_with_reachability_facts():
     g = _line_graph()
     g.update_own(0, {1: EdgeClass.ABSENT, 3: EdgeClass.CERTAIN})
     view = SearchView(graph=g, goal=TargetCellGoal(2), current=0, visited=(0,))
-    for planner in (PaperPlanner(), RecoverablePlanner()):
+    for planner in (PaperPlanner(), RecoverablePlanner(), CautiousPlanner()):
         nm = planner.choose(view)
         assert isinstance(nm, NoMove) and not nm.reachable_optimistic
 
@@ -154,3 +157,84 @@ def test_asking_more_pairs_than_exist_is_a_clear_error(saddle):
     n = len(reachable_pairs(p, edges))
     with pytest.raises(DimensionError, match=f"only {n} reachable"):
         choose_pairs(p, n + 1, edges=edges)
+
+
+def _fork_graph():
+    # 0 -> 1 -> 2 (target) and 0 -> 3 -> 2: both two moves; from 3 the only way on is
+    # the edge 3 -> 2, which the nominal lookahead calls doubtful (a predicted sink).
+    centers = {0: [0.0, 0.0], 1: [1.0, 1.0], 2: [2.0, 0.0], 3: [1.0, -1.0]}
+    edges = [(0, 1), (1, 2), (0, 3), (3, 2), (1, 0), (3, 0)]
+    g = PredictiveGraph(edges, centers, cell_width=1.0)
+    g.update_own(0, {1: EdgeClass.CERTAIN, 3: EdgeClass.CERTAIN})
+    return g
+
+
+def test_cautious_planner_does_not_plan_into_a_predicted_sink():
+    g = _fork_graph()
+    hints = {(3, 2): EdgeClass.UNCERTAIN, (3, 0): EdgeClass.ABSENT, (1, 2): EdgeClass.CERTAIN}
+    view = SearchView(graph=g, goal=TargetCellGoal(2), current=0, visited=(0,), hints=hints)
+    ch = CautiousPlanner().choose(view)
+    assert ch.next_cell == 1 and ch.kind is MoveKind.EXPLORE and ch.path == (0, 1, 2)
+    # Cell order alone would take 3 first: the paper's planner (no hints) does.
+    hints_flip = {(1, 2): EdgeClass.ABSENT, (1, 0): EdgeClass.ABSENT, (3, 2): EdgeClass.CERTAIN}
+    view = SearchView(graph=g, goal=TargetCellGoal(2), current=0, visited=(0,), hints=hints_flip)
+    assert CautiousPlanner().choose(view).next_cell == 3
+    # With every way doubtful it still moves, and says so.
+    hints_all = {(1, 2): EdgeClass.ABSENT, (3, 2): EdgeClass.ABSENT}
+    view = SearchView(graph=g, goal=TargetCellGoal(2), current=0, visited=(0,), hints=hints_all)
+    assert CautiousPlanner().choose(view).kind is MoveKind.RISK
+
+
+def test_cautious_planner_avoids_cells_that_slip_into_a_predicted_sink():
+    g = _fork_graph()
+    g.update_predicted(1, 0, {2: EdgeClass.CERTAIN})
+    g.update_predicted(3, 0, {2: EdgeClass.CERTAIN})
+    # Both ways are certain; order prefers 1. A slip from 1 into the dead end 4 makes 3 better.
+    centers = {0: [0.0, 0.0], 1: [1.0, 1.0], 2: [2.0, 0.0], 3: [1.0, -1.0], 4: [1.0, 2.0]}
+    edges = [(0, 1), (1, 2), (0, 3), (3, 2), (1, 4)]
+    g = PredictiveGraph(edges, centers, cell_width=1.0)
+    g.update_own(0, {1: EdgeClass.CERTAIN, 3: EdgeClass.CERTAIN})
+    g.update_predicted(1, 0, {2: EdgeClass.CERTAIN, 4: EdgeClass.CERTAIN})
+    g.update_predicted(3, 0, {2: EdgeClass.CERTAIN})
+    view = SearchView(graph=g, goal=TargetCellGoal(2), current=0, visited=(0,))
+    assert CautiousPlanner().choose(view).next_cell == 1
+    view = SearchView(graph=g, goal=TargetCellGoal(2), current=0, visited=(0,), slips={1: (4,)})
+    assert CautiousPlanner().choose(view).next_cell == 3
+    assert CautiousPlanner(slip_cost=0.0).choose(view).next_cell == 1
+
+
+def test_nonlinear_pairs_come_from_the_nonlinear_ground_truth(saddle):
+    from prts_verify.planning.worlds import true_ground_truth
+
+    p, edges = saddle
+    nl = true_ground_truth(p, soundness="nonlinear")
+    assert set(nl) < set(edges)  # the margin rho only removes edges
+    G = nx.DiGraph(nl)
+    for q in choose_pairs(p, 8, seed=3, soundness="nonlinear"):
+        assert nx.has_path(G, tuple(q["start_cell"]), tuple(q["target_cell"]))
+
+
+def test_paper_planner_is_trapped_in_a_one_way_corridor_that_the_cautious_planner_avoids():
+    # Canonical known answer on the paper's own system at soundness "nonlinear": row 7 west of
+    # column 13 is a one-way corridor -- g_11 = 1 + 0.02 x1 fades westward until the controls
+    # cannot climb north against the drift -4.5 with the margin rho. The target (2, 8) is one
+    # row up. The paper's Path(1) goes west first (the drift helps) and is trapped; the
+    # cautious planner's lookahead (nominal B moved along the fitted gradient of g) sees the
+    # north exits vanish and climbs first.
+    from prts_verify.planning.worlds import make_world
+
+    p = load_problem("paper")
+    out = {}
+    for planner in ("paper", "cautious"):
+        w = make_world(p, "ode", seed=0)
+        cfg = PlannerConfig.from_problem(p, planner=planner, soundness="nonlinear", sysid_dt=w.sysid_dt)
+        out[planner] = run_mission(p, w.env, cfg, true_system=w.true_system, start=[5.5, -2.5], target=[-7.5, -1.5])
+    paper, cautious = out["paper"], out["cautious"]
+    assert paper.status is MissionStatus.NO_PATH
+    assert paper.log.sink_entries >= 1 and paper.log.sink_entry_records[0]["planned"]
+    assert tuple(paper.log.cells[3]) == (12, 7)  # the fatal move: west along row 7
+    assert cautious.status is MissionStatus.REACHED and cautious.log.sink_entries == 0
+    for it in cautious.log.iterations:
+        if it.certified:
+            info = cautious.graph.edge_info(it.cell, it.next_cell)
+            assert info.provenance.startswith("own model") and info.certificate.verify(exact=True)
