@@ -214,6 +214,7 @@ def test_nonlinear_pairs_come_from_the_nonlinear_ground_truth(saddle):
         assert nx.has_path(G, tuple(q["start_cell"]), tuple(q["target_cell"]))
 
 
+@pytest.mark.slow
 def test_paper_planner_is_trapped_in_a_one_way_corridor_that_the_cautious_planner_avoids():
     # Canonical known answer on the paper's own system at soundness "nonlinear": row 7 west of
     # column 13 is a one-way corridor -- g_11 = 1 + 0.02 x1 fades westward until the controls
