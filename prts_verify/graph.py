@@ -347,6 +347,7 @@ class PredictiveGraph:
 
     @property
     def gamma(self) -> float:
+        """The ``gamma`` of the uncertain-edge weight (eq. (unknown weight))."""
         return self._gamma
 
     def edge_info(self, s: CellId, t: CellId) -> EdgeInfo:

@@ -14,8 +14,6 @@ PACKAGE = Path(__file__).resolve().parents[1] / "prts_verify"
 
 #: Known gaps, to be documented (remove a line when its docstring is written).
 UNDOCUMENTED: frozenset[str] = frozenset({
-    "prts_verify.campaigns.sweep.SweepResult.deterministic_json",
-    "prts_verify.campaigns.sweep.SweepResult.to_json",
     "prts_verify.envs.base.Environment.control_dim",
     "prts_verify.envs.base.Environment.state",
     "prts_verify.envs.base.Environment.state_dim",
@@ -33,28 +31,6 @@ UNDOCUMENTED: frozenset[str] = frozenset({
     "prts_verify.envs.ode_world.ODEWorld.state",
     "prts_verify.envs.ode_world.ODEWorld.state_dim",
     "prts_verify.envs.ode_world.ODEWorld.time",
-    "prts_verify.graph.PredictiveGraph.gamma",
-    "prts_verify.planning.algorithm1.MissionState.end",
-    "prts_verify.planning.log.IdentificationRecord.from_json",
-    "prts_verify.planning.log.IdentificationRecord.to_json",
-    "prts_verify.planning.log.IterationRecord.from_json",
-    "prts_verify.planning.log.IterationRecord.to_json",
-    "prts_verify.planning.log.MissionLog.to_json",
-    "prts_verify.planning.planners.Goal.approach_target",
-    "prts_verify.planning.planners.Goal.describe",
-    "prts_verify.planning.planners.Goal.forbidden",
-    "prts_verify.planning.planners.Goal.goal_cells",
-    "prts_verify.planning.planners.Goal.is_goal",
-    "prts_verify.planning.planners.Goal.on_enter",
-    "prts_verify.planning.planners.PaperPlanner.choose",
-    "prts_verify.planning.planners.Planner.choose",
-    "prts_verify.planning.planners.RecoverablePlanner.choose",
-    "prts_verify.planning.planners.TargetCellGoal.approach_target",
-    "prts_verify.planning.planners.TargetCellGoal.describe",
-    "prts_verify.planning.planners.TargetCellGoal.forbidden",
-    "prts_verify.planning.planners.TargetCellGoal.goal_cells",
-    "prts_verify.planning.planners.TargetCellGoal.is_goal",
-    "prts_verify.planning.planners.TargetCellGoal.on_enter",
 })
 
 

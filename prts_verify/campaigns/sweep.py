@@ -247,11 +247,13 @@ class SweepResult:
         return "\n".join(lines)
 
     def deterministic_json(self) -> dict[str, Any]:
+        """The part of :meth:`to_json` that depends only on the settings (no timings, paths)."""
         drop = {"wall_time", "log"}
         return {"problem": self.problem, "pairs": self.pairs, "seeds": self.seeds,
                 "rows": [{k: v for k, v in r.items() if k not in drop} for r in self.rows]}
 
     def to_json(self) -> dict[str, Any]:
+        """The SPEC section 4 ``sweep`` object (summary per setting, rows, pairs)."""
         return {"problem": self.problem, "pairs": self.pairs, "seeds": self.seeds, "settings": self.settings,
                 "summary": self.summary(), "rows": self.rows, "wall_time": self.wall_time}
 

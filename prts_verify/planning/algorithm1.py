@@ -288,6 +288,7 @@ class MissionState:
     us: list = field(default_factory=list)
 
     def end(self, status: MissionStatus, reason: str, **details: Any) -> None:
+        """End the mission with ``status`` and a one-line reason (kept for the log's ending)."""
         self.status = status
         self.ending = {"status": status.value, "reason": reason, **details}
 

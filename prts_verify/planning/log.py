@@ -52,6 +52,7 @@ class IdentificationRecord:
     model_error: dict[str, float] | None = None  # vs the true linearization, when the world knows it
 
     def to_json(self) -> dict[str, Any]:
+        """The record as a JSON object."""
         return {
             "cell": cell_key(self.cell),
             "center": self.center,
@@ -64,6 +65,7 @@ class IdentificationRecord:
 
     @classmethod
     def from_json(cls, d: dict[str, Any]) -> IdentificationRecord:
+        """The record from :meth:`to_json`."""
         return cls(parse_cell(d["cell"]), d["center"], d["A"], d["B"], d["c"], d["diagnostics"], d.get("model_error"))
 
 
@@ -87,6 +89,7 @@ class IterationRecord:
     reason: str | None = None  # why the planner chose this move (or why there was none)
 
     def to_json(self) -> dict[str, Any]:
+        """The record as a JSON object."""
         return {
             "move_kind": self.move_kind,
             "reason": self.reason,
@@ -106,6 +109,7 @@ class IterationRecord:
 
     @classmethod
     def from_json(cls, d: dict[str, Any]) -> IterationRecord:
+        """The record from :meth:`to_json`."""
         return cls(
             d["index"],
             parse_cell(d["cell"]),
@@ -184,6 +188,7 @@ class MissionLog:
         }
 
     def to_json(self) -> dict[str, Any]:
+        """The mission summary (SPEC section 4 ``mission`` keys) and the iteration records."""
         d = self.summary()
         d.update(
             {

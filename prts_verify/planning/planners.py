@@ -96,17 +96,29 @@ class Goal(Protocol):
     ``approach_target(cell)`` says whether the final approach to ``x*`` follows.
     """
 
-    def is_goal(self, cell: CellId) -> bool: ...
+    def is_goal(self, cell: CellId) -> bool:
+        """Whether being in ``cell`` ends the navigation."""
+        ...
 
-    def forbidden(self, cell: CellId) -> bool: ...
+    def forbidden(self, cell: CellId) -> bool:
+        """Whether entering ``cell`` must never be planned."""
+        ...
 
-    def goal_cells(self, cells: Iterable[CellId]) -> list[CellId]: ...
+    def goal_cells(self, cells: Iterable[CellId]) -> list[CellId]:
+        """The cells among ``cells`` that the search currently steers to."""
+        ...
 
-    def describe(self) -> str: ...
+    def describe(self) -> str:
+        """A one-line description for logs."""
+        ...
 
-    def on_enter(self, cell: CellId) -> str | None: ...
+    def on_enter(self, cell: CellId) -> str | None:
+        """Advance the goal's state on entering ``cell``; a reason string when the goal became unreachable."""
+        ...
 
-    def approach_target(self, cell: CellId) -> bool: ...
+    def approach_target(self, cell: CellId) -> bool:
+        """Whether the final approach to ``x*`` runs once the goal is reached in ``cell``."""
+        ...
 
 
 @dataclass(frozen=True)
@@ -116,21 +128,27 @@ class TargetCellGoal:
     target_cell: CellId
 
     def is_goal(self, cell: CellId) -> bool:
+        """Whether ``cell`` is the target cell."""
         return cell == self.target_cell
 
     def forbidden(self, cell: CellId) -> bool:
+        """Nothing is forbidden for a plain reach mission."""
         return False
 
     def goal_cells(self, cells: Iterable[CellId]) -> list[CellId]:
+        """The target cell (if it is among ``cells``)."""
         return [self.target_cell]
 
     def describe(self) -> str:
+        """A one-line description for logs."""
         return f"target cell {self.target_cell}"
 
     def on_enter(self, cell: CellId) -> str | None:
+        """Nothing to advance for a plain reach mission."""
         return None  # reaching a cell never rules the target out
 
     def approach_target(self, cell: CellId) -> bool:
+        """Always: the final approach to ``x*`` follows reaching the target cell."""
         return True
 
 
@@ -195,7 +213,9 @@ class Planner(Protocol):
 
     kind: PlannerKind
 
-    def choose(self, view: SearchView) -> Choice | NoMove: ...
+    def choose(self, view: SearchView) -> Choice | NoMove:
+        """The next move out of the current cell, or a :class:`NoMove` saying why there is none."""
+        ...
 
 
 # ------------------------------------------------------------------------------ searches
@@ -295,6 +315,7 @@ class PaperPlanner:
     kind: PlannerKind = PlannerKind.PAPER
 
     def choose(self, view: SearchView) -> Choice | NoMove:
+        """Algorithm 1's choice: Dijkstra on the paper's weights, take the first edge of the path."""
         g, goal = view.graph, view.goal
         targets = goal.goal_cells(g.nodes)
         avoid = set(view.avoided) | {e for e in g.candidate_edges if goal.forbidden(e[1])}
@@ -339,6 +360,7 @@ class RecoverablePlanner:
         return _nominal_weight(edge_class, hint if self.lookahead else None, self.uncertain_cost)
 
     def choose(self, view: SearchView) -> Choice | NoMove:
+        """Navigate on an all-CERTAIN path, else explore a frontier cell with a way back, else risk."""
         g, c = view.graph, view.current
         targets = view.goal.goal_cells(g.nodes)
         # Own weights, not eq. (unknown weight): that one makes uncertain edges far from the
@@ -485,6 +507,7 @@ class CautiousPlanner:
         return self.nominal_cost if hint is EdgeClass.CERTAIN else self.absent_cost
 
     def choose(self, view: SearchView) -> Choice | NoMove:
+        """Dijkstra on nominal weights that never plans into a predicted sink (see the class docstring)."""
         g, c = view.graph, view.current
         targets = view.goal.goal_cells(g.nodes)
         W = {e: self._weight(g, e, view.hints.get(e))
