@@ -470,7 +470,7 @@ def _add_mission(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--soundness", choices=["pwa", "nonlinear"], default=None, help="default: the problem's")
     p.add_argument("--planner", choices=["cautious", "recoverable", "paper"], default=None,
                    help="cautious: nominal lookahead, no move into a predicted sink; recoverable: explore only where a "
-                   "certified way back exists; paper: Algorithm 1 as written (default: the problem's, else paper)")
+                   "certified way back exists; paper: Algorithm 1 as written (default: the problem's, else cautious)")
     p.add_argument("--out", required=True, help="output directory (mission.json, trajectory.npz, figures)")
     p.add_argument(
         "--drift",
@@ -634,7 +634,8 @@ def _add_campaigns(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--bounds", type=lambda v: _csv(v, ("paper", "tight"), "bounds"), default=("paper", "tight"))
     p.add_argument("--soundness", type=lambda v: _csv(v, ("pwa", "nonlinear"), "soundness"), default=("pwa",))
     p.add_argument("--planner", type=lambda v: _csv(v, ("cautious", "recoverable", "paper"), "planner"),
-                   default=("recoverable",), help="comma-separated planners to compare (cautious, recoverable, paper)")
+                   default=("cautious",), help="comma-separated planners to compare (cautious, recoverable, paper); "
+                   "default cautious")
     p.add_argument("--pairs-kind", choices=["random", "detour"], default="random",
                    help="random: any ground-truth-reachable pair; detour: only pairs whose path needs a detour")
     p.add_argument("--env", choices=["ode", "mujoco"], default="ode", help="world of every mission")

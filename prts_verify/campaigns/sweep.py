@@ -146,7 +146,7 @@ def _row_name(pair_index: int, seed: int, planner: str, bounds: str, soundness: 
 
 
 def run_mission_task(source: str, pair_index: int, pair: dict[str, Any], seed: int, bounds: str, soundness: str,
-                     out_dir: str | None, planner: str = "recoverable", env_name: str = "ode") -> dict[str, Any]:
+                     out_dir: str | None, planner: str = "cautious", env_name: str = "ode") -> dict[str, Any]:
     """One mission (picklable task); returns its table row (also written to ``out_dir/rows/``)."""
     from prts_verify.planning import PlannerConfig, run_mission
     from prts_verify.planning.worlds import identified_ground_truth, make_world
@@ -266,7 +266,7 @@ def run_sweep(
     seed: int = 0,
     bounds: tuple[str, ...] | list[str] | str = ("paper", "tight"),
     soundness: tuple[str, ...] | list[str] | str = ("pwa",),
-    planners: tuple[str, ...] | list[str] | str = ("recoverable",),
+    planners: tuple[str, ...] | list[str] | str = ("cautious",),
     pairs_kind: str = "random",
     env: str = "ode",
     resume: bool = False,
@@ -285,7 +285,8 @@ def run_sweep(
     pairs, seeds : int
         Number of pairs (:func:`choose_pairs`) and of planner seeds ``seed .. seed+seeds-1``.
     bounds, soundness, planners : str or tuple
-        Settings swept (every combination); planners: ``"recoverable"`` (default), ``"paper"``.
+        Settings swept (every combination); planners: ``"cautious"`` (default), ``"paper"``
+        (Algorithm 1 as written), ``"recoverable"``.
     pairs_kind : {"random", "detour"}
         Any ground-truth-reachable pair, or detour pairs only (SPEC section 4).
     env : {"ode", "mujoco"}

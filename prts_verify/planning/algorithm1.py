@@ -123,10 +123,11 @@ class PlannerConfig:
         Interpolate re-centred certified vertex controls (:mod:`prts_verify.reach.robust`)
         instead of the classification LP's, whose invariance rows sit at equality.
     planner : {"paper", "cautious", "recoverable"}
-        How the next move is chosen (:mod:`prts_verify.planning.planners`): ``"paper"``
-        (default) is Algorithm 1 as written (Dijkstra, ``Path(1)``); ``"cautious"`` ranks by
-        a nominal lookahead and never plans into a predicted sink; ``"recoverable"`` explores
-        only where a certified way back exists and backtracks.
+        How the next move is chosen (:mod:`prts_verify.planning.planners`): ``"cautious"``
+        (default: it reaches more often than Algorithm 1 on every measured problem, see
+        docs/planning.md) ranks by a nominal lookahead and never plans into a predicted sink;
+        ``"paper"`` is Algorithm 1 as written (Dijkstra, ``Path(1)``) and reproduces the
+        paper's numbers; ``"recoverable"`` explores only where a certified way back exists.
     lookahead_radius : float or None
         After each identification, classify the edges of unexplored cells within this many
         cell widths under nominal models (a lookahead for the planner's ranking only, never an
@@ -183,7 +184,7 @@ class PlannerConfig:
     settle_time: float = 0.3
     lp_backend: str = "enumeration"
     bounce_limit: int = 3
-    planner: str = "paper"
+    planner: str = "cautious"
     lookahead_radius: float | None = None
     settle_law: str = "clip"
     slip_fraction: float = 0.15
