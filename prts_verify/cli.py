@@ -248,7 +248,7 @@ def _cmd_predict(args: argparse.Namespace) -> int:
         truth = ground_truth(problem.partition, system, P_u, name=problem.name)
         rep = predict_all(
             problem.partition, system, P_u, problem.L_df, problem.L_g, bounds=args.bounds, soundness=args.soundness,
-            truth=truth
+            truth=truth, b_norm="socp" if args.formulation == "socp" else "l1"
         )
     js = rep.to_json()
     js["problem"] = problem.name
@@ -258,7 +258,8 @@ def _cmd_predict(args: argparse.Namespace) -> int:
                              "class": c.value, "truth": rep.truth[(s, t)].value, "conflict": (s, t) in set(rep.conflicts)}
                             for (s, t), c in rep.combined.items()]
     comb = js["combined"]
-    print(f"{problem.name}: Propositions 1-2 with bounds={args.bounds!r}, soundness={args.soundness!r}")
+    print(f"{problem.name}: Propositions 1-2 with bounds={args.bounds!r}, soundness={args.soundness!r}, "
+          f"formulation={args.formulation!r}")
     print(
         f"  per (reference, source) pair: {js['classifications']} classifications -- certain {js['certain']}, "
         f"absent {js['absent']}, uncertain {js['uncertain']}; unsound vs ground truth: {js['unsound']}"
@@ -284,6 +285,9 @@ def _add_reach(sub: argparse._SubParsersAction) -> None:
     p.add_argument("file", help="problem file or shipped problem name")
     p.add_argument("--bounds", choices=["paper", "tight"], default="tight", help="Appendix A bounds (SPEC erratum 4)")
     p.add_argument("--soundness", choices=["pwa", "nonlinear"], default="pwa", help="guarantee level (SPEC section 1)")
+    p.add_argument("--formulation", choices=["l1", "socp"], default="l1",
+                   help="B-term of Prop. 1: eps_B ||n|| ||u||_1 (batched LPs) or, in addition, the tighter "
+                        "eps_B ||n|| ||u||_2 (one SOCP per edge the L1 form leaves uncertain; exact check)")
     p.add_argument("--json", metavar="PATH", help="write the result, one record per (reference, edge) verdict")
     p.add_argument("--certificates", metavar="DIR", help="export every certificate exactly to DIR/certificates.json")
     add_gate_flags(p)

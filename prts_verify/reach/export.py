@@ -40,7 +40,10 @@ def _cell(c: object) -> object:
 
 def certificate_kind(v: EdgeVerdict) -> str | None:
     """The kind of ``v``'s certificate, read from its class (CERTAIN: vertex controls, ABSENT:
-    Farkas multipliers, UNCERTAIN: none) so that thousands of records do not build them."""
+    Farkas multipliers, UNCERTAIN: none) so that thousands of records do not build them; a
+    CERTAIN verdict of the SOCP form of Prop. 1 says so in its reason."""
+    if v.edge_class is EdgeClass.CERTAIN and "(SOCP)" in v.reason:
+        return CertificateKind.SOCP.value
     return _KIND_OF_CLASS[v.edge_class]
 
 
@@ -98,7 +101,7 @@ def certificate_record(v: EdgeVerdict, *, problem_name: str = "") -> dict[str, A
         "delta": _qvec(np.asarray(ep.delta).tolist()),
         "rho": _q(ep.rho),
     }
-    if cert.kind is CertificateKind.VERTEX_CONTROLS:
+    if cert.kind in (CertificateKind.VERTEX_CONTROLS, CertificateKind.SOCP):
         rec["controls"] = [_qvec(r) for r in np.asarray(cert.controls).tolist()]
     else:
         j = int(cert.vertex)

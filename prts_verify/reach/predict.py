@@ -19,6 +19,7 @@ it, ABSENT if any proves absence; both at once is a bug, reported as a conflict.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections import defaultdict
 from collections.abc import Callable, Iterable, Mapping
@@ -29,12 +30,12 @@ import numpy as np
 
 from prts_verify.bounds import difference_bounds_batch, matrix_norm_upper
 from prts_verify.dynamics.affine import AffineModel
-from prts_verify.errors import DimensionError
+from prts_verify.errors import DimensionError, OptionError
 from prts_verify.graph import CellId, EdgeClass
 from prts_verify.numeric import round_up
 from prts_verify.reach.conditions import CellGeometry, ControlSet, Soundness, edge_problem
 from prts_verify.reach.decide import _own_radii, _rho, _verdict, _verdicts, ground_truth
-from prts_verify.reach.engine import decide
+from prts_verify.reach.engine import VerdictCode, decide
 from prts_verify.reach.structured import cell_table, run_jobs
 from prts_verify.reach.verdict import EdgeVerdict
 
@@ -127,6 +128,7 @@ def predict_edges(
     soundness: str | Soundness = "pwa",
     backend: object = "enumeration",
     formulation: str = "orthant",
+    b_norm: str = "l1",
 ) -> dict[tuple[CellId, CellId, CellId], EdgeVerdict]:
     """Classify every edge out of ``s`` for every pair ``(r, s)`` in one batch.
 
@@ -144,6 +146,13 @@ def predict_edges(
         How ``eps_B`` and ``delta`` are computed (:func:`prts_verify.bounds.difference_bound`).
     soundness : {"pwa", "nonlinear"}
     backend, formulation : see :func:`prts_verify.reach.engine.decide`
+    b_norm : {"l1", "socp"}
+        How Prop. 1 bounds the B-difference term: ``"l1"`` (:math:`\\varepsilon_B\\|n\\|\\|u\\|_1`,
+        the batched LPs) or ``"socp"``: additionally, every edge the L1 form leaves UNCERTAIN
+        with :math:`\\varepsilon_B > 0` and ``m >= 2`` is tried with the tighter
+        :math:`\\varepsilon_B\\|n\\|\\|u\\|_2` (:func:`prts_verify.reach.socp.decide_socp`, one
+        Clarabel call per edge, checked exactly; CERTAIN only, ABSENT stays with Prop. 2). The
+        SOCP form is never weaker than the L1 one, so this equals running it on every edge.
 
     Returns
     -------
@@ -280,10 +289,24 @@ def predict_edges(
     jcell = [s for s, _t, _i in todo]
     jmodel = np.asarray(p_model, dtype=np.intp)[jp]
     jrho = np.fromiter((rhos[s] for s in jcell), dtype=np.float64, count=len(jcell))
+    if b_norm not in ("l1", "socp"):
+        raise OptionError(f"b_norm must be 'l1' or 'socp', got {b_norm!r}")
     res, cls, marg, slack, reasons = run_jobs(
         partition, jcell, np.array([i for _s, _t, i in todo], dtype=np.intp), mlist, jmodel,
         U, eps_p[jp], D, jrho, backend=backend, formulation=formulation, mu=mu)
-    return _verdicts(todo, res, cls, marg, slack, reasons, "Prop. 1-2", refs)
+    out = _verdicts(todo, res, cls, marg, slack, reasons, "Prop. 1-2", refs)
+    if b_norm == "socp" and U.m >= 2:
+        from prts_verify.reach.socp import decide_socp
+
+        eps_j = eps_p[jp]
+        for k in np.nonzero((cls == VerdictCode.UNCERTAIN) & (eps_j > 0))[0].tolist():
+            s, t, i = todo[k]
+            v = decide_socp(res.problem(k))
+            if v.edge_class is EdgeClass.CERTAIN:
+                out[(refs[k], s, t)] = dataclasses.replace(v, source=s, target=t, reference=refs[k],
+                                                           reason=f"Prop. 1 (SOCP) from {refs[k]}: "
+                                                                  f"{v.reason.split(': ', 1)[-1]}")
+    return out
 
 
 def combine_verdicts(
@@ -403,6 +426,7 @@ def predict_all(
     soundness: str | Soundness = "pwa",
     truth: Any = None,
     backend: object = "enumeration",
+    b_norm: str = "l1",
 ) -> PredictionReport:
     """For every ordered pair (reference ``r``, adjacent source ``s``), with ``r`` modelled by its
     true centre linearization, classify every edge out of ``s``; compare with the ground truth.
@@ -415,6 +439,8 @@ def predict_all(
     soundness : {"pwa", "nonlinear"}
     truth : GroundTruth, optional
         Reused if given (else computed).
+    b_norm : {"l1", "socp"}
+        The B-term of Prop. 1 (:func:`predict_edges`).
 
     Returns
     -------
@@ -426,7 +452,7 @@ def predict_all(
     models = gt.models
     pairs = [(r, s) for r in partition.cells for _i, s in sorted(partition.neighbors(r).items())]
     verdicts = predict_edges(partition, pairs, models, P_u, L_df=L_df, L_g=L_g, bounds=bounds,
-                             soundness=sound, backend=backend)
+                             soundness=sound, backend=backend, b_norm=b_norm)
     combined, conflicts = combine_verdicts(verdicts)
     truth_cls = {k: v.edge_class for k, v in gt.verdicts.items()}
     return PredictionReport(str(bounds), sound.value, verdicts, truth_cls, combined, conflicts)

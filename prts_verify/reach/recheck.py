@@ -146,6 +146,18 @@ def _piece(H: list[Row], h: Row, sigma: tuple[int, ...] | None) -> list[Row] | N
     return vs if _rank(vs) == m else None
 
 
+def _sqrt_upper(q: Fraction) -> Fraction:
+    """A rational upper bound of ``sqrt(q)`` (``q >= 0``), within 2**-60 relative."""
+    import math
+
+    if q == 0:
+        return Fraction(0)
+    k = 60
+    num, den = q.numerator, q.denominator
+    r = math.isqrt(num * den * 4**k) + 1  # r / (den 2^k) >= sqrt(num / den)
+    return Fraction(r, den * 2**k)
+
+
 def check_record(rec: Any) -> CheckResult:
     """Re-verify one exported certificate record (see the module docstring)."""
     try:
@@ -161,7 +173,8 @@ def _check(rec: Any) -> None:
     if rec.get("schema") != "prts-verify-certificate/1":
         raise _RejectedError(f"unknown schema {rec.get('schema')!r}")
     kind = rec.get("kind")
-    if (kind, rec.get("class")) not in (("vertex controls", "certain"), ("farkas", "absent")):
+    if (kind, rec.get("class")) not in (("vertex controls", "certain"), ("socp vertex controls", "certain"),
+                                        ("farkas", "absent")):
         raise _RejectedError(f"kind {kind!r} does not prove class {rec.get('class')!r}")
     cell = rec.get("cell")
     if not isinstance(cell, dict):
@@ -219,6 +232,25 @@ def _check(rec: Any) -> None:
             g = [gl + sgn * nb[i] * eps * s for gl, s in zip(g, sigma)]
         return g, r
 
+    if kind == "socp vertex controls":
+        # Prop. 1 with the B-term eps ||n|| ||u||_2: rows with s = a rational upper bound of ||u||_2
+        U = _mat(rec.get("controls"), "controls", m)
+        if len(U) != len(V):
+            raise _RejectedError(f"controls: expected one control per vertex ({len(V)}), got {len(U)}")
+        for j, u in enumerate(U):
+            if not all(_dot(a, u) <= bi for a, bi in zip(H, h)):
+                raise _RejectedError(f"controls[{j}] is not in P_u")
+            s_up = _sqrt_upper(sum((x * x for x in u), Fraction(0)))
+            for i in [e, *[f for f in W[j] if f != e]]:
+                strict = i == e
+                val = sum((a * x for a, x in zip(nB[i], u)), Fraction(0))
+                val += sum((NA[i][k] * (_dot(A[k], V[j]) + c[k]) for k in range(n)), Fraction(0))
+                extra = nb[i] * (eps * s_up + delta[j] + rho)
+                if strict and not val - extra > 0:
+                    raise _RejectedError(f"vertex {j}: the SOCP exit row is not > 0")
+                if not strict and not val + extra <= 0:
+                    raise _RejectedError(f"vertex {j}: the SOCP row of facet {i} is not <= 0")
+        return
     if kind == "vertex controls":
         U = _mat(rec.get("controls"), "controls", m)
         if len(U) != len(V):

@@ -83,7 +83,7 @@ from prts_verify.reach.predict import _delta
 from prts_verify.reach.rigorous import sqrt_upper
 from prts_verify.reach.verdict import EdgeVerdict
 
-__all__ = ["SocpCertificate", "predict_edge_socp", "socp_vertex_value", "solve_socp"]
+__all__ = ["SocpCertificate", "decide_socp", "predict_edge_socp", "socp_vertex_value", "solve_socp"]
 
 # Relative tightening of the non-strict and P_u rows of the proposal, tried in turn.
 _TIGHTEN = (1e-9, 1e-6)
@@ -316,7 +316,15 @@ def predict_edge_socp(
         raise NonFiniteError(f"eps_B must be finite and non-negative, got {bound.eps_B!r}")
     delta = np.asarray(_delta(bound, geom), dtype=float)
     prob = edge_problem(geom, exit_facet, model_r, P_u, eps_B=eps_B, delta=delta, rho=rho)
-    facet = int(exit_facet)
+    return decide_socp(prob)
+
+
+def decide_socp(prob: EdgeProblem) -> EdgeVerdict:
+    """Prop. 1 with the ``||u||_2`` B-term on an already built problem (its ``delta`` already
+    holds the Appendix A term and any model enclosure): CERTAIN with a :class:`SocpCertificate`
+    (checked exactly) or UNCERTAIN. ``source``, ``target`` are None."""
+    geom, model_r = prob.cell, prob.model
+    facet = int(prob.exit_facet)
     M, p = geom.M, model_r.m + 1
     reason = "no proposal"
     margin = math.nan

@@ -15,7 +15,7 @@ import prts_verify.reach.socp as socp
 from prts_verify.bounds import difference_bound
 from prts_verify.dynamics.affine import AffineModel
 from prts_verify.dynamics.random_systems import random_system
-from prts_verify.errors import CertificateError, DimensionError, NonFiniteError, PartitionError
+from prts_verify.errors import CertificateError, DimensionError, NonFiniteError, OptionError, PartitionError
 from prts_verify.geometry import Polytope
 from prts_verify.graph import EdgeClass
 from prts_verify.partition import GridPartition
@@ -258,3 +258,34 @@ def test_bad_input_raises_typed_errors(paper):
         predict_edge_socp(cell, i, model, types.SimpleNamespace(eps_B=0.1, delta=lambda V: np.full(4, np.nan)), U)
     with pytest.raises(NonFiniteError):
         predict_edge_socp(cell, i, model, bd, U, rho=-1.0)
+
+
+def test_predict_edges_with_the_socp_b_term():
+    """``b_norm="socp"``: never fewer CERTAIN than L1, every SOCP verdict re-verifies exactly,
+    and the exported certificate re-checks from the file alone (a tampered one does not)."""
+    from prts_verify.reach.export import certificate_kind, certificate_record
+    from prts_verify.reach.recheck import check_record
+
+    p = builtin_problem("paper")
+    G = GridPartition([-10, -10], [10, 10], [8, 8])
+    U = ControlSet.from_polytope(p.P_u)
+    gt = ground_truth(G, p.system(), U)
+    pairs = [(r, s) for r in G.cells for _i, s in sorted(G.neighbors(r).items())]
+    l1 = predict_edges(G, pairs, gt.models, U, L_df=0.03, L_g=0.03, bounds="tight")
+    so = predict_edges(G, pairs, gt.models, U, L_df=0.03, L_g=0.03, bounds="tight", b_norm="socp")
+    assert set(l1) == set(so)
+    gained = [k for k in so if so[k].edge_class is CERTAIN and l1[k].edge_class is not CERTAIN]
+    assert gained, "the SOCP form decides nothing the L1 form leaves open on this grid"
+    for k, v in so.items():
+        if l1[k].edge_class is CERTAIN:
+            assert v.edge_class is CERTAIN and v is not None
+        if k in gained:
+            assert isinstance(v.certificate, SocpCertificate) and v.certificate.verify()
+            assert certificate_kind(v) == "socp vertex controls" and v.reference == k[0]
+    rec = certificate_record(so[gained[0]], problem_name="paper")
+    assert check_record(rec).ok
+    bad = dict(rec)
+    bad["controls"] = [[str(-Fraction(x)) for x in row] for row in rec["controls"]]
+    assert not check_record(bad).ok
+    with pytest.raises(OptionError, match="b_norm"):
+        predict_edges(G, pairs[:1], gt.models, U, L_df=0.03, L_g=0.03, b_norm="l2")
