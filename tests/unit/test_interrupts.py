@@ -21,6 +21,22 @@ def _start(args: list[str]) -> subprocess.Popen:
                             stderr=subprocess.PIPE, text=True, env=env, cwd=ROOT)
 
 
+def _wait_for_sigint_handler(proc: subprocess.Popen, timeout: float = 60) -> None:
+    """Wait until the child catches SIGINT (Linux ``SigCgt`` mask): a SIGINT that arrives while
+    the interpreter is still starting kills it by the default action (exit -2) before any code
+    of ours can answer, which says nothing about the command's Ctrl-C handling."""
+    status = Path(f"/proc/{proc.pid}/status")
+    t0 = time.time()
+    while time.time() - t0 < timeout and proc.poll() is None:
+        try:
+            caught = next(line for line in status.read_text().splitlines() if line.startswith("SigCgt:"))
+        except (OSError, StopIteration):
+            return  # no /proc: fall back to the caller's own delay
+        if int(caught.split()[1], 16) & (1 << (signal.SIGINT - 1)):
+            return
+        time.sleep(0.05)
+
+
 def _interrupt_after(proc: subprocess.Popen, needle: str, timeout: float = 60) -> tuple[str, str]:
     t0 = time.time()
     seen = []
@@ -73,7 +89,10 @@ def test_ctrl_c_in_a_sweep_writes_sweep_json_and_resumes(tmp_path):
 
 
 def test_ctrl_c_before_any_output_is_one_line(tmp_path):
-    proc = _start(["predict", "paper", "--json", str(tmp_path / "p.json")])
+    # a command that runs several seconds (predict alone now ends in under two, and a SIGINT
+    # that lands during interpreter shutdown kills by the default action)
+    proc = _start(["predict", "paper", "--formulation", "socp", "--json", str(tmp_path / "p.json")])
+    _wait_for_sigint_handler(proc)
     time.sleep(1.5)
     proc.send_signal(signal.SIGINT)
     _o, err = proc.communicate(timeout=60)
