@@ -222,6 +222,31 @@ class MissionResult:
     def __repr__(self) -> str:
         return f"MissionResult(status={self.status.value!r}, cells={len(self.log.cells)}, identifications={len(self.log.identifications)})"
 
+    def _repr_html_(self) -> str:
+        """The mission at a glance in Jupyter: status, ending, counts, distance and times."""
+        import html
+
+        log = self.log
+        distinct = len(set(log.cells))
+        sinks = "not known (no ground truth)" if log.sink_entries is None else str(log.sink_entries)
+        dist = "-" if log.final_distance is None else f"{log.final_distance:.3g}"
+        rows = [
+            ("status", self.status.value),
+            ("ending", log.ending.get("reason", "") or "-"),
+            ("planner", log.planner),
+            ("cells visited", f"{len(log.cells)} ({distinct} distinct)"),
+            ("identifications", str(len(log.identifications))),
+            ("unintended transitions", str(log.unintended_transitions)),
+            ("sink entries", sinks),
+            ("safety violations", str(log.safety_violations)),
+            ("final distance", dist),
+            ("simulated time", f"{log.sim_time:.1f} s"),
+            ("wall time", f"{log.wall_time:.1f} s"),
+        ]
+        body = "".join(f"<tr><th style='text-align:left'>{k}</th><td style='text-align:left'>{html.escape(v)}</td></tr>"
+                       for k, v in rows)
+        return f"<b>MissionResult</b> ({html.escape(log.problem_name)}, {html.escape(log.env)})<table>{body}</table>"
+
 
 Progress = Callable[[str], None]
 

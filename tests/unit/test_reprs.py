@@ -32,3 +32,21 @@ def test_prediction_report_and_system_views(paper):
     assert "<table>" in rep._repr_html_() and "75.7%" in rep._repr_html_()
     html = S._repr_html_()
     assert "ControlAffineSystem" in html and "\\sin" in html
+
+
+def test_mission_result_html_is_a_small_table_of_the_ending_and_the_counts():
+    from prts_verify.graph import PredictiveGraph
+    from prts_verify.planning.algorithm1 import MissionResult, MissionStatus
+    from prts_verify.planning.log import MissionLog
+
+    log = MissionLog("corridor", "", "ode", {}, [0.0, 0.0], [1.0, 1.0], status="no_path", cells=[(3, 0), (3, 1), (3, 0)],
+                     unintended_transitions=2, sink_entries=1, final_distance=4.25, sim_time=7.04, wall_time=0.61,
+                     planner="paper", ending={"status": "no_path", "reason": "no path: goal < unreachable"})
+    res = MissionResult(MissionStatus.NO_PATH, log, PredictiveGraph([], {(3, 0): (0.0, 0.0)}, cell_width=1.0))
+    html = res._repr_html_()
+    assert html.count("<tr>") == 11 and "<table>" in html
+    for text in ("no_path", "goal &lt; unreachable", "3 (2 distinct)", "<td style='text-align:left'>2</td>",
+                 "4.25", "7.0 s", "0.6 s", "paper"):
+        assert text in html, text
+    log.sink_entries = None  # a world without a ground truth
+    assert "not known" in res._repr_html_()
