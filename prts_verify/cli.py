@@ -591,6 +591,7 @@ def _run_sweep_interruptible(run_sweep, args: argparse.Namespace):
         soundness=args.soundness,
         planners=args.planner,
         pairs_kind=args.pairs_kind,
+        formula=args.formula,
         env=args.env,
         resume=args.resume,
         workers=args.workers,
@@ -636,8 +637,12 @@ def _add_campaigns(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--planner", type=lambda v: _csv(v, ("cautious", "recoverable", "paper"), "planner"),
                    default=("cautious",), help="comma-separated planners to compare (cautious, recoverable, paper); "
                    "default cautious")
-    p.add_argument("--pairs-kind", choices=["random", "detour"], default="random",
-                   help="random: any ground-truth-reachable pair; detour: only pairs whose path needs a detour")
+    p.add_argument("--pairs-kind", choices=["random", "detour", "starts"], default="random",
+                   help="random: any ground-truth-reachable pair; detour: only pairs whose path needs a detour; "
+                        "starts: the file's target, start cells drawn among those with an accepting run")
+    p.add_argument("--formula", default=None,
+                   help="run every mission under this LTLf formula over the file's labels (default: the file's "
+                        "[specification], if any; 'target' is each mission's target cell)")
     p.add_argument("--env", choices=["ode", "mujoco"], default="ode", help="world of every mission")
     p.add_argument("--resume", action="store_true", help="reuse the rows an interrupted sweep wrote to --out")
     p.add_argument("--workers", type=int, default=None)

@@ -7,6 +7,12 @@ soundness level* (the CERTAIN edges under the true centre linearizations,
 no certified path exists. Start and target states are random points in the inner half of
 their cells. Every mission runs on a fresh ODE world of the problem's true system.
 
+A problem with a ``[specification]`` (or a ``formula`` given to :func:`run_sweep`) runs every
+mission under that formula (:class:`prts_verify.specs.SpecGoal`), its label ``target`` read as
+the cell of the mission's own ``x*``; pairs are then drawn among those from which an accepting
+run exists in the product of the ground truth with the automaton, and ``pairs_kind="starts"``
+keeps the file's target and draws the start cells only.
+
 Each (pair, seed, bounds) is one task for the executor (in-process or Dask); tasks depend
 only on their own arguments, so the table is the same for any executor.
 """
@@ -25,7 +31,8 @@ import numpy as np
 
 from prts_verify.errors import DimensionError
 
-__all__ = ["DETOUR_EXTRA", "PairsKind", "SweepResult", "choose_pairs", "reachable_pairs", "run_sweep"]
+__all__ = ["DETOUR_EXTRA", "PairsKind", "SweepResult", "choose_pairs", "reachable_pairs", "run_sweep",
+           "sweep_specification"]
 
 
 def _problem(source: str) -> Any:
@@ -37,10 +44,12 @@ def _problem(source: str) -> Any:
 
 
 class PairsKind(enum.Enum):
-    """Which (start, target) pairs a sweep draws: any reachable pair, or detour pairs only (SPEC section 4)."""
+    """Which (start, target) pairs a sweep draws: any reachable pair, detour pairs only (SPEC section 4),
+    or start cells only, toward the problem's own target."""
 
     RANDOM = "random"
     DETOUR = "detour"
+    STARTS = "starts"  # the problem's own target; start cells with an accepting run in the ground truth
 
 
 DETOUR_EXTRA = 4
@@ -75,22 +84,71 @@ def reachable_pairs(problem: Any, edges: list, *, kind: str | PairsKind = "rando
     return out
 
 
+def sweep_specification(problem: Any, formula: str | None = None) -> Any:
+    """The formula a sweep's missions run under: ``formula`` over the problem's labels, or its own.
+
+    Returns
+    -------
+    Specification or None
+        ``None`` for a problem without ``[specification]`` and no ``formula`` (``F target``,
+        the loop's default goal).
+
+    Raises
+    ------
+    ProblemFileError
+        ``formula`` does not parse or names a label the problem does not declare.
+    """
+    if formula is None:
+        spec = getattr(problem, "specification", None)
+        return spec if spec is not None and spec.explicit else None
+    from prts_verify.specs.labels import parse_specification
+
+    target = problem.mission.target if problem.mission is not None else None
+    return parse_specification(problem.raw.get("labels", {}), {"formula": formula}, problem.partition, target)
+
+
+def _spec_hops(spec: Any, target: Any, edges: list, cache: dict) -> Any:
+    """``start cell -> moves of its cheapest accepting run`` toward ``target`` (0: accepted at once)."""
+    if target not in cache:
+        from prts_verify.specs.product import accepting_distances
+
+        sp = spec.retarget(target)
+        A = sp.automaton
+        dist = accepting_distances(sp, edges, cells=[target])
+        starts = {}
+        for c in {c for c, _ in dist}:
+            q = A.delta[A.initial][sp.letter_index(c)]  # a fresh trace: the start cell is its first letter
+            if (c, q) in dist:
+                starts[c] = dist[(c, q)]
+        cache[target] = starts
+    return cache[target]
+
+
 def choose_pairs(problem: Any, k: int, seed: int = 0, *, edges: list | None = None,
-                 kind: str | PairsKind = "random", soundness: str = "pwa") -> list[dict[str, Any]]:
+                 kind: str | PairsKind = "random", soundness: str = "pwa", spec: Any = None) -> list[dict[str, Any]]:
     """``k`` distinct (start, target) pairs whose target cell is reachable in the ground truth.
 
     The ground truth is taken at ``soundness`` (:func:`prts_verify.planning.worlds.true_ground_truth`):
     a sweep at ``"nonlinear"`` draws from the edges that survive the nonlinear margin, so that
-    every pair is a task some certified plan can solve.
+    every pair is a task some certified plan can solve. With ``spec`` (a
+    :class:`~prts_verify.specs.Specification`) a pair is kept only when an accepting run of
+    the formula exists from its start cell in the product of the ground truth with the
+    automaton, ``target`` read as the pair's target cell (:meth:`Specification.retarget`).
+
+    ``kind="starts"``: the target is the problem's ``[mission].target`` (the point itself), and
+    ``k`` distinct start cells are drawn among those with such a run (or, without ``spec``,
+    from which the target cell is reachable).
 
     Returns a list of ``{"start": x0, "target": x*, "start_cell", "target_cell", "hops",
-    "manhattan", "detour"}`` (``hops``: the ground-truth shortest path length in cells;
-    ``detour``: a detour pair of SPEC section 4).
+    "manhattan", "detour"}`` (``hops``: the ground-truth shortest path length in cells, with
+    ``spec`` the length of the shortest accepting run; ``detour``: a detour pair of SPEC
+    section 4), plus ``"formula"`` with ``spec``.
 
     Raises
     ------
     DimensionError
-        More pairs asked than exist (the message says how many do).
+        More pairs asked than exist (the message says how many do); ``"starts"`` for a problem
+        without a mission.
     """
     from prts_verify.planning.worlds import true_ground_truth
 
@@ -98,28 +156,42 @@ def choose_pairs(problem: Any, k: int, seed: int = 0, *, edges: list | None = No
     part = problem.partition
     if edges is None:
         edges = true_ground_truth(problem, soundness=soundness)
+    edges = [(e[0], e[1]) for e in edges]
+    rng = np.random.default_rng(np.random.SeedSequence([seed, 0x5EE9]))
+    if pk is PairsKind.STARTS:
+        return _choose_starts(problem, k, edges, rng, spec, soundness)
     pool = reachable_pairs(problem, edges, kind=pk)
+    hops = {(s, t): h for s, t, h in pool}
+    spec_cache: dict = {}
+    if spec is not None:
+        # Only pairs the formula can be met on; lazily per target (one backward product search each).
+        def ok(s: Any, t: Any) -> bool:
+            h = _spec_hops(spec, t, edges, spec_cache).get(s)
+            if not h:
+                return False
+            hops[(s, t)] = h
+            return True
+    else:
+        def ok(s: Any, t: Any) -> bool:
+            return True
     if k > len(pool):
         raise DimensionError(
             f"{k} pairs asked, but the ground truth of {problem.name!r} has only {len(pool)} "
             f"{'detour' if pk is PairsKind.DETOUR else 'reachable'} (start, target) cell pairs at soundness {soundness!r}"
         )
-    hops = {(s, t): h for s, t, h in pool}
-    rng = np.random.default_rng(np.random.SeedSequence([seed, 0x5EE9]))
     cells = list(part.cells)
     seen: set = set()
     out: list[dict[str, Any]] = []
 
     def point(c: Any) -> list[float]:
-        V = part.cell(c).vertices_float
-        lo, hi = V.min(axis=0), V.max(axis=0)
-        return (lo + (hi - lo) * rng.uniform(0.25, 0.75, len(lo))).tolist()
+        return _inner_point(part, c, rng)
 
     def add(s: Any, t: Any) -> None:
         seen.add((s, t))
         out.append({"start": point(s), "target": point(t), "start_cell": list(s), "target_cell": list(t),
                     "hops": hops[(s, t)], "manhattan": _manhattan(s, t),
-                    "detour": hops[(s, t)] >= _manhattan(s, t) + DETOUR_EXTRA})
+                    "detour": hops[(s, t)] >= _manhattan(s, t) + DETOUR_EXTRA}
+                   | ({"formula": spec.formula} if spec is not None else {}))
 
     # Random pairs are drawn cell by cell as before (the same pairs as earlier sweeps); detour
     # pairs, and random ones when the draws run dry, come from the pool in a seeded order.
@@ -129,15 +201,56 @@ def choose_pairs(problem: Any, k: int, seed: int = 0, *, edges: list | None = No
                 break
             s = cells[int(rng.integers(len(cells)))]
             t = cells[int(rng.integers(len(cells)))]
-            if s == t or (s, t) in seen or (s, t) not in hops:
+            if s == t or (s, t) in seen or (s, t) not in hops or not ok(s, t):
                 continue
             add(s, t)
     for idx in rng.permutation(len(pool)):
         if len(out) >= k:
             break
         s, t, _h = pool[int(idx)]
-        if (s, t) not in seen:
+        if (s, t) not in seen and ok(s, t):
             add(s, t)
+    if len(out) < k:  # only with spec: the pool counted pairs the formula cannot be met on
+        raise DimensionError(f"{k} pairs asked, but only {len(out)} (start, target) cell pairs of {problem.name!r} "
+                             f"have an accepting run of {spec.formula!r} in the ground truth at soundness {soundness!r}")
+    return out
+
+
+def _inner_point(part: Any, c: Any, rng: np.random.Generator) -> list[float]:
+    V = part.cell(c).vertices_float
+    lo, hi = V.min(axis=0), V.max(axis=0)
+    return (lo + (hi - lo) * rng.uniform(0.25, 0.75, len(lo))).tolist()
+
+
+def _choose_starts(problem: Any, k: int, edges: list, rng: np.random.Generator, spec: Any,
+                   soundness: str) -> list[dict[str, Any]]:
+    """``k`` start cells toward the problem's own target (see :func:`choose_pairs`, ``kind="starts"``)."""
+    import networkx as nx
+
+    if problem.mission is None:
+        raise DimensionError(f"pairs_kind 'starts': {problem.name!r} has no [mission] target to keep")
+    part = problem.partition
+    x_star = [float(v) for v in problem.mission.target_float]
+    t = part.locate(x_star)
+    if spec is not None:
+        hops = dict(_spec_hops(spec, t, edges, {}))
+    else:
+        G = nx.DiGraph(edges)
+        G.add_node(t)
+        hops = dict(nx.single_target_shortest_path_length(G, t))
+    # 0 moves: the start cell alone satisfies the formula (or is the target), nothing to plan.
+    pool = [c for c in part.cells if hops.get(c)]
+    what = f"an accepting run of {spec.formula!r}" if spec is not None else f"a path to the target cell {t}"
+    if k > len(pool):
+        raise DimensionError(f"{k} start cells asked, but only {len(pool)} cells of {problem.name!r} have {what} "
+                             f"in the ground truth at soundness {soundness!r}")
+    out = []
+    for idx in sorted(rng.permutation(len(pool))[:k]):
+        s = pool[int(idx)]
+        out.append({"start": _inner_point(part, s, rng), "target": x_star, "start_cell": list(s), "target_cell": list(t),
+                    "hops": int(hops[s]), "manhattan": _manhattan(s, t),
+                    "detour": hops[s] >= _manhattan(s, t) + DETOUR_EXTRA}
+                   | ({"formula": spec.formula} if spec is not None else {}))
     return out
 
 
@@ -146,12 +259,23 @@ def _row_name(pair_index: int, seed: int, planner: str, bounds: str, soundness: 
 
 
 def run_mission_task(source: str, pair_index: int, pair: dict[str, Any], seed: int, bounds: str, soundness: str,
-                     out_dir: str | None, planner: str = "cautious", env_name: str = "ode") -> dict[str, Any]:
-    """One mission (picklable task); returns its table row (also written to ``out_dir/rows/``)."""
+                     out_dir: str | None, planner: str = "cautious", env_name: str = "ode",
+                     formula: str | None = None) -> dict[str, Any]:
+    """One mission (picklable task); returns its table row (also written to ``out_dir/rows/``).
+
+    Under a specification (the problem's, or ``formula`` over its labels: :func:`sweep_specification`)
+    the goal is a :class:`~prts_verify.specs.SpecGoal` whose ``target`` is the pair's target cell.
+    """
     from prts_verify.planning import PlannerConfig, run_mission
     from prts_verify.planning.worlds import identified_ground_truth, make_world
 
     problem = _problem(source)
+    spec = sweep_specification(problem, formula)
+    goal = None
+    if spec is not None:
+        from prts_verify.specs import SpecGoal
+
+        goal = SpecGoal(spec.retarget(problem.partition.locate(pair["target"])), problem.partition.cells)
     setup = make_world(problem, env_name, seed=int(seed))
     overrides: dict[str, Any] = {"bounds": bounds, "soundness": soundness, "seed": int(seed), "planner": planner,
                                  "sysid_dt": setup.sysid_dt}
@@ -162,7 +286,7 @@ def run_mission_task(source: str, pair_index: int, pair: dict[str, Any], seed: i
     cfg = PlannerConfig.from_problem(problem, **overrides)
     t0 = time.perf_counter()
     res = run_mission(problem, setup.env, cfg, env_name=setup.name, true_system=setup.true_system,
-                      ground_truth_edges=gt_edges, start=pair["start"], target=pair["target"])
+                      ground_truth_edges=gt_edges, start=pair["start"], target=pair["target"], goal=goal)
     wall = time.perf_counter() - t0
     log = res.log
     log.wall_time = wall
@@ -179,6 +303,8 @@ def run_mission_task(source: str, pair_index: int, pair: dict[str, Any], seed: i
         "detour": bool(pair.get("detour", False)), "cells_visited": len(log.cells), "cells_explored": len(explored),
         "identifications": len(log.identifications), "unintended_transitions": int(log.unintended_transitions),
         "sink_entries": log.sink_entries, "ending": log.ending.get("reason", ""),
+        "formula": spec.formula if spec is not None else None, "violated": res.status == "violated",
+        "safety_violations": int(log.safety_violations),
         "moves": {k: kinds.count(k) for k in sorted(set(kinds))},
         "final_distance": log.final_distance, "sim_time": float(log.sim_time), "wall_time": wall, "log": path,
     }
@@ -207,7 +333,9 @@ class SweepResult:
         """Per (planner, bounds, soundness): runs, success rate (all and detour pairs), sink entries, means.
 
         ``sink_entry_rate`` is the fraction of missions with at least one sink entry (SPEC
-        section 4); ``sink_entries`` their total.
+        section 4); ``sink_entries`` their total. ``violated_rate``: missions ended ``violated``
+        (the trace can no longer satisfy the formula); ``safety_violations``: entries into
+        forbidden cells, summed.
         """
         groups: dict[tuple[str, str, str], list[dict[str, Any]]] = {}
         for r in self.rows:
@@ -222,6 +350,9 @@ class SweepResult:
                                  "detour_success_rate": (sum(r["success"] for r in det) / len(det)) if det else None,
                                  "sink_entries": int(sum(sinks)) if sinks else None,
                                  "sink_entry_rate": (sum(x > 0 for x in sinks) / len(sinks)) if sinks else None,
+                                 # rows written before specifications in sweeps carry neither key
+                                 "violated_rate": sum(bool(r.get("violated")) for r in rows) / len(rows),
+                                 "safety_violations": int(sum(r.get("safety_violations") or 0 for r in rows)),
                                  "statuses": {st: sum(r["status"] == st for r in rows)
                                               for st in sorted({r["status"] for r in rows})}}
             for k in _NUMERIC:
@@ -234,16 +365,21 @@ class SweepResult:
     def table(self) -> str:
         """The summary as a fixed-width text table."""
         head = (f"{'planner':11s} {'bounds':6s} {'sound':9s} {'runs':>4s} {'success':>8s} {'detour':>8s} {'sinks':>6s} "
-                f"{'explored':>9s} {'visited':>8s} {'unint.':>7s} {'sim s':>7s} {'wall s':>7s}")
+                f"{'viol.':>6s} {'safety':>6s} {'explored':>9s} {'visited':>8s} {'unint.':>7s} {'sim s':>7s} {'wall s':>7s}")
         lines = [head, "-" * len(head)]
         for d in self.summary():
             det = "-" if d["detour_success_rate"] is None else f"{d['detour_success_rate']:.0%}"
             sink = "-" if d["sink_entry_rate"] is None else f"{d['sink_entry_rate']:.0%}"
             lines.append(f"{d['planner']:11s} {d['bounds']:6s} {d['soundness']:9s} {d['runs']:4d} {d['success_rate']:8.0%} "
-                         f"{det:>8s} {sink:>6s} {d['mean_cells_explored']:9.1f} {d['mean_cells_visited']:8.1f} "
+                         f"{det:>8s} {sink:>6s} {d['violated_rate']:6.0%} {d['safety_violations']:6d} "
+                         f"{d['mean_cells_explored']:9.1f} {d['mean_cells_visited']:8.1f} "
                          f"{d['mean_unintended_transitions']:7.2f} {d['mean_sim_time']:7.1f} {d['mean_wall_time']:7.1f}")
         lines.append("success: ground-truth-reachable pairs reached; detour: the same on detour pairs; "
-                     "sinks: missions with a sink entry")
+                     "sinks: missions with a sink entry; viol.: missions ended violated; safety: entries into "
+                     "forbidden cells")
+        formulas = sorted({r["formula"] for r in self.rows if r.get("formula")})
+        if formulas:
+            lines.append("formula: " + "; ".join(formulas))
         return "\n".join(lines)
 
     def deterministic_json(self) -> dict[str, Any]:
@@ -268,6 +404,7 @@ def run_sweep(
     soundness: tuple[str, ...] | list[str] | str = ("pwa",),
     planners: tuple[str, ...] | list[str] | str = ("cautious",),
     pairs_kind: str = "random",
+    formula: str | None = None,
     env: str = "ode",
     resume: bool = False,
     workers: int | None = None,
@@ -287,8 +424,13 @@ def run_sweep(
     bounds, soundness, planners : str or tuple
         Settings swept (every combination); planners: ``"cautious"`` (default), ``"paper"``
         (Algorithm 1 as written), ``"recoverable"``.
-    pairs_kind : {"random", "detour"}
-        Any ground-truth-reachable pair, or detour pairs only (SPEC section 4).
+    pairs_kind : {"random", "detour", "starts"}
+        Any ground-truth-reachable pair, detour pairs only (SPEC section 4), or start cells only
+        toward the problem's ``[mission].target`` (:func:`choose_pairs`).
+    formula : str, optional
+        An LTLf formula over the problem's labels to run every mission under; default: the
+        problem's ``[specification]``, if any (:func:`sweep_specification`). Pairs are drawn
+        among those with an accepting run in the ground truth.
     env : {"ode", "mujoco"}
         The world of every mission (:func:`prts_verify.planning.worlds.make_world`); in MuJoCo
         the ground truth is identified at every cell centre, once per mission.
@@ -319,11 +461,12 @@ def run_sweep(
         raise DimensionError("resume: needs the output directory of the interrupted sweep (out=...)")
     t0 = time.perf_counter()
     problem = _problem(source)
+    spec = sweep_specification(problem, formula)
     # Pairs per soundness level: each level is scored on the tasks its own ground truth can solve.
-    chosen = {s: choose_pairs(problem, pairs, seed, kind=pairs_kind, soundness=s) for s in tup(soundness)}
+    chosen = {s: choose_pairs(problem, pairs, seed, kind=pairs_kind, soundness=s, spec=spec) for s in tup(soundness)}
     seed_list = [seed + i for i in range(int(seeds))]
     out_dir = str(out) if out is not None else None
-    tasks = [(source, i, p, sd, b, s, out_dir, pl, env) for s in tup(soundness) for i, p in enumerate(chosen[s])
+    tasks = [(source, i, p, sd, b, s, out_dir, pl, env, formula) for s in tup(soundness) for i, p in enumerate(chosen[s])
              for sd in seed_list for pl in tup(planners) for b in tup(bounds)]
     rows = []
     if resume:
@@ -351,7 +494,7 @@ def run_sweep(
     res = SweepResult(problem.name, flat, rows, seed_list, time.perf_counter() - t0,
                       {"source": source, "pairs": pairs, "seeds": seeds, "seed": seed, "bounds": list(tup(bounds)),
                        "soundness": list(tup(soundness)), "planners": list(tup(planners)), "pairs_kind": pairs_kind,
-                       "env": env})
+                       "env": env, "formula": spec.formula if spec is not None else None})
     if out is not None:
         Path(out).mkdir(parents=True, exist_ok=True)
         (Path(out) / "sweep.json").write_text(json.dumps(res.to_json(), indent=1) + "\n", encoding="utf-8")

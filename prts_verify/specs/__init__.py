@@ -10,7 +10,7 @@
 from prts_verify.specs.automaton import Automaton, MissingToolError, parse_ltlf, translate
 from prts_verify.specs.goal import SpecGoal
 from prts_verify.specs.labels import DEFAULT_FORMULA, TARGET, Labelling, Specification, parse_specification
-from prts_verify.specs.product import ProductRun, accepting_run
+from prts_verify.specs.product import ProductRun, accepting_distances, accepting_run
 
 __all__ = [
     "DEFAULT_FORMULA",
@@ -21,6 +21,7 @@ __all__ = [
     "ProductRun",
     "SpecGoal",
     "Specification",
+    "accepting_distances",
     "accepting_run",
     "parse_ltlf",
     "parse_specification",

@@ -103,6 +103,16 @@ class Specification:
         """Index in the automaton's alphabet of ``L(cell)``."""
         return self.automaton.letter_index(self.labelling.letter(cell))
 
+    def retarget(self, cell: CellId) -> Specification:
+        """The same formula and automaton with the label ``target`` on ``cell`` alone.
+
+        A mission run toward another ``x*`` than the file's (a sweep's pairs) reads ``target``
+        as the cell of *its* ``x*``; the other labels are unchanged.
+        """
+        cells = dict(self.labelling.cells)
+        cells[TARGET] = frozenset({cell})
+        return Specification(self.formula, self.automaton, Labelling(cells), self.explicit)
+
 
 def _last_atom(text: str) -> str | None:
     import re

@@ -12,12 +12,13 @@ from __future__ import annotations
 
 import heapq
 import math
+from collections import deque
 from collections.abc import Hashable, Iterable, Mapping
 from dataclasses import dataclass
 
 from prts_verify.specs.labels import Specification
 
-__all__ = ["ProductRun", "accepting_run"]
+__all__ = ["ProductRun", "accepting_distances", "accepting_run"]
 
 CellId = Hashable
 
@@ -100,3 +101,57 @@ def accepting_run(
                 counter += 1
                 heapq.heappush(heap, (nd, counter, nxt))
     return None
+
+
+def accepting_distances(
+    spec: Specification,
+    edges: Mapping[tuple[CellId, CellId], float] | Iterable[tuple[CellId, CellId]],
+    cells: Iterable[CellId] = (),
+) -> dict[tuple[CellId, int], int]:
+    """Fewest moves from every product node ``(cell, q)`` to an accepting one (one backward search).
+
+    .. math:: d(s, q) = \\min_{s \\to t} 1 + d(t, \\delta(q, L(t))), \\qquad d(c, q) = 0 \\text{ for } q \\in F
+
+    Parameters
+    ----------
+    spec : Specification
+    edges : mapping (s, t) -> weight, or iterable of (s, t) or (s, t, facet)
+        The cell graph; weights are ignored except that infinite ones are left out.
+    cells : iterable of cell ids, optional
+        Cells to include besides the edges' endpoints (an isolated accepting cell).
+
+    Returns
+    -------
+    dict
+        ``(cell, q) -> moves``; a node from which no accepting run exists is absent. A start
+        cell ``c`` of a fresh trace has an accepting run exactly when
+        ``(c, delta(q_0, L(c)))`` is a key (:func:`accepting_run` finds the run itself).
+    """
+    A = spec.automaton
+    W = dict(edges) if isinstance(edges, Mapping) else {(e[0], e[1]): 1.0 for e in edges}
+    into: dict[CellId, list[CellId]] = {}
+    nodes = set(cells)
+    for (s, t), w in W.items():
+        nodes.update((s, t))
+        if not math.isinf(w):
+            into.setdefault(t, []).append(s)
+    states = range(len(A.delta))
+    # The predecessors of (t, q') are (s, q) with s -> t and delta(q, L(t)) = q': invert delta
+    # per letter once, not per node.
+    inverse: dict[int, dict[int, list[int]]] = {}
+    dist = {(c, q): 0 for c in nodes for q in A.accepting}
+    queue = deque(dist)
+    while queue:
+        t, q2 = queue.popleft()
+        a = spec.letter_index(t)
+        if a not in inverse:
+            inv: dict[int, list[int]] = {}
+            for q in states:
+                inv.setdefault(A.delta[q][a], []).append(q)
+            inverse[a] = inv
+        for q in inverse[a].get(q2, ()):
+            for s in into.get(t, ()):
+                if (s, q) not in dist:
+                    dist[(s, q)] = dist[(t, q2)] + 1
+                    queue.append((s, q))
+    return dist
