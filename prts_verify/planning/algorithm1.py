@@ -525,6 +525,14 @@ class Mission:
     def choose(self) -> Choice | NoMove:
         """Ask the planner for the next move (it sees the graph, the goal and the history only)."""
         st = self.state
+        observe = getattr(self.goal, "observe", None)
+        if observe is not None:
+            # A specification goal picks its subgoal on the product with the optimistic graph
+            # (ABSENT left out; certain 1, uncertain 3 as the recoverable planner weighs them):
+            # a hop count, not eq. (unknown weight), whose far uncertain edges are the cheap ones.
+            observe({e: (1.0 if self.graph.edge_class(*e) is EdgeClass.CERTAIN else 3.0)
+                     for e in self.graph.candidate_edges if self.graph.edge_class(*e) is not EdgeClass.ABSENT},
+                    st.current)
         view = SearchView(
             graph=self.graph,
             goal=self.goal,

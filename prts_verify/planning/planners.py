@@ -93,7 +93,9 @@ class Goal(Protocol):
     cells are never planned into. A specification (SPEC section 5) plugs in here without
     touching the loop: ``on_enter(cell)`` is called for every cell the state enters (the start
     cell first) and returns a reason when the goal can no longer be met (status ``violated``);
-    ``approach_target(cell)`` says whether the final approach to ``x*`` follows.
+    ``approach_target(cell)`` says whether the final approach to ``x*`` follows. A goal may
+    also have ``observe(edges, current)`` (optional, :class:`prts_verify.specs.SpecGoal` does):
+    the loop calls it before each planning step with the optimistic graph's edges.
     """
 
     def is_goal(self, cell: CellId) -> bool:

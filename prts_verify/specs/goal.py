@@ -11,7 +11,8 @@ automaton state at a time:
   be reached (over the letters some cell carries) -- the planner never plans into ``c``;
 - ``goal_cells``: the cells whose letter moves ``q`` strictly closer to acceptance (fewest
   letters still needed), so the planners navigate subgoal by subgoal ("charger, then dock,
-  then target") and re-plan from each subgoal with the new ``q``;
+  then target") and re-plan from each subgoal with the new ``q``; when :meth:`SpecGoal.observe`
+  found an accepting run of the product with the optimistic graph, only its next subgoal;
 - ``is_goal(c)``: the trace ending in ``c`` is accepted.
 
 Soundness of the avoidance is the loop's: at soundness ``nonlinear`` a move on a CERTAIN edge
@@ -23,7 +24,7 @@ identified linearization. Any other entry into a forbidden cell is an unintended
 
 from __future__ import annotations
 
-from collections.abc import Hashable, Iterable
+from collections.abc import Hashable, Iterable, Mapping
 
 from prts_verify.specs.labels import TARGET, Specification
 
@@ -46,8 +47,11 @@ class SpecGoal:
         The partition's cells: their letters are the alphabet the trace can use.
     """
 
-    def __init__(self, spec: Specification, cells: Iterable[CellId]) -> None:
+    def __init__(self, spec: Specification, cells: Iterable[CellId], *, product_search: bool = True) -> None:
         self.spec = spec
+        self.product_search = product_search
+        # The next subgoal on an accepting run of the optimistic graph (observe); None: none known.
+        self.preferred: CellId | None = None
         A = spec.automaton
         self.cells = tuple(cells)
         self._letter = {c: spec.letter_index(c) for c in self.cells}
@@ -101,7 +105,34 @@ class SpecGoal:
             return []
         if d == 0:
             return [self.last] if self.last is not None else []
-        return [c for c in cells if self.distance.get(self.successor(c), d) < d]
+        closer = [c for c in cells if self.distance.get(self.successor(c), d) < d]
+        if self.preferred is not None and self.preferred in closer:
+            return [self.preferred]
+        return closer
+
+    def observe(self, edges: Mapping[tuple[CellId, CellId], float], current: CellId) -> None:
+        """Choose the next subgoal on an accepting run of the product over ``edges``, if one exists.
+
+        Called by the loop before each planning step with the optimistic graph (ABSENT edges
+        left out). The subgoal is the first cell of the cheapest accepting run
+        (:func:`~prts_verify.specs.product.accepting_run`) whose entry brings the automaton
+        strictly closer to acceptance: a subgoal from which the later stages are still
+        reachable, rather than the nearest one. Without a run (or with ``product_search``
+        off) :meth:`goal_cells` offers every closer cell, as before.
+        """
+        self.preferred = None
+        d = self.distance.get(self.q)
+        if not self.product_search or not d:
+            return
+        from prts_verify.specs.product import accepting_run
+
+        run = accepting_run(self.spec, current, edges, q=self.q)
+        if run is None:
+            return
+        for c, q in zip(run.cells[1:], run.states[1:]):
+            if self.distance.get(q, d) < d:
+                self.preferred = c
+                return
 
     def approach_target(self, cell: CellId) -> bool:
         """Whether the final approach to ``x*`` runs once the trace is accepted in ``cell``."""

@@ -211,3 +211,35 @@ def test_cli_spec_prints_labels_and_automaton(capsys, tmp_path):
     assert "default" in capsys.readouterr().out
     assert main(["spec", "paper_reach_avoid", "--formula", "G !obstacle & F dock"]) == 2
     assert "undeclared label(s) dock" in capsys.readouterr().err
+
+
+def test_spec_goal_prefers_the_subgoal_from_which_the_later_stages_stay_reachable():
+    p = builtin_problem("paper_sequence")
+    spec = p.specification
+    charger = sorted(spec.labelling.cells["charger"])
+    dead, live = charger  # (14, 7) becomes a dead end: it can be entered, never left
+    edges = {(s, t): 1.0 for s, t, *_ in p.partition.candidate_edges() if s != dead}
+    g = SpecGoal(spec, p.partition.cells)
+    g.on_enter((18, 1))
+    g.observe(edges, (18, 1))
+    assert g.preferred == live and g.goal_cells(p.partition.cells) == [live]
+    stages = SpecGoal(spec, p.partition.cells, product_search=False)
+    stages.on_enter((18, 1))
+    stages.observe(edges, (18, 1))
+    assert stages.preferred is None and sorted(stages.goal_cells(p.partition.cells)) == charger
+    # no accepting run at all (every charger a dead end): every closer cell is offered, as before
+    g.observe({e: w for e, w in edges.items() if e[0] != live}, (18, 1))
+    assert g.preferred is None and sorted(g.goal_cells(p.partition.cells)) == charger
+
+
+def test_accepting_distances_agree_with_accepting_run():
+    from prts_verify.specs import accepting_distances
+
+    p = builtin_problem("paper_reach_avoid")
+    spec, A = p.specification, p.specification.automaton
+    edges = list(p.partition.candidate_edges())
+    dist = accepting_distances(spec, edges)
+    for c in [(18, 1), (0, 0), (5, 5), (6, 5), (1, 18)]:  # (6, 5): inside the obstacle
+        run = accepting_run(spec, c, edges)
+        d = dist.get((c, A.delta[A.initial][spec.letter_index(c)]))
+        assert (run is None and d is None) or (run is not None and d == len(run.cells) - 1), c
