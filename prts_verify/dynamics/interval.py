@@ -5,8 +5,8 @@ Evaluates an expression on many boxes at once: every symbol is bound to a pair o
 Used by :func:`prts_verify.dynamics.lipschitz.rigorous_lipschitz`.
 
 Soundness: after every floating-point operation the lower end is moved down and the upper
-end up by :data:`_ULPS` ulps with ``np.nextafter`` (IEEE +, -, * and / are correctly rounded,
-so one ulp suffices for them; ``sin``, ``cos``, ``exp``, ``log``, ``pow`` of the platform's libm
+end up with ``np.nextafter``: one ulp after IEEE +, - and * (correctly rounded), :data:`_ULPS`
+ulps after the library functions (``sin``, ``cos``, ``exp``, ``log``, ``pow`` of the platform's libm
 are accurate to well within two ulps). Rational constants that are not floats become
 two-float enclosures. Supported: numbers (integers, rationals, floats, pi, E), symbols,
 ``+``, ``*``, integer powers, powers with a non-integer exponent of non-negative bases, ``sin``,
@@ -59,8 +59,9 @@ class Interval:
         return np.maximum(np.abs(self.lo), np.abs(self.hi))
 
     def __add__(self, other: Interval) -> Interval:
+        # IEEE addition is correctly rounded: one ulp outward suffices
         with np.errstate(all="ignore"):
-            return Interval(_down(self.lo + other.lo), _up(self.hi + other.hi))
+            return Interval(_down(self.lo + other.lo, 1), _up(self.hi + other.hi, 1))
 
     def __mul__(self, other: Interval) -> Interval:
         if other.lo.ndim == 0 and other.lo == other.hi and np.isfinite(other.lo):
@@ -75,7 +76,8 @@ class Interval:
             )
             # 0 * inf gives NaN; treat it as 0 only if it came from an exact zero end.
             prods = np.where(np.isnan(prods), 0.0, prods)
-        return Interval(_down(prods.min(axis=0)), _up(prods.max(axis=0)))
+        # IEEE multiplication is correctly rounded: one ulp outward suffices
+        return Interval(_down(prods.min(axis=0), 1), _up(prods.max(axis=0), 1))
 
     def _scale(self, k: float) -> Interval:
         # multiplication by a finite float constant: monotone, two correctly rounded products
@@ -86,7 +88,7 @@ class Interval:
             lo, hi = (a, b) if k > 0 else (b, a)
             lo = np.where(np.isnan(lo), -np.inf, lo)
             hi = np.where(np.isnan(hi), np.inf, hi)
-        return Interval(_down(lo), _up(hi))
+        return Interval(_down(lo, 1), _up(hi, 1))
 
     def __neg__(self) -> Interval:
         return Interval(-self.hi, -self.lo)

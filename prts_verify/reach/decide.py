@@ -200,6 +200,7 @@ def classify_edges(
 
 
 _CLASS = tuple(c.edge_class for c in VerdictCode)  # index = the engine's code
+_UNC = int(VerdictCode.UNCERTAIN)  # a plain int: compared once per verdict in bulk
 
 
 def _own_radii(partition: Any, sources: list, encs: list, U: ControlSet) -> np.ndarray:
@@ -250,7 +251,7 @@ def _fill(out: dict, todo: list, cls: np.ndarray, marg: np.ndarray, slack: np.nd
         if r is None:
             r = pre[(ref, why)] = f"{prefix}: {why}" if refs is None else f"{prefix} from {ref}: {why}"
         key = (s, t) if refs is None else (ref, s, t)
-        out[key] = new(s, t, i, _CLASS[c], _Deferred(cert, (k,)) if c != VerdictCode.UNCERTAIN else None, mg, r, ref, sl)
+        out[key] = new(s, t, i, _CLASS[c], _Deferred(cert, (k,)) if c != _UNC else None, mg, r, ref, sl)
 
 
 @dataclass(frozen=True, eq=False)

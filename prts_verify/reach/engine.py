@@ -419,6 +419,13 @@ def _overflowing(rows: VertexRows) -> np.ndarray:
     """(Q,) vertex systems with a non-finite or near-overflow model, vertex or perturbation."""
     lim = ROW_OVERFLOW_LIMIT
     with np.errstate(all="ignore"):
+        # one cheap global bound first: with every factor below these maxima no row can overflow
+        mA, mB, mc, mv = (float(np.max(np.abs(x), initial=0.0)) for x in (rows.A, rows.B, rows.c, rows.v))
+        mp = max(float(np.max(rows.delta, initial=0.0)), float(np.max(rows.eps, initial=0.0)),
+                 float(np.max(rows.rho, initial=0.0)))
+        n = rows.v.shape[1] if rows.v.ndim == 2 else 1
+        if max(mA, mB, mc, mv, mp) <= lim and n * mA * mv + mc <= lim:
+            return np.zeros(rows.Q, dtype=bool)
         big = ~(np.abs(rows.A) <= lim).all(axis=(1, 2)) | ~(np.abs(rows.B) <= lim).all(axis=(1, 2))
         big |= ~(np.abs(rows.c) <= lim).all(axis=1) | ~(np.abs(rows.v) <= lim).all(axis=1)
         big |= ~(np.abs(rows.delta) <= lim) | ~(np.abs(rows.eps) <= lim) | ~(np.abs(rows.rho) <= lim)
