@@ -30,6 +30,7 @@ __all__ = [
     "SolverError",
     "UnboundedError",
     "UnsupportedExpressionError",
+    "WorldError",
 ]
 
 
@@ -114,3 +115,9 @@ class MissingDependencyError(PrtsError, ImportError):
         why = f" (needed for {purpose})" if purpose else ""
         super().__init__(f"the package '{package}' is not installed{why}; install it with: {hint}")
         self.package = package
+
+
+class WorldError(PrtsError, ValueError):
+    """A world that does not fit the problem it is asked to run (``--env mujoco`` on a problem
+    that is neither the terrain robot's nor names its own model), or a malformed world model
+    (an MJCF file without the joint, sensor or actuator the problem maps a symbol to)."""

@@ -6,13 +6,14 @@ never exposes its model (``f, g``, MJCF, terrain) to the planner.
 
 from __future__ import annotations
 
+import enum
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["Environment", "Observation", "Policy", "Rollout", "StepResult"]
+__all__ = ["Environment", "Observation", "Policy", "Rollout", "RolloutReason", "StepResult"]
 
 Policy = Callable[[np.ndarray], np.ndarray]
 """A state feedback ``u = policy(x)``; ``x`` has shape (n,), the result (m,)."""
@@ -42,13 +43,24 @@ class StepResult:
     u: np.ndarray
 
 
+class RolloutReason(enum.StrEnum):
+    """Why a closed-loop run ended (a closed vocabulary; a ``str`` so logs stay plain JSON)."""
+
+    EXITED = "exited"  #: the state left the region (the intended outcome of a segment)
+    TIME = "time"  #: ``t_max`` passed
+    DIVERGED = "diverged"  #: the simulation blew up (worlds raise instead; kept for logs)
+    LEFT_DOMAIN = "left_domain"  #: the state left the problem's state box
+    FELL = "fell"  #: a MuJoCo robot left the surface (thrown off, or sunk into it)
+    STUCK = "stuck"  #: the robot did not move although its commands asked it to
+
+
 @dataclass(frozen=True, eq=False)
 class Rollout:
     """A closed-loop run of a feedback policy until the state leaves a region or time ends.
 
     ``t`` (k,), ``x`` (k, n), ``u`` (k, m) are the recorded samples (the first is the start);
-    ``exited`` tells whether the state left the region, ``reason`` why the run ended:
-    ``"exited"``, ``"time"``, ``"diverged"``, ``"left_domain"``, ``"fell"``, ``"stuck"``.
+    ``exited`` tells whether the state left the region, ``reason`` why the run ended
+    (a :class:`RolloutReason`; it compares equal to its string value).
     ``exit_row`` is the row of the region's ``H x <= h`` that the state crossed (the exit
     facet), or ``None`` when it did not exit or the world cannot tell.
     """
@@ -57,7 +69,7 @@ class Rollout:
     x: np.ndarray
     u: np.ndarray
     exited: bool
-    reason: str
+    reason: RolloutReason
     exit_row: int | None = None
 
     @property

@@ -30,22 +30,19 @@ from __future__ import annotations
 
 import logging
 import math
-import os
-import subprocess
-import sys
-import tempfile
-from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 
 import mujoco
 import numpy as np
 
-from prts_verify.envs.base import Observation, Policy, Rollout, StepResult
-from prts_verify.envs.terrain import Bump, FrictionPatch, generate_terrain
-from prts_verify.errors import DimensionError, IdentificationError, NonFiniteError, SimulationDivergedError
-from prts_verify.numeric import SYSID_RANK_TOL, readonly
+from prts_verify.envs import rollout
+from prts_verify.envs.base import Observation, Policy, Rollout, RolloutReason, StepResult
+from prts_verify.envs.probe import LipschitzEstimate, LocalFit, estimate_lipschitz, identify_local
+from prts_verify.envs.render import RenderResult, render_mjcf
+from prts_verify.envs.settings import DEFAULT_TERRAIN, ROVER, RobotKind, RobotSettings, TerrainSettings
+from prts_verify.envs.terrain import FrictionPatch, generate_terrain
+from prts_verify.errors import DimensionError, NonFiniteError, SimulationDivergedError
 
 __all__ = [
     "MuJoCoWorld",
@@ -135,15 +132,6 @@ class TerrainInfo:
     lower: np.ndarray
     upper: np.ndarray
     patches: tuple[FrictionPatch, ...]
-
-
-@dataclass(frozen=True, eq=False)
-class RenderResult:
-    """Outcome of an offscreen render: ``image`` (H, W, 3) uint8 or ``None`` with ``reason``."""
-
-    image: np.ndarray | None
-    backend: str | None
-    reason: str
 
 
 def _vector(value: object, n: int, name: str) -> np.ndarray:
@@ -236,23 +224,12 @@ class MuJoCoWorld:
         upper: object,
         *,
         seed: int = 0,
-        bump_height: float = 0.5,
-        bump_count: int = 40,
-        bump_width: float = 1.2,
-        bumps: Sequence[Bump] | None = None,
-        friction_patches: int | Sequence[FrictionPatch] = 6,
-        base_friction: float = 0.3,
-        friction_range: tuple[float, float] = (0.05, 0.8),
-        margin: float = 2.0,
-        tile_size: float = 1.0,
-        tile_samples: int = 9,
+        terrain: TerrainSettings = DEFAULT_TERRAIN,
+        robot: RobotSettings = ROVER,
         drift: Drift | str | None = None,
         input_map: InputMap | str | None = None,
         dt_physics: float = 0.002,
         control_dt: float = 0.01,
-        radius: float = 0.15,
-        mass: float = 1.0,
-        servo_rate: float = 50.0,
         velocity_noise: float = 0.0,
         stuck_window: float = 1.0,
         stuck_distance: float = 0.02,
@@ -260,11 +237,15 @@ class MuJoCoWorld:
         max_speed: float = 100.0,
         integrator: str = "implicitfast",
     ) -> None:
+        if not isinstance(terrain, TerrainSettings):
+            raise DimensionError(f"MuJoCoWorld: terrain must be a TerrainSettings, got {type(terrain).__name__}")
+        if not isinstance(robot, RobotSettings):
+            raise DimensionError(f"MuJoCoWorld: robot must be a RobotSettings, got {type(robot).__name__}")
+        self._robot = robot
         self._dt = _positive("dt_physics", dt_physics)
         self._control_steps = _steps_of(control_dt, self._dt, "MuJoCoWorld: control_dt")
-        self._radius = _positive("radius", radius)
-        self._mass = _positive("mass", mass)
-        self._servo_rate = _positive("servo_rate", servo_rate)
+        self._radius = robot.radius
+        self._mass = robot.mass
         self._stuck_window = _positive("stuck_window", stuck_window)
         self._stuck_distance = _positive("stuck_distance", stuck_distance)
         self._fall_clearance = _positive("fall_clearance", fall_clearance)
@@ -279,21 +260,8 @@ class MuJoCoWorld:
             )
         self._drift = self._resolve(drift, paper_drift, "drift")
         self._input_map = self._resolve(input_map, paper_input_map, "input_map")
-        self._terrain = generate_terrain(
-            lower,
-            upper,
-            seed=seed,
-            bump_height=bump_height,
-            bump_count=bump_count,
-            bump_width=bump_width,
-            bumps=bumps,
-            friction_patches=friction_patches,
-            base_friction=base_friction,
-            friction_range=friction_range,
-            margin=margin,
-            tile_size=tile_size,
-            tile_samples=tile_samples,
-        )
+        self._terrain_settings = terrain
+        self._terrain = generate_terrain(lower, upper, terrain, seed=seed)
         self._xml = self._build_mjcf(integrator)
         try:
             self._model = mujoco.MjModel.from_xml_string(self._xml)
@@ -353,7 +321,19 @@ class MuJoCoWorld:
                     f'pos="{_fmt(ex[j] + hx)} {_fmt(ey[i] + hy)} {_fmt(zmin)}" '
                     f'friction="{_fmt(mu)} 0.005 0.0001" rgba="{shade:.3f} {0.8 * shade:.3f} 0.45 1"/>'
                 )
-        kv = self._servo_rate * self._mass
+        R = self._robot
+        if R.kind is RobotKind.ROVER:
+            # Motors: ctrl is the force in units of the gain (the command clipped to u_max is
+            # applied in Python, after the input map); the joints' damping is the viscous
+            # resistance that turns a force into a speed.
+            damping = R.damping
+            actuators = "\n    ".join(
+                f'<motor name="f{a}" joint="j{a}" gear="{_fmt(R.gain)}"/>' for a in ("x", "y")
+            )
+        else:
+            damping = 0.0
+            kv = R.servo_rate * R.mass
+            actuators = "\n    ".join(f'<velocity name="v{a}" joint="j{a}" kv="{_fmt(kv)}"/>' for a in ("x", "y"))
         r = self._radius
         span = float(max(T.extent[1] - T.extent[0], T.extent[3] - T.extent[2]))
         cx, cy = 0.5 * (T.extent[0] + T.extent[1]), 0.5 * (T.extent[2] + T.extent[3])
@@ -369,8 +349,8 @@ class MuJoCoWorld:
     <camera name="overview" pos="{_fmt(cx)} {_fmt(cy - 0.75 * span)} {_fmt(0.75 * span)}" xyaxes="1 0 0 0 0.7071 0.7071"/>
     {chr(10).join("    " + g for g in geoms).strip()}
     <body name="robot" pos="0 0 0">
-      <joint name="jx" type="slide" axis="1 0 0"/>
-      <joint name="jy" type="slide" axis="0 1 0"/>
+      <joint name="jx" type="slide" axis="1 0 0" damping="{_fmt(damping)}"/>
+      <joint name="jy" type="slide" axis="0 1 0" damping="{_fmt(damping)}"/>
       <joint name="jz" type="slide" axis="0 0 1"/>
       <!-- zero friction on the robot: contacts take the larger coefficient, i.e. the tile's -->
       <geom name="robot" type="sphere" size="{_fmt(r)}" mass="{_fmt(self._mass)}" friction="0 0 0"
@@ -378,8 +358,7 @@ class MuJoCoWorld:
     </body>
   </worldbody>
   <actuator>
-    <velocity name="vx" joint="jx" kv="{_fmt(kv)}"/>
-    <velocity name="vy" joint="jy" kv="{_fmt(kv)}"/>
+    {actuators}
   </actuator>
 </mujoco>
 """
@@ -417,8 +396,16 @@ class MuJoCoWorld:
 
     @property
     def settling_time(self) -> float:
-        """Five servo time constants: after this the velocity is within 1 % of steady state."""
-        return 5.0 / self._servo_rate
+        """Five time constants of the robot: after this the velocity is within 1 % of steady state."""
+        return 5.0 * self._robot.time_constant
+
+    @property
+    def robot(self) -> RobotSettings:
+        return self._robot
+
+    @property
+    def terrain_settings(self) -> TerrainSettings:
+        return self._terrain_settings
 
     @property
     def lower(self) -> np.ndarray:
@@ -524,105 +511,17 @@ class MuJoCoWorld:
         SimulationDivergedError
             The simulation blew up.
         """
-        H = np.asarray(region[0], dtype=np.float64)
-        h = np.asarray(region[1], dtype=np.float64).reshape(-1)
-        if H.ndim != 2 or H.shape[1] != 2 or h.shape != (H.shape[0],):
-            raise DimensionError(f"run_feedback: region must be (H (k, 2), h (k,)), got shapes {H.shape}, {h.shape}")
-        if not (np.all(np.isfinite(H)) and np.all(np.isfinite(h))):
-            raise NonFiniteError("run_feedback: region (H, h) has non-finite entries")
-        t_max = float(t_max)
-        if not math.isfinite(t_max) or t_max <= 0:
-            raise DimensionError(f"run_feedback: t_max must be finite and positive, got {t_max!r}")
-        record_dt = float(record_dt)
-        if not math.isfinite(record_dt) or record_dt <= 0:
-            raise DimensionError(f"run_feedback: record_dt must be finite and positive, got {record_dt!r}")
-
-        steps_total = math.ceil(t_max / self._dt * (1 - STEP_RTOL))  # 1.0 / 0.002 must not become 501
-        win = max(1, round(self._stuck_window / (self._control_steps * self._dt)))
-        lo, hi = self._terrain.lower, self._terrain.upper
-        ts, xs, us = [], [], []
-        # Sliding window of the last `win` control instants: positions and the distance the
-        # servo targets asked for, with a running sum so each check is O(1).
-        hist_x: deque[np.ndarray] = deque(maxlen=win + 1)
-        hist_cmd: deque[float] = deque(maxlen=win)
-        asked = 0.0
-        period = self._control_steps * self._dt
-        t0 = self.time
-        next_rec = t0
-        done = 0
-        reason = "time"
-        x = self.state
-        u = self._call_policy(policy, x)
-        snapshot = np.empty(mujoco.mj_stateSize(self._model, _SNAPSHOT))
-        while True:
-            x = self.state
-            inside_region = bool((H @ x <= h).all())
-            if not (lo[0] <= x[0] <= hi[0] and lo[1] <= x[1] <= hi[1]):
-                reason = "left_domain"
-                break
-            if not inside_region:
-                reason = "exited"
-                break
-            if self._fell():
-                reason = "fell"
-                break
-            if len(hist_x) > win:
-                moved = float(np.linalg.norm(x - hist_x[0]))
-                if moved < self._stuck_distance and asked > 5 * self._stuck_distance:
-                    reason = "stuck"
-                    break
-            if done >= steps_total:
-                break
-            u = self._call_policy(policy, x)
-            if self.time >= next_rec - 0.5 * self._dt:
-                ts.append(self.time)
-                xs.append(x)
-                us.append(u)
-                next_rec += record_dt * max(1, math.ceil((self.time - next_rec) / record_dt * (1 + STEP_RTOL)))
-            target = self._apply(u)
-            k = min(self._control_steps, steps_total - done)
-            mujoco.mj_getState(self._model, self._data, snapshot, _SNAPSHOT)
-            mujoco.mj_step(self._model, self._data, nstep=k)
-            self._check_divergence("run_feedback")
-            if not self._inside(H, h, lo, hi):
-                # Replay the period one physics step at a time (bitwise the same physics:
-                # nstep is a plain loop and the snapshot holds the warm start), so the run
-                # stops within one physics step of the boundary, not one control period.
-                mujoco.mj_setState(self._model, self._data, snapshot, _SNAPSHOT)
-                for j in range(1, k + 1):
-                    mujoco.mj_step(self._model, self._data)
-                    if not self._inside(H, h, lo, hi):
-                        k = j
-                        break
-                self._check_divergence("run_feedback")
-            done += k
-            hist_x.append(x)
-            step_ask = float(np.hypot(target[0], target[1])) * period
-            if len(hist_cmd) == win:
-                asked -= hist_cmd[0]
-            hist_cmd.append(step_ask)
-            asked += step_ask
-        if not ts or ts[-1] < self.time:
-            if ts:
-                u = self._call_policy(policy, x)  # samples pair each state with policy(state)
-            ts.append(self.time)
-            xs.append(x)
-            us.append(u)
-        viol = (H @ x - h) / np.maximum(np.linalg.norm(H, axis=1), np.finfo(float).tiny)
-        exited = bool(np.any(viol > 0))
-        return Rollout(
-            t=readonly(np.array(ts)),
-            x=readonly(np.array(xs)),
-            u=readonly(np.array(us)),
-            exited=exited,
-            reason=reason,
-            exit_row=int(np.argmax(viol)) if exited else None,
+        return rollout.run_feedback(
+            _TerrainStepper(self),
+            policy,
+            t_max=t_max,
+            region=region,
+            domain=(self._terrain.lower, self._terrain.upper),
+            m=2,
+            record_dt=record_dt,
+            stuck=rollout.StuckRule(self._stuck_window, self._stuck_distance),
+            call_policy=lambda p, x: self._call_policy(p, x),
         )
-
-    def _inside(self, H: np.ndarray, h: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> bool:
-        x = self._data.qpos[:2]
-        x0, x1 = float(x[0]), float(x[1])
-        return bool(lo[0] <= x0 <= hi[0] and lo[1] <= x1 <= hi[1] and (H @ x <= h).all())
 
     # ------------------------------------------------------------------ terrain, rendering
     def terrain_info(self) -> TerrainInfo:
@@ -642,39 +541,8 @@ class MuJoCoWorld:
         )
 
     def render(self, *, width: int = 640, height: int = 480, backends: Sequence[str] = ("egl", "osmesa")) -> RenderResult:
-        """Render the current scene offscreen, trying each OpenGL backend in turn.
-
-        Each attempt runs in a child process with ``MUJOCO_GL`` set, because MuJoCo binds
-        its GL backend at import time and a broken driver can abort the process; a failure
-        therefore never takes this process down.
-
-        Returns
-        -------
-        RenderResult
-            ``image`` is ``None`` when no backend worked; ``reason`` says why.
-        """
-        if int(width) <= 0 or int(height) <= 0 or int(width) > 1280 or int(height) > 960:
-            raise DimensionError(f"render: width, height must be in 1..1280 x 1..960, got {width}x{height}")
-        reasons = []
-        with tempfile.TemporaryDirectory() as tmp:
-            xml = Path(tmp) / "world.xml"
-            xml.write_text(self._xml)
-            qpos = Path(tmp) / "qpos.npy"
-            np.save(qpos, np.array(self._data.qpos))
-            out = Path(tmp) / "frame.npy"
-            for backend in backends:
-                env = dict(os.environ, MUJOCO_GL=backend, PYOPENGL_PLATFORM=backend)
-                cmd = [sys.executable, "-c", _RENDER_CHILD, str(xml), str(qpos), str(out), str(width), str(height)]
-                try:
-                    proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=120, check=False)
-                except (OSError, subprocess.TimeoutExpired) as e:
-                    reasons.append(f"{backend}: {type(e).__name__}: {e}")
-                    continue
-                if proc.returncode == 0 and out.exists():
-                    return RenderResult(image=np.load(out), backend=backend, reason="ok")
-                tail = (proc.stderr or proc.stdout).strip().splitlines()
-                reasons.append(f"{backend}: {tail[-1] if tail else f'exit code {proc.returncode}'}")
-        return RenderResult(image=None, backend=None, reason="no offscreen OpenGL backend worked: " + "; ".join(reasons))
+        """Render the current scene offscreen (:func:`prts_verify.envs.render.render_mjcf`)."""
+        return render_mjcf(self._xml, np.array(self._data.qpos), width=width, height=height, backends=backends)
 
     # ------------------------------------------------------------------ internals
     def _measured_velocity(self) -> np.ndarray:
@@ -683,25 +551,37 @@ class MuJoCoWorld:
             v = v + self._rng.normal(0.0, self._noise, size=2)
         return v
 
-    def _apply(self, u: np.ndarray) -> np.ndarray:
-        """Set the servo targets ``r = d(x) + G(x) u`` from the current state; return ``r``."""
+    def _apply(self, u: np.ndarray) -> float:
+        """Set the actuators from the command ``u`` at the current state.
+
+        Servo: target velocity ``r = d(x) + G(x) u``. Rover: motor forces ``gain * G(x) u_c``
+        with ``u_c`` the command clipped to ``[-u_max, u_max]``, and the current ``d(x)`` as
+        the external force ``damping * d(x)`` (the drag of water moving at ``d``). Returns the
+        speed the command alone asks for (m/s on flat ground), for the stuck test.
+        """
         x = self.state
-        target = u.copy()
+        R = self._robot
+        rover = R.kind is RobotKind.ROVER
+        cmd = np.clip(u, -R.u_max, R.u_max) if rover else u.copy()
         if self._input_map is not None:
             G = np.asarray(self._input_map(x), dtype=np.float64)
             if G.shape != (2, 2):
                 raise DimensionError(f"MuJoCoWorld: input_map(x) must have shape (2, 2), got {G.shape}")
-            target = G @ u
+            cmd = G @ cmd
+        dx = None
         if self._drift is not None:
             dx = np.asarray(self._drift(x), dtype=np.float64)
             if dx.shape != (2,):
                 raise DimensionError(f"MuJoCoWorld: drift(x) must have shape (2,), got {dx.shape}")
-            target = target + dx
-        if not np.isfinite(target).all():
-            raise NonFiniteError(f"MuJoCoWorld: servo target is not finite at x={x.tolist()} (u={u.tolist()})")
+        target = cmd if dx is None or rover else cmd + dx
+        if not np.isfinite(target).all() or (dx is not None and not np.isfinite(dx).all()):
+            raise NonFiniteError(f"MuJoCoWorld: actuator input is not finite at x={x.tolist()} (u={u.tolist()})")
         self._data.ctrl[:] = target
+        if rover and dx is not None:
+            self._data.qfrc_applied[:2] = R.damping * dx
         self._last_u = u
-        return target
+        speed = float(np.hypot(target[0], target[1]))
+        return speed * R.gain / R.damping if rover else speed
 
     def _call_policy(self, policy: Policy, x: np.ndarray) -> np.ndarray:
         u = np.asarray(policy(x.copy()), dtype=np.float64)
@@ -738,221 +618,37 @@ class MuJoCoWorld:
         return clearance > self._fall_clearance or clearance < -self._radius
 
 
-# The child process of MuJoCoWorld.render: MUJOCO_GL is read when mujoco is imported.
-_RENDER_CHILD = """
-import sys
-import numpy as np
-import mujoco
-xml, qpos, out, w, h = sys.argv[1:6]
-m = mujoco.MjModel.from_xml_string(open(xml).read())
-d = mujoco.MjData(m)
-d.qpos[:] = np.load(qpos)
-mujoco.mj_forward(m, d)
-r = mujoco.Renderer(m, height=int(h), width=int(w))
-r.update_scene(d, camera="overview")
-np.save(out, r.render())
-r.close()
-"""
+class _TerrainStepper:
+    """The terrain world as a :class:`prts_verify.envs.rollout.Stepper`."""
 
-
-# ---------------------------------------------------------------------- identification
-@dataclass(frozen=True, eq=False)
-class LocalFit:
-    """A local affine model ``xdot ~ A (x - x0) + B u + c0`` identified about ``x0``.
-
-    ``residual_rms`` is the RMS of the regression residual (m/s), ``condition`` the
-    condition number of the (column-scaled) regressor, ``samples`` the sample count.
-    """
-
-    x0: np.ndarray
-    A: np.ndarray
-    B: np.ndarray
-    c0: np.ndarray
-    residual_rms: float
-    condition: float
-    samples: int
+    def __init__(self, world: MuJoCoWorld) -> None:
+        self._w = world
+        self.dt_physics = world._dt
+        self.control_steps = world._control_steps
+        self._buf = np.empty(mujoco.mj_stateSize(world._model, _SNAPSHOT))
 
     @property
-    def c(self) -> np.ndarray:
-        """Offset of the global form ``xdot = A x + B u + c``."""
-        return self.c0 - self.A @ self.x0
+    def state(self) -> np.ndarray:
+        return self._w.state
 
+    @property
+    def time(self) -> float:
+        return self._w.time
 
-def identify_local(
-    world: MuJoCoWorld,
-    x0: object,
-    *,
-    samples: int = 30,
-    radius: float = 0.25,
-    u_nominal: object = (0.0, 0.0),
-    u_spread: float = 1.0,
-    duration: float | None = None,
-    seed: int = 0,
-) -> LocalFit:
-    """Identify a local affine model about ``x0`` by least squares (paper Alg. 2, local form).
+    def apply(self, u: np.ndarray) -> float:
+        return self._w._apply(u)
 
-    .. math::  \\dot x_s \\approx A (x_s - x_0) + B u_s + c_0,\\qquad s = 1..N
+    def advance(self, k: int) -> None:
+        mujoco.mj_step(self._w._model, self._w._data, nstep=k)
+        self._w._check_divergence("run_feedback")
 
-    Each sample holds a random command ``u_s = u_nominal + U(-u_spread, u_spread)^2`` for
-    ``duration`` (default :attr:`MuJoCoWorld.settling_time`, so the servo has settled) and
-    records the final ``(x_s, xdot_s)``. To keep ``x_s`` near ``x0`` despite the motion, a
-    pre-roll measures the displacement ``D`` from a target point ``p_s`` (uniform in the box
-    of half-width ``radius``) and the sample restarts at ``p_s - D`` -- the physics is
-    deterministic, so the end point lands close to ``p_s``. Regressing in local coordinates
-    and scaling columns keeps the problem well conditioned (SPEC erratum 10).
+    def snapshot(self) -> np.ndarray:
+        # Everything mj_step reads: replaying from it reproduces the steps bitwise.
+        mujoco.mj_getState(self._w._model, self._w._data, self._buf, _SNAPSHOT)
+        return self._buf
 
-    Raises
-    ------
-    IdentificationError
-        Rank-deficient data (e.g. ``u_spread = 0``).
-    """
-    x0 = _vector(x0, 2, "identify_local: x0")
-    u_nom = _vector(u_nominal, 2, "identify_local: u_nominal")
-    if int(samples) != samples or samples < 6:
-        raise DimensionError(f"identify_local: need an integer samples >= 6 (5 unknowns per row), got {samples!r}")
-    radius = _positive("radius", radius)
-    u_spread = float(u_spread)
-    if not math.isfinite(u_spread) or u_spread < 0:
-        raise DimensionError(f"identify_local: u_spread must be finite and >= 0, got {u_spread!r}")
-    dur = world.settling_time if duration is None else float(duration)
-    dur = world.dt_physics * max(1, round(dur / world.dt_physics))
-    rng = np.random.default_rng(seed)
-    ext = world.terrain_info().extent
-    rows, ys = [], []
-    for _ in range(int(samples)):
-        p = x0 + rng.uniform(-radius, radius, size=2)
-        u = u_nom + rng.uniform(-u_spread, u_spread, size=2)
-        world.reset(p)
-        disp = world.step(u, dur).x - p
-        start = np.clip(p - disp, [ext[0], ext[2]], [ext[1], ext[3]])
-        world.reset(start)
-        r = world.step(u, dur)
-        rows.append(np.concatenate([r.x - x0, u, [1.0]]))
-        ys.append(r.xdot)
-    Phi = np.array(rows)
-    Y = np.array(ys)
-    scale = np.linalg.norm(Phi, axis=0)
-    scale[scale == 0] = 1.0
-    Phis = Phi / scale
-    sv = np.linalg.svd(Phis, compute_uv=False)
-    if sv[-1] <= SYSID_RANK_TOL * sv[0]:
-        raise IdentificationError(
-            f"identify_local: regressor [x - x0, u, 1] is rank deficient at x0={x0.tolist()} "
-            f"(singular values {sv.tolist()}); increase radius or u_spread"
-        )
-    theta, *_ = np.linalg.lstsq(Phis, Y, rcond=None)
-    theta = theta / scale[:, None]
-    res = Y - Phi @ theta
-    return LocalFit(
-        x0=readonly(x0.copy()),
-        A=readonly(theta[0:2].T.copy()),
-        B=readonly(theta[2:4].T.copy()),
-        c0=readonly(theta[4].copy()),
-        residual_rms=float(np.sqrt(np.mean(res**2))),
-        condition=float(sv[0] / sv[-1]),
-        samples=int(samples),
-    )
+    def restore(self, snap: np.ndarray) -> None:
+        mujoco.mj_setState(self._w._model, self._w._data, snap, _SNAPSHOT)
 
-
-@dataclass(frozen=True, eq=False)
-class LipschitzEstimate:
-    """Empirical Lipschitz constants of ``grad f`` and ``g`` from local fits on a grid.
-
-    ``L_df = max ||A_i - A_j||_2 / ||x_i - x_j||`` and ``L_g`` likewise with ``B``, over
-    grid neighbours. These are *estimates* (lower bounds on the true constants, plus
-    identification noise), not bounds: use :meth:`with_safety` before feeding them to a
-    sound computation.
-    """
-
-    L_df: float
-    L_g: float
-    points: np.ndarray
-    fits: tuple[LocalFit, ...]
-    max_residual: float
-
-    def with_safety(self, factor: float = 2.0) -> tuple[float, float]:
-        """Return ``(factor * L_df, factor * L_g)``.
-
-        The grid samples pairs at one spacing; curvature between grid points and friction
-        seams inside a spacing are missed, hence a factor >= 1 (2 by default, a common
-        engineering margin; it is a judgement, not a guarantee).
-        """
-        f = float(factor)
-        if not math.isfinite(f) or f < 1:
-            raise DimensionError(f"LipschitzEstimate.with_safety: factor must be finite and >= 1, got {f!r}")
-        return f * self.L_df, f * self.L_g
-
-
-def estimate_lipschitz(
-    world: MuJoCoWorld,
-    lower: object,
-    upper: object,
-    *,
-    grid: tuple[int, int] = (5, 5),
-    seed: int = 0,
-    samples: int = 30,
-    radius: float = 0.25,
-    u_nominal: object = (0.0, 0.0),
-    u_spread: float = 1.0,
-) -> LipschitzEstimate:
-    """Estimate ``L_df`` and ``L_g`` by probing: local fits on a grid, differences of neighbours.
-
-    .. math::  \\hat L_{df} = \\max_{i \\sim j} \\frac{\\|A_i - A_j\\|}{\\|x_i - x_j\\|},\\qquad
-               \\hat L_g = \\max_{i \\sim j} \\frac{\\|B_i - B_j\\|}{\\|x_i - x_j\\|}
-
-    Parameters
-    ----------
-    world : MuJoCoWorld
-    lower, upper : (2,) array_like
-        Box to probe; the grid points are the centres of a ``grid`` partition of it.
-    grid : (int, int)
-        Points per axis (>= 2 on some axis).
-    seed : int
-        Seeds every local fit (fit ``k`` uses ``seed + k``).
-    samples, radius, u_nominal, u_spread
-        Passed to :func:`identify_local`. Without drift, choose ``u_nominal`` away from 0:
-        at rest Coulomb friction is not affine in ``u``.
-
-    Notes
-    -----
-    Paper: Assumption (Lip ass), Appendix A. Feeds ``prts-verify lipschitz --env mujoco``.
-    """
-    lo = _vector(lower, 2, "estimate_lipschitz: lower")
-    hi = _vector(upper, 2, "estimate_lipschitz: upper")
-    if not np.all(hi > lo):
-        raise DimensionError(f"estimate_lipschitz: expected lower < upper, got {lo.tolist()}, {hi.tolist()}")
-    g = tuple(int(k) for k in grid)
-    if len(g) != 2 or min(g) < 1 or max(g) < 2:
-        raise DimensionError(f"estimate_lipschitz: grid must be two positive counts, one >= 2, got {grid!r}")
-    axes = [lo[k] + (np.arange(g[k]) + 0.5) * (hi[k] - lo[k]) / g[k] for k in range(2)]
-    fits: dict[tuple[int, int], LocalFit] = {}
-    for i in range(g[0]):
-        for j in range(g[1]):
-            x0 = np.array([axes[0][i], axes[1][j]])
-            fits[(i, j)] = identify_local(
-                world,
-                x0,
-                samples=samples,
-                radius=radius,
-                u_nominal=u_nominal,
-                u_spread=u_spread,
-                seed=seed + i * g[1] + j,
-            )
-    L_df = 0.0
-    L_g = 0.0
-    for (i, j), fa in fits.items():
-        for di, dj in ((1, 0), (0, 1)):
-            fb = fits.get((i + di, j + dj))
-            if fb is None:
-                continue
-            dist = float(np.linalg.norm(fa.x0 - fb.x0))
-            L_df = max(L_df, float(np.linalg.norm(fa.A - fb.A, 2)) / dist)
-            L_g = max(L_g, float(np.linalg.norm(fa.B - fb.B, 2)) / dist)
-    ordered = tuple(fits[k] for k in sorted(fits))
-    return LipschitzEstimate(
-        L_df=L_df,
-        L_g=L_g,
-        points=readonly(np.array([f.x0 for f in ordered])),
-        fits=ordered,
-        max_residual=max(f.residual_rms for f in ordered),
-    )
+    def ended(self) -> RolloutReason | None:
+        return RolloutReason.FELL if self._w._fell() else None

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from prts_verify.envs.base import Observation, Policy, Rollout, StepResult
+from prts_verify.envs.base import Observation, Policy, Rollout, RolloutReason, StepResult
 from prts_verify.errors import DimensionError, NonFiniteError, ResetNeededError, SimulationDivergedError
 from prts_verify.numeric import SIM_ATOL, SIM_EVENT_TOL, SIM_RTOL
 
@@ -343,7 +343,7 @@ class ODEWorld:
                 x=self._frozen(x0[None, :]),
                 u=self._frozen(u0[None, :]),
                 exited=exited,
-                reason=reason,
+                reason=RolloutReason(reason),
                 exit_row=row,
             )
         b_eff = b + np.maximum(dist0, 0.0) * norms
@@ -379,7 +379,7 @@ class ODEWorld:
             x=self._frozen(X),
             u=self._frozen(U),
             exited=exited,
-            reason=reason,
+            reason=RolloutReason(reason),
             exit_row=row,
         )
 

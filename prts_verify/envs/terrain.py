@@ -14,11 +14,11 @@ boundary samples, so the surface is continuous across tile seams.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
+from prts_verify.envs.settings import DEFAULT_TERRAIN, TerrainSettings
 from prts_verify.errors import DimensionError, NonFiniteError
 from prts_verify.numeric import GEOM_TOL, readonly
 
@@ -152,18 +152,9 @@ def _positive(name: str, value: float) -> float:
 def generate_terrain(
     lower: object,
     upper: object,
+    settings: TerrainSettings = DEFAULT_TERRAIN,
     *,
     seed: int = 0,
-    bump_height: float = 0.5,
-    bump_count: int = 40,
-    bump_width: float = 1.2,
-    bumps: Sequence[Bump] | None = None,
-    friction_patches: int | Sequence[FrictionPatch] = 6,
-    base_friction: float = 0.3,
-    friction_range: tuple[float, float] = (0.05, 0.9),
-    margin: float = 2.0,
-    tile_size: float = 1.0,
-    tile_samples: int = 9,
 ) -> Terrain:
     """Generate a reproducible bumpy terrain with friction patches over ``[lower, upper]``.
 
@@ -173,30 +164,10 @@ def generate_terrain(
     ----------
     lower, upper : (2,) array_like
         The problem's state box.
+    settings : TerrainSettings
+        Every terrain parameter (:class:`prts_verify.envs.settings.TerrainSettings`).
     seed : int
         Seeds every random choice (bumps and patches); equal seeds give identical terrains.
-    bump_height : float
-        Largest bump amplitude ``|a_k|`` in metres; amplitudes are uniform in
-        ``[0.3, 1] * bump_height`` with random sign (bumps and dips). ``0`` gives flat ground.
-    bump_count : int
-        Number of random bumps (ignored when ``bumps`` is given).
-    bump_width : float
-        Typical bump standard deviation ``sigma_k`` in metres (uniform in ``[0.6, 1.6]`` times it).
-    bumps : sequence of Bump, optional
-        Explicit bumps replacing the random ones.
-    friction_patches : int or sequence of FrictionPatch
-        Number of random rectangular patches (2 to 6 tiles a side, ``mu`` uniform in
-        ``friction_range``), or explicit patches.
-    base_friction : float
-        Friction of tiles outside every patch.
-    friction_range : (float, float)
-        Range of random patch friction coefficients.
-    margin : float
-        Terrain beyond the state box on every side, in metres.
-    tile_size : float
-        Requested friction-tile edge in metres; adjusted down so tiles divide the extent.
-    tile_samples : int
-        Height samples per tile edge (>= 2).
 
     Returns
     -------
@@ -209,6 +180,10 @@ def generate_terrain(
     NonFiniteError
         Non-finite parameters.
     """
+    S = settings
+    bump_height, bump_count, bump_width, bumps = S.bump_height, S.bump_count, S.bump_width, S.bumps
+    friction_patches, base_friction, friction_range = S.friction_patches, S.base_friction, S.friction_range
+    margin, tile_size, tile_samples = S.margin, S.tile_size, S.tile_samples
     lo, hi = _box(lower, upper)
     margin = float(margin)
     if not math.isfinite(margin) or margin < 0:

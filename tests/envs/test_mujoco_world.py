@@ -1,4 +1,5 @@
-"""The MuJoCo terrain world: protocol, determinism, terrain, identification, robustness."""
+"""The MuJoCo terrain world with the servo robot: protocol, determinism, terrain, identification,
+robustness. (The rover, the default robot, has its own tests in ``test_rover.py``.)"""
 
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ from prts_verify.envs.mujoco_world import (
     identify_local,
     paper_drift,
 )
+from prts_verify.envs.settings import RobotKind, RobotSettings, TerrainSettings
 from prts_verify.envs.terrain import Bump, FrictionPatch
 from prts_verify.errors import DimensionError, IdentificationError, NonFiniteError, SimulationDivergedError
 
@@ -22,12 +24,25 @@ LO, HI = np.array([-10.0, -10.0]), np.array([10.0, 10.0])
 EVERYWHERE = (np.vstack([np.eye(2), -np.eye(2)]), np.full(4, 100.0))
 
 
+_TERRAIN_KEYS = set(TerrainSettings.__dataclass_fields__)
+_ROBOT_KEYS = set(RobotSettings.__dataclass_fields__) - {"kind"}
+
+
+def servo_world(lower=LO, upper=HI, **kw):
+    """The servo robot (the world before the rover), terrain and robot keywords given flat."""
+    terrain = {k: kw.pop(k) for k in list(kw) if k in _TERRAIN_KEYS}
+    robot = {k: kw.pop(k) for k in list(kw) if k in _ROBOT_KEYS}
+    return MuJoCoWorld(
+        lower, upper, terrain=TerrainSettings(**terrain), robot=RobotSettings(kind=RobotKind.SERVO, **robot), **kw
+    )
+
+
 def box_region(lo, hi):
     return np.vstack([np.eye(2), -np.eye(2)]), np.concatenate([np.asarray(hi, float), -np.asarray(lo, float)])
 
 
 def _diverge():
-    w = MuJoCoWorld(LO, HI, servo_rate=1e7, bump_height=0.0)
+    w = servo_world(LO, HI, servo_rate=1e7, bump_height=0.0)
     w.reset(np.zeros(2))
     w.step(np.array([1.0, 0.0]), 0.1)
 
@@ -36,7 +51,7 @@ def _diverge():
 #: the paper's current with a command that nets about +0.5 m/s along x1 and x2, as for the
 #: ODE world; the run stops within one physics step (<= 5 m/s * 2 ms) of the boundary.
 CONFORMANCE = dict(
-    make=lambda noise: MuJoCoWorld(LO, HI, seed=0, drift="paper", velocity_noise=noise),
+    make=lambda noise: servo_world(LO, HI, seed=0, drift="paper", velocity_noise=noise),
     x0=np.array([0.5, 0.5]),
     u=np.array([1.0, -2.0]),
     dt=0.1,
@@ -51,13 +66,13 @@ CONFORMANCE = dict(
 
 @pytest.fixture(scope="module")
 def world():
-    return MuJoCoWorld(LO, HI, seed=0)
+    return servo_world(LO, HI, seed=0)
 
 
 @pytest.fixture(scope="module")
 def two_cells():
     """Flat slippery ground around (-5, -5); a bump with a high-friction patch at (5, 5)."""
-    return MuJoCoWorld(
+    return servo_world(
         LO,
         HI,
         bumps=[Bump((5.0, 5.0), 1.0, 1.5)],
@@ -103,8 +118,8 @@ def test_same_seed_gives_bitwise_identical_rollouts():
         ro = w.run_feedback(lambda x: -0.8 * (x - np.array([4.0, -1.0])), t_max=0.8, region=EVERYWHERE)
         return np.array(steps), ro
 
-    a = MuJoCoWorld(LO, HI, seed=3, drift="paper", velocity_noise=0.01)
-    b = MuJoCoWorld(LO, HI, seed=3, drift="paper", velocity_noise=0.01)
+    a = servo_world(LO, HI, seed=3, drift="paper", velocity_noise=0.01)
+    b = servo_world(LO, HI, seed=3, drift="paper", velocity_noise=0.01)
     sa, ra = run(a)
     sb, rb = run(b)
     assert np.array_equal(sa, sb)
@@ -116,8 +131,8 @@ def test_same_seed_gives_bitwise_identical_rollouts():
 
 
 def test_different_seeds_give_different_terrains():
-    a = MuJoCoWorld(LO, HI, seed=1).terrain_info()
-    b = MuJoCoWorld(LO, HI, seed=2).terrain_info()
+    a = servo_world(LO, HI, seed=1).terrain_info()
+    b = servo_world(LO, HI, seed=2).terrain_info()
     assert a.heights.shape == b.heights.shape
     assert np.max(np.abs(a.heights - b.heights)) > 0.1
     assert not np.array_equal(a.friction, b.friction)
@@ -149,7 +164,7 @@ def test_mjcf_heights_match_terrain(world):
 
 # ---------------------------------------------------------------- physics that matters
 def test_paper_drift_acts_as_a_current():
-    w = MuJoCoWorld(LO, HI, seed=0, bump_height=0.0, friction_patches=0, base_friction=0.05, drift="paper")
+    w = servo_world(LO, HI, seed=0, bump_height=0.0, friction_patches=0, base_friction=0.05, drift="paper")
     w.reset(np.array([8.5, -8.5]))
     r = w.step(np.zeros(2), 0.2)
     # drag mu m g / k_v = 0.05 * 9.81 / 50 ~ 0.01 m/s, plus the contact jitter
@@ -176,7 +191,7 @@ def test_models_differ_between_flat_slippery_and_sloped_rough_cells(two_cells):
 def test_friction_slows_motion_as_documented():
     """Steady speed on flat ground is u - mu g / servo_rate (Coulomb drag against the servo)."""
     mu, u = 0.6, 2.0
-    w = MuJoCoWorld(LO, HI, bump_height=0.0, friction_patches=0, base_friction=mu)
+    w = servo_world(LO, HI, bump_height=0.0, friction_patches=0, base_friction=mu)
     w.reset(np.array([-5.0, 0.0]))
     v = np.mean([w.step(np.array([u, 0.0]), 0.02).xdot[0] for _ in range(40)][10:])
     assert v == pytest.approx(u - mu * 9.81 / 50.0, abs=0.02)
@@ -229,7 +244,7 @@ def test_driving_off_the_edge_is_left_domain(world):
 
 
 def test_tiny_command_on_rough_ground_is_stuck():
-    w = MuJoCoWorld(LO, HI, bump_height=0.0, friction_patches=0, base_friction=1.0)
+    w = servo_world(LO, HI, bump_height=0.0, friction_patches=0, base_friction=1.0)
     w.reset(np.zeros(2))
     # stiction: 0.15 m/s asked, mu g / servo_rate = 0.196 m/s of drag available
     ro = w.run_feedback(lambda x: np.array([0.15, 0.0]), t_max=5.0, region=EVERYWHERE)
@@ -239,7 +254,7 @@ def test_tiny_command_on_rough_ground_is_stuck():
 
 
 def test_launch_over_a_sharp_bump_is_fell():
-    w = MuJoCoWorld(LO, HI, bumps=[Bump((0.0, 0.0), 1.5, 0.6)], friction_patches=0, base_friction=0.05)
+    w = servo_world(LO, HI, bumps=[Bump((0.0, 0.0), 1.5, 0.6)], friction_patches=0, base_friction=0.05)
     w.reset(np.array([-3.0, 0.0]))
     ro = w.run_feedback(lambda x: np.array([8.0, 0.0]), t_max=2.0, region=EVERYWHERE)
     assert ro.reason == "fell"
@@ -260,15 +275,15 @@ def test_absurd_actuator_gain_diverges():
 
 
 def test_explosive_euler_diverges_via_mujoco_warning_or_speed():
-    w = MuJoCoWorld(LO, HI, servo_rate=1e6, integrator="euler", bump_height=0.0)
+    w = servo_world(LO, HI, servo_rate=1e6, integrator="euler", bump_height=0.0)
     w.reset(np.zeros(2))
     with pytest.raises(SimulationDivergedError):
         w.run_feedback(lambda x: np.array([1.0, 1.0]), t_max=0.5, region=EVERYWHERE)
 
 
 def test_nonfinite_drift_is_a_typed_error():
-    w = MuJoCoWorld(LO, HI, drift=lambda x: np.array([np.nan, 0.0]))
-    with pytest.raises(NonFiniteError, match="servo target"):
+    w = servo_world(LO, HI, drift=lambda x: np.array([np.nan, 0.0]))
+    with pytest.raises(NonFiniteError, match="not finite"):
         w.step(np.zeros(2), 0.01)
 
 
@@ -309,7 +324,14 @@ def test_bad_construction_raises_typed_errors(kwargs, err, match):
     args = dict(lower=LO, upper=HI)
     args.update(kwargs)
     with pytest.raises(err, match=match):
-        MuJoCoWorld(args.pop("lower"), args.pop("upper"), **args)
+        servo_world(args.pop("lower"), args.pop("upper"), **args)
+
+
+def test_settings_must_be_settings_objects():
+    with pytest.raises(DimensionError, match="TerrainSettings"):
+        MuJoCoWorld(LO, HI, terrain={"bump_height": 0.0})
+    with pytest.raises(DimensionError, match="RobotSettings.kind"):
+        RobotSettings(kind="hovercraft")
 
 
 def test_render_never_crashes(world):
@@ -331,7 +353,7 @@ def test_paper_mission_is_physically_feasible():
     """
     from prts_verify.envs.mujoco_world import paper_input_map
 
-    w = MuJoCoWorld(LO, HI, seed=0, drift="paper", input_map="paper")
+    w = servo_world(LO, HI, seed=0, drift="paper", input_map="paper")
     target = np.array([-8.5, 8.5])
     corners = [np.array([a, b], float) for a in (-5, 0, 5) for b in (-5, 0, 5)]
 

@@ -1,0 +1,245 @@
+"""Probing a world without analytic ``f, g``: local affine fits and Lipschitz estimates.
+
+Works for any world with ``reset(x0)`` and ``step(u, dt)`` (the terrain world, a user's MJCF
+model); no mujoco here. The same functions serve ``prts-verify lipschitz --env mujoco`` and
+the mission's world construction (:func:`prts_verify.planning.worlds.make_world`), so the
+constants a mission assumes are exactly the ones the command reports.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from prts_verify.errors import DimensionError, IdentificationError, NonFiniteError
+from prts_verify.numeric import SYSID_RANK_TOL, readonly
+
+__all__ = ["LocalFit", "LipschitzEstimate", "identify_local", "estimate_lipschitz"]
+
+
+def _vector(value: object, n: int, name: str) -> np.ndarray:
+    arr = np.asarray(value, dtype=np.float64).reshape(-1)
+    if arr.shape != (n,):
+        raise DimensionError(f"{name}: expected shape ({n},), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise NonFiniteError(f"{name}: expected finite entries, got {arr.tolist()}")
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class LocalFit:
+    """A local affine model ``xdot ~ A (x - x0) + B u + c0`` identified about ``x0``.
+
+    ``residual_rms`` is the RMS of the regression residual, ``condition`` the condition
+    number of the (column-scaled) regressor, ``samples`` the sample count.
+    """
+
+    x0: np.ndarray
+    A: np.ndarray
+    B: np.ndarray
+    c0: np.ndarray
+    residual_rms: float
+    condition: float
+    samples: int
+
+    @property
+    def c(self) -> np.ndarray:
+        """Offset of the global form ``xdot = A x + B u + c``."""
+        return self.c0 - self.A @ self.x0
+
+
+def identify_local(
+    world: Any,
+    x0: object,
+    *,
+    samples: int = 30,
+    radius: float | np.ndarray = 0.25,
+    u_nominal: object | None = None,
+    u_spread: float = 1.0,
+    duration: float | None = None,
+    seed: int = 0,
+    clip: tuple[np.ndarray, np.ndarray] | None = None,
+) -> LocalFit:
+    """Identify a local affine model about ``x0`` by least squares (paper Alg. 2, local form).
+
+    .. math::  \\dot x_s \\approx A (x_s - x_0) + B u_s + c_0,\\qquad s = 1..N
+
+    Each sample holds a random command ``u_s = u_nominal + U(-u_spread, u_spread)^m`` for
+    ``duration`` (default ``world.settling_time``, so the actuators have settled) and records
+    the final ``(x_s, xdot_s)``. To keep ``x_s`` near ``x0`` despite the motion, a pre-roll
+    measures the displacement ``D`` from a target point ``p_s`` (uniform in the box of
+    half-width ``radius`` about ``x0``) and the sample restarts at ``p_s - D`` (clipped to
+    ``clip``) -- the physics is deterministic, so the end point lands close to ``p_s``.
+    Regressing in local coordinates and scaling columns keeps the problem well conditioned.
+
+    Raises
+    ------
+    IdentificationError
+        Rank-deficient data (e.g. ``u_spread = 0``).
+    """
+    n, m = int(world.state_dim), int(world.control_dim)
+    x0 = _vector(x0, n, "identify_local: x0")
+    u_nom = np.zeros(m) if u_nominal is None else _vector(u_nominal, m, "identify_local: u_nominal")
+    if int(samples) != samples or samples < n + m + 2:
+        raise DimensionError(
+            f"identify_local: need an integer samples >= {n + m + 2} ({n + m + 1} unknowns per row), got {samples!r}"
+        )
+    rad = np.broadcast_to(np.asarray(radius, dtype=np.float64), (n,))
+    if not (np.all(np.isfinite(rad)) and np.all(rad > 0)):
+        raise DimensionError(f"identify_local: radius must be positive and finite, got {radius!r}")
+    u_spread = float(u_spread)
+    if not math.isfinite(u_spread) or u_spread < 0:
+        raise DimensionError(f"identify_local: u_spread must be finite and >= 0, got {u_spread!r}")
+    dtp = float(world.dt_physics)
+    dur = float(world.settling_time) if duration is None else float(duration)
+    dur = dtp * max(1, round(dur / dtp))
+    rng = np.random.default_rng(seed)
+    rows, ys = [], []
+    for _ in range(int(samples)):
+        p = x0 + rng.uniform(-rad, rad)
+        u = u_nom + rng.uniform(-u_spread, u_spread, size=m)
+        world.reset(p)
+        disp = world.step(u, dur).x - p
+        start = p - disp
+        if clip is not None:
+            start = np.clip(start, clip[0], clip[1])
+        world.reset(start)
+        r = world.step(u, dur)
+        rows.append(np.concatenate([r.x - x0, u, [1.0]]))
+        ys.append(r.xdot)
+    Phi = np.array(rows)
+    Y = np.array(ys)
+    scale = np.linalg.norm(Phi, axis=0)
+    scale[scale == 0] = 1.0
+    Phis = Phi / scale
+    sv = np.linalg.svd(Phis, compute_uv=False)
+    if sv[-1] <= SYSID_RANK_TOL * sv[0]:
+        raise IdentificationError(
+            f"identify_local: regressor [x - x0, u, 1] is rank deficient at x0={x0.tolist()} "
+            f"(singular values {sv.tolist()}); increase radius or u_spread"
+        )
+    theta, *_ = np.linalg.lstsq(Phis, Y, rcond=None)
+    theta = theta / scale[:, None]
+    res = Y - Phi @ theta
+    return LocalFit(
+        x0=readonly(x0.copy()),
+        A=readonly(theta[0:n].T.copy()),
+        B=readonly(theta[n : n + m].T.copy()),
+        c0=readonly(theta[n + m].copy()),
+        residual_rms=float(np.sqrt(np.mean(res**2))),
+        condition=float(sv[0] / sv[-1]),
+        samples=int(samples),
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class LipschitzEstimate:
+    """Empirical Lipschitz constants of ``grad f`` and ``g`` from local fits on a grid.
+
+    ``L_df = max ||A_i - A_j||_2 / ||x_i - x_j||`` and ``L_g`` likewise with ``B``, over
+    grid neighbours. These are *estimates* (lower bounds on the true constants, plus
+    identification noise), not bounds: use :meth:`with_safety` before feeding them to a
+    sound computation. ``samples`` counts the world runs behind the estimate (two per local
+    sample: the pre-roll and the measurement).
+    """
+
+    L_df: float
+    L_g: float
+    points: np.ndarray
+    fits: tuple[LocalFit, ...]
+    max_residual: float
+
+    @property
+    def samples(self) -> int:
+        """Local samples over all probe points (each one a pre-roll plus a measured run)."""
+        return int(sum(f.samples for f in self.fits))
+
+    def with_safety(self, factor: float = 2.0) -> tuple[float, float]:
+        """Return ``(factor * L_df, factor * L_g)``.
+
+        The grid samples pairs at one spacing; curvature between grid points and friction
+        seams inside a spacing are missed, hence a factor >= 1 (2 by default, a common
+        engineering margin; it is a judgement, not a guarantee).
+        """
+        f = float(factor)
+        if not math.isfinite(f) or f < 1:
+            raise DimensionError(f"LipschitzEstimate.with_safety: factor must be finite and >= 1, got {f!r}")
+        return f * self.L_df, f * self.L_g
+
+
+def estimate_lipschitz(
+    world: Any,
+    lower: object,
+    upper: object,
+    *,
+    grid: tuple[int, ...] = (5, 5),
+    seed: int = 0,
+    samples: int = 30,
+    radius: float | None = None,
+    u_nominal: object | None = None,
+    u_spread: float = 1.0,
+    duration: float | None = None,
+) -> LipschitzEstimate:
+    """Estimate ``L_df`` and ``L_g`` by probing: local fits on a grid, differences of neighbours.
+
+    .. math::  \\hat L_{df} = \\max_{i \\sim j} \\frac{\\|A_i - A_j\\|}{\\|x_i - x_j\\|},\\qquad
+               \\hat L_g = \\max_{i \\sim j} \\frac{\\|B_i - B_j\\|}{\\|x_i - x_j\\|}
+
+    Parameters
+    ----------
+    world : a world with ``reset``, ``step``, ``state_dim``, ``control_dim``, ``dt_physics``,
+        ``settling_time``
+    lower, upper : (n,) array_like
+        Box to probe; the grid points are the centres of a ``grid`` partition of it.
+    grid : tuple of int
+        Points per axis (>= 2 on some axis).
+    seed : int
+        Seeds every local fit (fit ``k`` uses ``seed + k``).
+    samples, radius, u_nominal, u_spread, duration
+        Passed to :func:`identify_local` (``radius`` default: a quarter of a grid spacing).
+        Choose ``u_spread`` large enough to overcome static friction.
+
+    Notes
+    -----
+    Paper: Assumption (Lip ass), Appendix A. Feeds ``prts-verify lipschitz --env mujoco``.
+    """
+    n = int(world.state_dim)
+    lo = _vector(lower, n, "estimate_lipschitz: lower")
+    hi = _vector(upper, n, "estimate_lipschitz: upper")
+    if not np.all(hi > lo):
+        raise DimensionError(f"estimate_lipschitz: expected lower < upper, got {lo.tolist()}, {hi.tolist()}")
+    g = tuple(int(k) for k in grid)
+    if len(g) != n or min(g) < 1 or max(g) < 2:
+        raise DimensionError(f"estimate_lipschitz: grid must be {n} positive counts, one >= 2, got {grid!r}")
+    step = (hi - lo) / np.array(g)
+    rad = 0.25 * step if radius is None else radius
+    axes = [lo[k] + (np.arange(g[k]) + 0.5) * step[k] for k in range(n)]
+    fits: dict[tuple[int, ...], LocalFit] = {}
+    for k, idx in enumerate(np.ndindex(*g)):
+        x0 = np.array([axes[d][idx[d]] for d in range(n)])
+        fits[idx] = identify_local(
+            world, x0, samples=samples, radius=rad, u_nominal=u_nominal, u_spread=u_spread,
+            duration=duration, seed=seed + k, clip=(lo, hi),
+        )
+    L_df = 0.0
+    L_g = 0.0
+    for idx, fa in fits.items():
+        for d in range(n):
+            nb = tuple(i + (1 if j == d else 0) for j, i in enumerate(idx))
+            fb = fits.get(nb)
+            if fb is None:
+                continue
+            dist = float(np.linalg.norm(fa.x0 - fb.x0))
+            L_df = max(L_df, float(np.linalg.norm(fa.A - fb.A, 2)) / dist)
+            L_g = max(L_g, float(np.linalg.norm(fa.B - fb.B, 2)) / dist)
+    ordered = tuple(fits[k] for k in sorted(fits))
+    return LipschitzEstimate(
+        L_df=L_df,
+        L_g=L_g,
+        points=readonly(np.array([f.x0 for f in ordered])),
+        fits=ordered,
+        max_residual=max(f.residual_rms for f in ordered),
+    )
