@@ -71,29 +71,19 @@ def _cmd_lipschitz(args: argparse.Namespace) -> int:
     problem = load_problem(args.file)
     lo, hi = _domain_box(problem)
     if args.env == "mujoco":
-        from prts_verify.envs.mujoco_world import MuJoCoWorld, estimate_lipschitz
+        from prts_verify.planning.worlds import make_world
 
-        world = MuJoCoWorld(lo, hi, seed=args.seed, drift="paper", input_map="paper")
-        est = estimate_lipschitz(world, lo, hi, grid=(args.grid, args.grid), seed=args.seed)
-        safe_df, safe_g = est.with_safety(args.safety)
-        print(f"problem {problem.name!r} in the MuJoCo world (terrain seed {args.seed}): no analytic f, g;")
+        # The very construction (and seed) of `mission --env mujoco`: one probe per world.
+        setup = make_world(problem, "mujoco", seed=args.seed, drift=args.drift, safety=args.safety,
+                           probe_grid=args.grid, robot=args.robot)
+        rep = setup.probe
+        print(f"problem {problem.name!r} in {rep.world} (seed {args.seed}): no analytic f, g;")
         print("constants ESTIMATED by probing (local affine fits on a grid, differences of neighbours)")
-        print(f"  L_df  estimate {est.L_df:.4g}  x safety {args.safety:g} = {safe_df:.4g}   (stated for the ODE problem: {problem.L_df:g})")
-        print(f"  L_g   estimate {est.L_g:.4g}  x safety {args.safety:g} = {safe_g:.4g}   (stated: {problem.L_g:g})")
-        print(f"  largest local-fit residual {est.max_residual:.3g} m/s over {len(est.fits)} probe points")
+        print(f"  L_df  estimate {rep.L_df_estimate:.4g}  x safety {rep.safety:g} = {rep.L_df:.4g}   (stated for the ODE problem: {problem.L_df:g})")
+        print(f"  L_g   estimate {rep.L_g_estimate:.4g}  x safety {rep.safety:g} = {rep.L_g:.4g}   (stated: {problem.L_g:g})")
+        print(f"  {rep.probe_points} probe points, {rep.samples} local samples, largest local-fit residual {rep.max_residual:.3g}")
         print("  These are assumptions, not bounds: every MuJoCo guarantee is relative to them.")
-        _write_json(
-            args.json,
-            {
-                "problem": problem.name,
-                "env": "mujoco",
-                "estimate": {"L_df": est.L_df, "L_g": est.L_g},
-                "safety_factor": args.safety,
-                "assumed": {"L_df": safe_df, "L_g": safe_g},
-                "max_residual": est.max_residual,
-                "probe_points": len(est.fits),
-            },
-        )
+        _write_json(args.json, {"problem": problem.name, "env": "mujoco", **rep.to_json()})
         return 0
     from prts_verify.dynamics.lipschitz import check_lipschitz
 
@@ -128,6 +118,8 @@ def _add_lipschitz(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--samples", type=int, default=4000, help="sampled pairs for the lower estimate")
     p.add_argument("--grid", type=int, default=5, help="mujoco: probe points per axis")
     p.add_argument("--safety", type=float, default=2.0, help="mujoco: safety factor applied to the estimates")
+    p.add_argument("--drift", action="store_true", help="mujoco: the world of `mission --drift`")
+    p.add_argument("--robot", choices=["rover", "servo"], default="rover", help="mujoco terrain robot (as `mission --robot`)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", metavar="PATH", help="also write the report as JSON")
     p.set_defaults(func=_cmd_lipschitz)
@@ -196,7 +188,7 @@ def _cmd_mission(args: argparse.Namespace) -> int:
     import time
 
     from prts_verify.planning import PlannerConfig, run_mission
-    from prts_verify.planning.worlds import identified_ground_truth, make_world
+    from prts_verify.planning.worlds import make_world
     from prts_verify.problems import load_problem
 
     problem = load_problem(args.file)
@@ -205,18 +197,16 @@ def _cmd_mission(args: argparse.Namespace) -> int:
     if args.seed is None:
         args.seed = problem.mission.seed if problem.mission is not None else 0
     print(f"building the {args.env} world for {problem.name!r} ...", flush=True)
-    setup = make_world(problem, args.env, seed=args.seed, drift=args.drift)
+    setup = make_world(problem, args.env, seed=args.seed, drift=args.drift, robot=args.robot)
     for note in setup.notes:
         print(f"  {note}")
-    overrides = {"seed": args.seed, "bounds": args.bounds, "soundness": args.soundness, "sysid_dt": setup.sysid_dt,
+    overrides = {**setup.planner_overrides, "seed": args.seed, "bounds": args.bounds, "soundness": args.soundness,
                  "planner": args.planner}
-    if setup.name != "ode":
-        overrides.update(L_df=setup.L_df, L_g=setup.L_g, sysid_ridge=setup.sysid_ridge, sysid_hold=True)
     cfg = PlannerConfig.from_problem(problem, **overrides)
     gt_edges = None
     if setup.true_system is None and not args.no_ground_truth:
         print("identifying every cell centre for the ground truth of Fig. 1 (left) ...", flush=True)
-        gt_edges = identified_ground_truth(problem, setup.env, dt=setup.sysid_dt, seed=args.seed, ridge=setup.sysid_ridge)
+        gt_edges = setup.ground_truth(problem, seed=args.seed)
     print(f"running Algorithm 1 (planner={cfg.planner}, bounds={cfg.bounds}, soundness={cfg.soundness}, seed={cfg.seed}) ...", flush=True)
     res = run_mission(
         problem,
@@ -230,7 +220,7 @@ def _cmd_mission(args: argparse.Namespace) -> int:
     res.log.notes.extend(setup.notes)
     res.log.wall_time = time.perf_counter() - t0
     path = res.log.save(out)
-    figs = _draw_figures(res.log, out, world=setup.env if setup.name == "mujoco" else None)
+    figs = _draw_figures(res.log, out, world=setup.env if hasattr(setup.env, "terrain_info") else None)
     s = res.log.summary()
     print(
         f"status {s['status']}: {len(s['cells'])} cells visited, {s['identifications']} identifications, "
@@ -297,6 +287,8 @@ def _add_mission(sub: argparse._SubParsersAction) -> None:
         action="store_true",
         help="mujoco: also apply the paper's drift field and input map as a velocity current (default: terrain only)",
     )
+    p.add_argument("--robot", choices=["rover", "servo"], default="rover",
+                   help="mujoco terrain robot: force-limited rover (default) or the stiff velocity servo, for comparison")
     p.add_argument("--no-ground-truth", action="store_true", help="mujoco: skip identifying every cell for Fig. 1 (left)")
     p.add_argument("--quiet", action="store_true", help="no per-iteration progress lines")
     p.set_defaults(func=_cmd_mission)

@@ -1,53 +1,120 @@
-"""Worlds for a problem's missions: the ODE world (exact ``f, g``) and the MuJoCo world.
+"""Worlds for a problem's missions, registered by name with their planner overrides.
 
-:func:`make_world` builds the world and states every assumption a mission relies on:
+:func:`make_world` builds the world ``env`` of :data:`WORLDS` and states every assumption a
+mission relies on:
 
-- ``ode``: the problem's own ``f(x) + g(x) u`` integrated by scipy; the Lipschitz
-  constants are the problem's stated ones (checkable with ``prts-verify lipschitz``) and the
-  ground truth of Fig. 1 (left) is the edge set under the true centre linearizations.
-- ``mujoco``: a mobile robot on seeded bumpy terrain with friction patches, whose unknown
-  dynamics are what terrain and friction make of the velocity commands. With ``drift=True``
-  the world also applies the paper's drift field and input map as a velocity current, so
-  that MuJoCo and ODE missions of one problem compare; it is not the default because that
-  current (about 4.5 m/s against commands of at most 5) leaves the robot almost no
-  authority, and identification in MuJoCo needs steps of 20 ms for the velocity servo to
-  settle, in which the current carries the robot across a cell wherever it cannot be held
-  (the west half of the box): the planner then ends with ``no_path`` (reported in the
-  README). The world has no
-  analytic ``f, g``: its Lipschitz constants are *estimated by probing*
-  (:func:`prts_verify.envs.mujoco_world.estimate_lipschitz`) and multiplied by a documented
+- ``ode``: the problem's own ``f(x) + g(x) u`` integrated by scipy; the Lipschitz constants
+  are the problem's stated ones (checkable with ``prts-verify lipschitz``) and the ground
+  truth of Fig. 1 (left) is the edge set under the true centre linearizations.
+- ``mujoco``: a MuJoCo model. With a ``[world.mujoco]`` table in the problem file, the
+  user's own MJCF model (:class:`prts_verify.envs.mjcf_world.MJCFWorld`). Otherwise the
+  generated terrain robot, and only for problems whose state is its planar position (two
+  states, two commands); any other problem is a :class:`~prts_verify.errors.WorldError`,
+  never a silent substitute. The terrain robot is the force-limited rover by default
+  (``robot="servo"``: the earlier stiff velocity servo, for comparison). With
+  ``drift=True`` the paper's drift field and input map act as a current and a command map
+  (see ``docs/mujoco_world.md`` for what that leaves of the robot's authority). A MuJoCo
+  world has no analytic ``f, g``: its Lipschitz constants are *estimated by probing*
+  (:func:`prts_verify.envs.probe.estimate_lipschitz`) and multiplied by a documented
   safety factor (default 2); every MuJoCo guarantee is relative to that assumption. The
+  probe runs on the very world the mission then uses (:func:`probe_world`, the same
+  construction and seed), and ``prts-verify lipschitz --env mujoco`` reports it. The
   ground truth of Fig. 1 (left) in this world is the edge set under models *identified* at
-  each cell centre (:func:`identified_ground_truth`).
+  each cell centre (:meth:`WorldSetup.ground_truth`).
 """
 
 from __future__ import annotations
 
+import sys
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
 
 from prts_verify.dynamics.sysid import identify
-from prts_verify.errors import DimensionError
+from prts_verify.errors import DimensionError, WorldError
 from prts_verify.graph import EdgeClass
 from prts_verify.problems import Problem
 from prts_verify.reach import ControlSet, classify_edges
 
-__all__ = ["WorldSetup", "make_world", "identified_ground_truth", "MUJOCO_SAFETY"]
+__all__ = [
+    "MUJOCO_SAFETY",
+    "MUJOCO_RIDGE",
+    "ProbeReport",
+    "WorldEntry",
+    "WorldOptions",
+    "WorldSetup",
+    "WORLDS",
+    "identified_ground_truth",
+    "make_world",
+    "probe_world",
+    "register_world",
+]
 
 #: Safety factor applied to probed Lipschitz estimates in MuJoCo missions (an engineering
 #: margin for curvature between probe points and friction seams; a judgement, not a bound).
 MUJOCO_SAFETY = 2.0
 
-#: Tikhonov weight on ``A`` in MuJoCo identifications (contact chatter of ~0.03 m/s makes an
+#: Tikhonov weight on ``A`` in MuJoCo identifications (contact chatter makes an
 #: unregularized ``A`` fit noise; see :func:`prts_verify.dynamics.sysid.fit_affine`).
 MUJOCO_RIDGE = 0.1
 
 
+@dataclass(frozen=True)
+class WorldOptions:
+    """What the command line (or a caller) chooses about a world."""
+
+    seed: int = 0
+    drift: bool = False
+    safety: float = MUJOCO_SAFETY
+    probe_grid: int = 5
+    robot: str = "rover"
+
+
+@dataclass(frozen=True, eq=False)
+class ProbeReport:
+    """Lipschitz constants estimated by probing a world, and what the mission assumes."""
+
+    world: str
+    L_df_estimate: float
+    L_g_estimate: float
+    safety: float
+    L_df: float
+    L_g: float
+    probe_points: int
+    samples: int
+    max_residual: float
+
+    def lines(self) -> list[str]:
+        return [
+            f"Lipschitz constants estimated by probing {self.world}: {self.probe_points} probe points, "
+            f"{self.samples} local samples, largest local-fit residual {self.max_residual:.3g}",
+            f"  L_df ~ {self.L_df_estimate:.4g}, L_g ~ {self.L_g_estimate:.4g}; assumed x{self.safety:g} (safety factor): "
+            f"L_df = {self.L_df:.4g}, L_g = {self.L_g:.4g}",
+        ]
+
+    def to_json(self) -> dict:
+        return {
+            "world": self.world,
+            "estimate": {"L_df": self.L_df_estimate, "L_g": self.L_g_estimate},
+            "safety_factor": self.safety,
+            "assumed": {"L_df": self.L_df, "L_g": self.L_g},
+            "probe_points": self.probe_points,
+            "samples": self.samples,
+            "max_residual": self.max_residual,
+        }
+
+
 @dataclass(frozen=True, eq=False)
 class WorldSetup:
-    """A world with what a mission needs to know about it."""
+    """A world with what a mission needs to know about it.
+
+    ``planner_overrides`` are the :class:`~prts_verify.planning.PlannerConfig` fields this
+    world needs (identification step and excitation, time budgets, Lipschitz constants);
+    ``ground_truth_kwargs`` the identification settings of its Fig. 1 (left) ground truth.
+    """
 
     env: Any
     name: str
@@ -57,6 +124,35 @@ class WorldSetup:
     sysid_dt: float
     notes: tuple[str, ...] = field(default=())
     sysid_ridge: float = 0.0
+    planner_overrides: Mapping[str, Any] = field(default_factory=dict)
+    probe: ProbeReport | None = None
+    ground_truth_kwargs: Mapping[str, Any] = field(default_factory=dict)
+
+    def ground_truth(self, problem: Problem, seed: int = 0) -> list[tuple[Any, Any]] | None:
+        """Identified ground truth for a world without analytic ``f, g`` (``None`` for the ODE world)."""
+        if self.true_system is not None:
+            return None
+        kw = dict(self.ground_truth_kwargs)
+        kw.setdefault("dt", self.sysid_dt)
+        kw.setdefault("ridge", self.sysid_ridge)
+        return identified_ground_truth(problem, self.env, seed=seed, **kw)
+
+
+@dataclass(frozen=True)
+class WorldEntry:
+    """A named world: ``build(problem, options)`` returns its :class:`WorldSetup`."""
+
+    name: str
+    build: Callable[[Problem, WorldOptions], WorldSetup]
+    description: str
+
+
+WORLDS: dict[str, WorldEntry] = {}
+
+
+def register_world(entry: WorldEntry) -> None:
+    """Add (or replace) a world under ``entry.name``."""
+    WORLDS[entry.name] = entry
 
 
 def _box(problem: Problem) -> tuple[np.ndarray, np.ndarray]:
@@ -72,46 +168,146 @@ def make_world(
     drift: bool = False,
     safety: float = MUJOCO_SAFETY,
     probe_grid: int = 5,
+    robot: str = "rover",
 ) -> WorldSetup:
-    """Build the world ``env`` ("ode" or "mujoco") for ``problem`` (see module docstring).
+    """Build the registered world ``env`` for ``problem`` (see the module docstring).
 
     Raises
     ------
-    DimensionError
-        An unknown world, or a MuJoCo world for a problem that is not planar with two inputs.
+    WorldError
+        An unknown world, or a world that does not fit the problem (e.g. the MuJoCo terrain
+        robot for a problem that is not planar with two commands and has no
+        ``[world.mujoco]`` table).
     """
+    entry = WORLDS.get(env)
+    if entry is None:
+        raise WorldError(f"unknown world {env!r}: expected one of {', '.join(sorted(WORLDS))}")
+    return entry.build(problem, WorldOptions(seed=int(seed), drift=bool(drift), safety=float(safety),
+                                             probe_grid=int(probe_grid), robot=str(robot)))
+
+
+# ---------------------------------------------------------------------------- ode
+def _build_ode(problem: Problem, opt: WorldOptions) -> WorldSetup:
+    from prts_verify.envs.ode_world import ODEWorld
+
     lo, hi = _box(problem)
-    if env == "ode":
-        from prts_verify.envs.ode_world import ODEWorld
+    system = problem.system()
+    return WorldSetup(ODEWorld(system, domain=(lo, hi)), "ode", system, problem.L_df, problem.L_g, 0.001,
+                      planner_overrides=MappingProxyType({"sysid_dt": 0.001}))
 
-        system = problem.system()
-        return WorldSetup(ODEWorld(system, domain=(lo, hi)), "ode", system, problem.L_df, problem.L_g, 0.001)
-    if env == "mujoco":
-        if problem.n != 2 or problem.m != 2:
-            raise DimensionError(
-                f"the MuJoCo world is a planar robot with two commands; the problem has n={problem.n}, m={problem.m}"
-            )
-        from prts_verify.envs.mujoco_world import MuJoCoWorld, estimate_lipschitz
 
+register_world(WorldEntry("ode", _build_ode, "the problem's own f, g integrated by scipy"))
+
+
+# ---------------------------------------------------------------------------- mujoco
+#: Settings of each terrain robot: how it is identified and how long its missions may take.
+#: The rover settles in 0.1 s and moves at up to 0.3 m/s, so identification steps are 0.3 s
+#: (three time constants: the measured velocity is the one the command produces) with
+#: excitation of 4 (static friction swallows smaller commands), and budgets are longer.
+_TERRAIN_ROBOTS: dict[str, dict[str, Any]] = {
+    "rover": dict(
+        sysid_dt=0.3, sysid_u_scale=4.0, probe_u_spread=4.0,
+        planner=dict(sim_time_budget=6000.0, segment_cap=60.0, segment_floor=2.0, settle_time=1.0,
+                     final_time=10.0, final_gain=2.0),
+    ),
+    "servo": dict(sysid_dt=0.02, sysid_u_scale=0.5, probe_u_spread=1.0, planner={}),
+}
+
+
+def _mismatch(problem: Problem) -> WorldError:
+    return WorldError(
+        f"--env mujoco: problem {problem.name!r} has {problem.n} states and {problem.m} controls; the MuJoCo "
+        "terrain robot is a planar robot (state = its position x1, x2; two commands), and the problem file has "
+        "no [world.mujoco] table naming a model of its own. Add a [world.mujoco] table (docs/mujoco_world.md) "
+        "or run --env ode; a world never silently replaces the problem's dynamics."
+    )
+
+
+def _terrain_world(problem: Problem, opt: WorldOptions) -> tuple[Any, dict[str, Any], list[str]]:
+    """The terrain world of ``problem`` (the construction shared by mission and probe)."""
+    from prts_verify.envs.mujoco_world import MuJoCoWorld
+    from prts_verify.envs.settings import RobotKind, RobotSettings
+
+    if problem.n != 2 or problem.m != 2:
+        raise _mismatch(problem)
+    if opt.robot not in _TERRAIN_ROBOTS:
+        raise WorldError(f"unknown terrain robot {opt.robot!r}: expected one of {', '.join(_TERRAIN_ROBOTS)}")
+    lo, hi = _box(problem)
+    spec = _TERRAIN_ROBOTS[opt.robot]
+    notes = [f"MuJoCo terrain seed {opt.seed}, robot {opt.robot}"]
+    if opt.robot == "servo":
         # A stiff velocity servo (5 ms time constant) keeps the single-integrator abstraction
-        # honest at the identification step of 20 ms; the world's default (20 ms) makes the
-        # measured velocity lag the command by a third of a step.
-        kw: dict[str, Any] = {"seed": seed, "servo_rate": 200.0}
-        notes = [f"MuJoCo terrain seed {seed}"]
-        if drift:
-            kw.update(drift="paper", input_map="paper")
-            notes.append("the paper's drift field and input map act as a velocity current")
-        world = MuJoCoWorld(lo, hi, **kw)
-        est = estimate_lipschitz(world, lo, hi, grid=(probe_grid, probe_grid), seed=seed)
-        L_df, L_g = est.with_safety(safety)
-        notes.append(
-            f"Lipschitz constants estimated by probing: L_df ~ {est.L_df:.3g}, L_g ~ {est.L_g:.3g}; "
-            f"assumed x{safety:g}: L_df = {L_df:.3g}, L_g = {L_g:.3g}"
-        )
-        return WorldSetup(world, "mujoco", None, L_df, L_g, 2 * world.control_dt, tuple(notes), sysid_ridge=MUJOCO_RIDGE)
-    raise DimensionError(f"unknown world {env!r}: expected 'ode' or 'mujoco'")
+        # honest at the identification step of 20 ms.
+        robot = RobotSettings(kind=RobotKind.SERVO, servo_rate=200.0)
+    elif opt.drift:
+        # The paper's f, g are velocities of up to 5 m/s: the command map needs a motor whose
+        # flat-ground speed is the command (gain = damping), or no controller could hold
+        # against the 4.5 m/s current at all.
+        robot = RobotSettings(gain=10.0)
+    else:
+        robot = RobotSettings()
+    kw: dict[str, Any] = {"seed": opt.seed, "robot": robot}
+    if opt.drift:
+        kw.update(drift="paper", input_map="paper")
+        notes.append("the paper's drift field and input map act as a current and a command map")
+    world = MuJoCoWorld(lo, hi, **kw)
+    notes.append(
+        f"robot: {robot.kind.value}, time constant {robot.time_constant:.3g} s, top speed {robot.top_speed:.3g} m/s "
+        f"on flat ground"
+    )
+    return world, spec, notes
 
 
+def probe_world(world: Any, problem: Problem, opt: WorldOptions, *, u_spread: float, name: str) -> ProbeReport:
+    """Estimate the Lipschitz constants of ``world`` over the problem's box (``opt.probe_grid``
+    points per axis, seeded by ``opt.seed``) and apply ``opt.safety``."""
+    from prts_verify.envs.probe import estimate_lipschitz
+
+    lo, hi = _box(problem)
+    n = problem.n
+    grid = tuple([opt.probe_grid] * n)
+    est = estimate_lipschitz(world, lo, hi, grid=grid, seed=opt.seed, u_spread=u_spread)
+    L_df, L_g = est.with_safety(opt.safety)
+    return ProbeReport(name, est.L_df, est.L_g, opt.safety, L_df, L_g, len(est.fits), est.samples, est.max_residual)
+
+
+def _build_mujoco(problem: Problem, opt: WorldOptions) -> WorldSetup:
+    if problem.world is not None:
+        return _build_mjcf(problem, opt)
+    world, spec, notes = _terrain_world(problem, opt)
+    rep = probe_world(world, problem, opt, u_spread=spec["probe_u_spread"], name=f"the MuJoCo terrain world ({opt.robot})")
+    notes.extend(rep.lines())
+    overrides = dict(spec["planner"])
+    overrides.update(L_df=rep.L_df, L_g=rep.L_g, sysid_dt=spec["sysid_dt"], sysid_u_scale=spec["sysid_u_scale"],
+                     sysid_ridge=MUJOCO_RIDGE, sysid_hold=True)
+    return WorldSetup(world, "mujoco", None, rep.L_df, rep.L_g, spec["sysid_dt"], tuple(notes), sysid_ridge=MUJOCO_RIDGE,
+                      planner_overrides=MappingProxyType(overrides), probe=rep,
+                      ground_truth_kwargs=MappingProxyType({"u_scale": spec["sysid_u_scale"]}))
+
+
+def _build_mjcf(problem: Problem, opt: WorldOptions) -> WorldSetup:
+    from prts_verify.envs.mjcf_world import MJCFWorld
+
+    spec = problem.world
+    lo, hi = _box(problem)
+    world = MJCFWorld(spec, lo, hi, seed=opt.seed)
+    notes = [f"MuJoCo model {spec.model.name}: state {', '.join(map(str, spec.state))}; control {', '.join(spec.control)}; "
+             f"control period {spec.control_period:g} s"]
+    V = np.asarray(problem.P_u.vertices_float)
+    spread = float(0.5 * np.max(V.max(axis=0) - V.min(axis=0)))
+    rep = probe_world(world, problem, opt, u_spread=spread, name=f"the MuJoCo model {spec.model.name}")
+    notes.extend(rep.lines())
+    dt = spec.control_period
+    overrides = {"L_df": rep.L_df, "L_g": rep.L_g, "sysid_dt": dt}
+    return WorldSetup(world, "mujoco", None, rep.L_df, rep.L_g, dt, tuple(notes), sysid_ridge=0.0,
+                      planner_overrides=MappingProxyType(overrides), probe=rep)
+
+
+register_world(WorldEntry("mujoco", _build_mujoco,
+                          "a MuJoCo model: the problem's [world.mujoco] model, or the terrain robot for planar problems"))
+
+
+# ---------------------------------------------------------------------------- ground truth
 def identified_ground_truth(
     problem: Problem,
     world: Any,
@@ -121,19 +317,21 @@ def identified_ground_truth(
     u_scale: float = 0.5,
     seed: int = 0,
     ridge: float = 0.0,
+    models_out: dict | None = None,
 ) -> list[tuple[Any, Any]]:
     """Edges whose vertex conditions hold under models identified at every cell centre.
 
     The ground truth of a world without analytic ``f, g`` (Fig. 1 left for MuJoCo): the world
     is reset at each cell centre and identified there (Algorithm 2), then every candidate
-    edge is classified under its source's identified model.
+    edge is classified under its source's identified model. ``models_out``, when given,
+    receives the identified model of every cell.
     """
+    if int(samples) < 1:
+        raise DimensionError(f"identified_ground_truth: samples must be positive, got {samples!r}")
     part = problem.partition
     P_u = ControlSet.from_polytope(problem.P_u)
     V = np.asarray(problem.P_u.vertices_float)
     models = {}
-    import sys
-
     from tqdm import tqdm
 
     for k, cid in enumerate(tqdm(part.cells, desc="ground truth", unit="cell", disable=not sys.stderr.isatty())):
@@ -152,5 +350,7 @@ def identified_ground_truth(
             ridge=ridge,
         )
         models[cid] = ident.model
+    if models_out is not None:
+        models_out.update(models)
     verdicts = classify_edges(part, models, P_u)
     return [e for e, v in verdicts.items() if v.edge_class is EdgeClass.CERTAIN]

@@ -32,12 +32,13 @@ from prts_verify.geometry import Polytope
 from prts_verify.numeric import to_exact_fraction
 from prts_verify.partition import GridPartition, Partition, PolytopePartition
 from prts_verify.problems.expressions import parse_formula
+from prts_verify.problems.world_table import MuJoCoModelSpec, parse_world_table
 
 __all__ = ["Problem", "MissionSpec", "load_problem", "parse_problem", "builtin_problem", "BUILTIN_DIR"]
 
 BUILTIN_DIR = Path(__file__).resolve().parent
 
-_TOP_KEYS = {"name", "description", "system", "partition", "control_set", "mission"}
+_TOP_KEYS = {"name", "description", "system", "partition", "control_set", "mission", "world"}
 _SYSTEM_KEYS = {"state", "control", "f", "g", "L_df", "L_g"}
 _MISSION_KEYS = {"start", "target", "gamma", "sysid_samples", "sysid_dt", "sysid_u_scale", "seed", "max_iterations", "bounds", "soundness", "planner"}
 
@@ -84,6 +85,7 @@ class Problem:
     description: str = ""
     source: str = ""
     raw: Mapping[str, Any] = field(default_factory=dict, repr=False)
+    world: MuJoCoModelSpec | None = None  # the [world.mujoco] table (prts_verify.problems.world_table)
 
     @property
     def n(self) -> int:
@@ -343,6 +345,7 @@ def parse_problem(doc: Mapping[str, Any], *, source: str = "") -> Problem:
         mission = MissionSpec(start, target, gamma, N, seed=seed, max_iterations=max_it, bounds=bounds,
                               soundness=soundness, planner=planner, **opt)
 
+    world = parse_world_table(doc["world"], source=source, n=n, m=m) if "world" in doc else None
     description = doc.get("description", "")
     if not isinstance(description, str):
         raise ProblemFileError("description: expected a string")
@@ -360,6 +363,7 @@ def parse_problem(doc: Mapping[str, Any], *, source: str = "") -> Problem:
         description=description,
         source=source,
         raw=dict(doc),
+        world=world,
     )
 
 

@@ -30,7 +30,9 @@ _ROBOT_KEYS = set(RobotSettings.__dataclass_fields__) - {"kind"}
 
 def servo_world(lower=LO, upper=HI, **kw):
     """The servo robot (the world before the rover), terrain and robot keywords given flat."""
-    terrain = {k: kw.pop(k) for k in list(kw) if k in _TERRAIN_KEYS}
+    # the terrain of the servo world's era, which these tests were written against
+    terrain = dict(bump_height=0.5, base_friction=0.3, friction_range=(0.05, 0.8))
+    terrain.update({k: kw.pop(k) for k in list(kw) if k in _TERRAIN_KEYS})
     robot = {k: kw.pop(k) for k in list(kw) if k in _ROBOT_KEYS}
     return MuJoCoWorld(
         lower, upper, terrain=TerrainSettings(**terrain), robot=RobotSettings(kind=RobotKind.SERVO, **robot), **kw
@@ -99,9 +101,11 @@ def test_reset_puts_robot_on_surface_at_rest(world):
     world.reset(np.array([3.0, 4.0]))
     info = world.terrain_info()
     z = float(world._data.qpos[2])
-    # resting on the surface: centre about one radius above the interpolated height
+    # resting on the surface: on a slope s the centre sits r (sqrt(1 + s^2) - 1) above the
+    # point one radius over the surface straight below it
+    slope = float(np.linalg.norm(world._terrain.slope_at(3.0, 4.0)))
     clearance = z - world._radius - generate_height(info, 3.0, 4.0)
-    assert abs(clearance) < 0.02
+    assert abs(clearance - world._radius * (np.hypot(1.0, slope) - 1.0)) < 0.02
     np.testing.assert_allclose(world._data.qvel, 0.0, atol=1e-12)
 
 
