@@ -111,9 +111,10 @@ WORLD_CASES = [
         t_short=0.1,
         diverge=_blow_up,
     ),
-    # The MuJoCo world's author adds one line here, e.g.
-    # pytest.param(WorldCase(name="mujoco-rover", ...), marks=pytest.mark.mujoco),
-    pytest.param(WorldCase(name="mujoco-terrain", **__import__("tests.envs.test_mujoco_world", fromlist=["CONFORMANCE"]).CONFORMANCE), marks=pytest.mark.mujoco),
+    # MuJoCo worlds: the servo terrain robot, the rover (the default) and a user's MJCF model.
+    pytest.param(WorldCase(name="mujoco-servo", **__import__("tests.envs.test_mujoco_world", fromlist=["CONFORMANCE"]).CONFORMANCE), marks=pytest.mark.mujoco),
+    pytest.param(WorldCase(name="mujoco-rover", **__import__("tests.envs.test_rover", fromlist=["CONFORMANCE"]).CONFORMANCE), marks=pytest.mark.mujoco),
+    pytest.param(WorldCase(name="mujoco-pendulum-mjcf", **__import__("tests.envs.test_mjcf_world", fromlist=["CONFORMANCE"]).CONFORMANCE), marks=pytest.mark.mujoco),
 ]
 
 
