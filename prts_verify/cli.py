@@ -220,6 +220,9 @@ def _cmd_mission(args: argparse.Namespace) -> int:
     res.log.notes.extend(setup.notes)
     res.log.wall_time = time.perf_counter() - t0
     path = res.log.save(out)
+    from prts_verify.viz.video import save_video_source
+
+    save_video_source(setup.env, res.log.t, res.log.x, out)  # for `figures --log OUT --video`
     figs = _draw_figures(res.log, out, world=setup.env if hasattr(setup.env, "terrain_info") else None)
     s = res.log.summary()
     print(
@@ -269,6 +272,11 @@ def _cmd_figures(args: argparse.Namespace) -> int:
     paths = _draw_figures(log, out)
     for p in paths:
         print(f"wrote {p}")
+    if args.video:
+        from prts_verify.viz.video import write_video
+
+        v = write_video(args.log, out / "mission")
+        print(f"wrote {v.path} ({v.frames} frames)" if v.path is not None else f"no video: {v.reason}")
     return 0
 
 
@@ -295,6 +303,7 @@ def _add_mission(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("figures", help="redraw the figures from a saved mission log")
     p.add_argument("--log", required=True, help="a mission output directory")
     p.add_argument("--out", default=None, help="where to write (default: the log directory)")
+    p.add_argument("--video", action="store_true", help="mujoco: also write mission.mp4 (or .gif) from offscreen frames")
     p.set_defaults(func=_cmd_figures)
 
 

@@ -235,9 +235,21 @@ class MJCFWorld:
 
     def render(self, *, width: int = 640, height: int = 480, backends=("egl", "osmesa")) -> RenderResult:
         """Render the current scene offscreen (the model's first camera, else the free camera)."""
-        cam = mujoco.mj_id2name(self._model, mujoco.mjtObj.mjOBJ_CAMERA, 0) if self._model.ncam else ""
         return render_mjcf(self._spec.model, np.array(self._data.qpos), width=width, height=height,
-                           camera=cam or "", backends=backends)
+                           camera=self.camera, backends=backends)
+
+    @property
+    def camera(self) -> str:
+        """The model's first camera ("" when it has none: the free camera)."""
+        return (mujoco.mj_id2name(self._model, mujoco.mjtObj.mjOBJ_CAMERA, 0) or "") if self._model.ncam else ""
+
+    def qpos_of(self, x: np.ndarray) -> np.ndarray:
+        """The model pose for state ``x``: ``qpos0`` with the ``qpos``-mapped coordinates set."""
+        q = np.array(self._model.qpos0)
+        for (kind, adr, _), v in zip(self._src, np.asarray(x, dtype=np.float64)):
+            if kind is StateKind.QPOS:
+                q[adr] = v
+        return q
 
     @property
     def qpos(self) -> np.ndarray:

@@ -540,6 +540,13 @@ class MuJoCoWorld:
             patches=T.patches,
         )
 
+    camera = "overview"
+
+    def qpos_of(self, x: np.ndarray) -> np.ndarray:
+        """The model pose of the robot resting at planar position ``x`` (for videos of a run)."""
+        x = np.asarray(x, dtype=np.float64)
+        return np.array([x[0], x[1], self._terrain.height_at(float(x[0]), float(x[1])) + self._radius])
+
     def render(self, *, width: int = 640, height: int = 480, backends: Sequence[str] = ("egl", "osmesa")) -> RenderResult:
         """Render the current scene offscreen (:func:`prts_verify.envs.render.render_mjcf`)."""
         return render_mjcf(self._xml, np.array(self._data.qpos), width=width, height=height, backends=backends)

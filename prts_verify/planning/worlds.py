@@ -206,11 +206,11 @@ register_world(WorldEntry("ode", _build_ode, "the problem's own f, g integrated 
 #: excitation of 4 (static friction swallows smaller commands), and budgets are longer.
 _TERRAIN_ROBOTS: dict[str, dict[str, Any]] = {
     "rover": dict(
-        sysid_dt=0.3, sysid_u_scale=4.0, probe_u_spread=4.0,
+        sysid_dt=0.3, sysid_u_scale=4.0, probe_u_spread=4.0, gt_samples=40,
         planner=dict(sim_time_budget=6000.0, segment_cap=60.0, segment_floor=2.0, settle_time=1.0,
                      final_time=10.0, final_gain=2.0),
     ),
-    "servo": dict(sysid_dt=0.02, sysid_u_scale=0.5, probe_u_spread=1.0, planner={}),
+    "servo": dict(sysid_dt=0.02, sysid_u_scale=0.5, probe_u_spread=1.0, gt_samples=100, planner={}),
 }
 
 
@@ -282,7 +282,7 @@ def _build_mujoco(problem: Problem, opt: WorldOptions) -> WorldSetup:
                      sysid_ridge=MUJOCO_RIDGE, sysid_hold=True)
     return WorldSetup(world, "mujoco", None, rep.L_df, rep.L_g, spec["sysid_dt"], tuple(notes), sysid_ridge=MUJOCO_RIDGE,
                       planner_overrides=MappingProxyType(overrides), probe=rep,
-                      ground_truth_kwargs=MappingProxyType({"u_scale": spec["sysid_u_scale"]}))
+                      ground_truth_kwargs=MappingProxyType({"u_scale": spec["sysid_u_scale"], "samples": spec["gt_samples"]}))
 
 
 def _build_mjcf(problem: Problem, opt: WorldOptions) -> WorldSetup:
