@@ -1,4 +1,4 @@
-"""Physics steps per second and real-time factor of the MuJoCo terrain world.
+"""Physics steps per second and real-time factor of the MuJoCo worlds (rover, servo, pendulum MJCF).
 
 Measured in one run, on the same terrain and the same simulated seconds:
 
@@ -8,6 +8,10 @@ Measured in one run, on the same terrain and the same simulated seconds:
   dt_physics``, i.e. Python around every single ``mj_step``; the ratio is printed;
 - ``raw``: a bare Python loop of ``mj_step`` with the policy and no end checks at all, the
   ceiling a per-step Python design could reach.
+
+Worlds: the rover (the default robot) and the servo robot, each without and with the paper's
+current, and the user-model example (``pendulum_mujoco.xml`` through ``MJCFWorld``).
+The target of issue 14 is a real-time factor of at least 100x for the world of a mission.
 
     PYTHONPATH=. python benchmarks/bench_mujoco.py [--seconds 20] [--repeat 3]
 """
@@ -20,6 +24,7 @@ import time
 import numpy as np
 
 from prts_verify.envs.mujoco_world import MuJoCoWorld, paper_drift, paper_input_map
+from prts_verify.envs.settings import RobotKind, RobotSettings
 
 LO, HI = np.array([-10.0, -10.0]), np.array([10.0, 10.0])
 EVERYWHERE = (np.vstack([np.eye(2), -np.eye(2)]), np.full(4, 1e3))
@@ -41,7 +46,7 @@ def bench_world(world: MuJoCoWorld, policy, seconds: float) -> float:
     t0 = time.perf_counter()
     ro = world.run_feedback(policy, t_max=seconds, region=EVERYWHERE, record_dt=0.1)
     wall = time.perf_counter() - t0
-    if ro.reason not in ("time", "stuck"):
+    if ro.reason not in ("time", "stuck", "fell"):
         raise RuntimeError(f"benchmark run ended early: {ro.reason} at t={ro.t[-1]}")
     return wall
 
@@ -66,9 +71,12 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=20.0)
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
+    servo = RobotSettings(kind=RobotKind.SERVO, servo_rate=200.0)
     worlds = {
-        "no drift": (dict(), _circle),
-        "paper drift + g": (dict(drift="paper", input_map="paper"), _against_current),
+        "rover": (dict(), _circle),
+        "rover + drift": (dict(drift="paper", input_map="paper", robot=RobotSettings(gain=10.0)), _against_current),
+        "servo": (dict(robot=servo), _circle),
+        "servo + drift": (dict(drift="paper", input_map="paper", robot=servo), _against_current),
     }
     t0 = time.perf_counter()
     w0 = MuJoCoWorld(LO, HI, seed=0)
@@ -90,6 +98,27 @@ def main() -> None:
             f"raw {steps / raw:8.0f} steps/s (RTF {args.seconds / raw:6.1f}x) | "
             f"batched / per-step {slow / fast:.2f}x"
         )
+    bench_pendulum(args.seconds, args.repeat)
+
+
+def bench_pendulum(seconds: float, repeat: int) -> None:
+    """The user-model example: a torque-limited pendulum through MJCFWorld.run_feedback."""
+    from prts_verify.envs.mjcf_world import MJCFWorld
+    from prts_verify.problems import builtin_problem
+
+    p = builtin_problem("pendulum_mujoco")
+    w = MJCFWorld(p.world, [-1e3, -1e3], [1e3, 1e3])
+    region = (np.array([[1.0, 0.0]]), np.array([1e3]))
+
+    def run() -> float:
+        w.reset(np.array([0.3, 0.0]))
+        t0 = time.perf_counter()
+        w.run_feedback(lambda x: np.array([2.0 * np.sin(3.0 * x[0])]), t_max=seconds, region=region, record_dt=0.1)
+        return time.perf_counter() - t0
+
+    best = min(run() for _ in range(repeat))
+    steps = round(seconds / w.dt_physics)
+    print(f"{'pendulum (MJCF)':>16}: {steps / best:8.0f} steps/s (RTF {seconds / best:6.1f}x), control period {w.control_dt} s")
 
 
 if __name__ == "__main__":

@@ -346,6 +346,8 @@ class MuJoCoWorld:
   </asset>
   <worldbody>
     <light name="sun" pos="0 0 {_fmt(span)}" dir="0 0 -1" directional="true"/>
+    <!-- a floor below the terrain: a robot driven off the edge lands ("fell"), never falls forever -->
+    <geom name="abyss" type="plane" pos="{_fmt(cx)} {_fmt(cy)} {_fmt(float(T.heights.min()) - 2.0)}" size="{_fmt(2 * span)} {_fmt(2 * span)} 1" rgba="0.2 0.2 0.2 1"/>
     <camera name="overview" pos="{_fmt(cx)} {_fmt(cy - 0.75 * span)} {_fmt(0.75 * span)}" xyaxes="1 0 0 0 0.7071 0.7071"/>
     {chr(10).join("    " + g for g in geoms).strip()}
     <body name="robot" pos="0 0 0">

@@ -17,7 +17,7 @@ import numpy as np
 from prts_verify.errors import DimensionError, IdentificationError, NonFiniteError
 from prts_verify.numeric import SYSID_RANK_TOL, readonly
 
-__all__ = ["LocalFit", "LipschitzEstimate", "identify_local", "estimate_lipschitz"]
+__all__ = ["Authority", "LocalFit", "LipschitzEstimate", "control_authority", "identify_local", "estimate_lipschitz"]
 
 
 def _vector(value: object, n: int, name: str) -> np.ndarray:
@@ -243,3 +243,41 @@ def estimate_lipschitz(
         fits=ordered,
         max_residual=max(f.residual_rms for f in ordered),
     )
+
+
+@dataclass(frozen=True, eq=False)
+class Authority:
+    """Steady velocities a world reaches from rest under each corner command, at each point.
+
+    ``velocity[i, j]`` is the mean velocity at ``points[i]`` over the last ``average``
+    seconds of holding ``commands[j]`` for ``hold`` seconds. :meth:`best` gives, per point
+    and direction ``n``, the largest ``n^T xdot`` any corner command achieves; over a box
+    ``P_u`` the reachable velocity set of an affine ``xdot = a + B u`` is the hull of the
+    corners, so a negative best means no admissible command moves the state along ``n``
+    there (up to the affine approximation of the world at that point).
+    """
+
+    points: np.ndarray
+    commands: np.ndarray
+    velocity: np.ndarray
+    hold: float
+
+    def best(self, n: object) -> np.ndarray:
+        nv = np.asarray(n, dtype=np.float64).reshape(-1)
+        return np.max(self.velocity @ nv, axis=1)
+
+
+def control_authority(world: Any, points: object, commands: object, *, hold: float = 1.0, average: float = 0.2) -> Authority:
+    """Measure :class:`Authority`: reset at every point, hold every command, record the velocity."""
+    P = np.atleast_2d(np.asarray(points, dtype=np.float64))
+    U = np.atleast_2d(np.asarray(commands, dtype=np.float64))
+    dtp = float(world.control_dt) if hasattr(world, "control_dt") else float(world.dt_physics)
+    k_avg = max(1, round(average / dtp))
+    pre = max(dtp, round((hold - average) / dtp) * dtp)
+    V = np.empty((P.shape[0], U.shape[0], P.shape[1]))
+    for i, p in enumerate(P):
+        for j, u in enumerate(U):
+            world.reset(p)
+            world.step(u, pre)
+            V[i, j] = np.mean([world.step(u, dtp).xdot for _ in range(k_avg)], axis=0)
+    return Authority(points=readonly(P), commands=readonly(U), velocity=readonly(V), hold=float(hold))

@@ -57,10 +57,10 @@ class TerrainSettings:
         Height samples per tile edge.
     """
 
-    # Hills up to 1 m over 1-2 m: about a third of the cells have a slope component above 0.3,
-    # which is what the rover's motor can climb. Coefficients are those of rolling resistance
+    # Hills up to 1.2 m over 1-2 m: about a third of the cells have a slope component above
+    # 0.45, more than the rover's motor can climb. Coefficients are those of rolling resistance
     # (0.05 on firm ground, mud patches up to 0.3), not of a block sliding on the ground.
-    bump_height: float = 1.0
+    bump_height: float = 1.2
     bump_count: int = 40
     bump_width: float = 1.2
     bumps: tuple | None = None
@@ -105,9 +105,9 @@ class RobotSettings:
     ``mass / damping`` seconds at ``gain * u / damping`` m/s; a slope ``s`` pushes it
     downhill at ``mass * 9.81 * s / damping`` m/s, and the tile's friction costs
     ``mu * mass * 9.81 / damping`` m/s against the motion. With the defaults the motor force
-    is at most 3 N (0.31 of the robot's weight), the time constant 0.1 s and the top speed
-    0.3 m/s, while a slope of 0.3 alone pushes downhill at 0.29 m/s: hills and valleys decide
-    which moves are possible, and mud (``mu`` near 0.3) nearly stops the robot.
+    is at most 5 N (0.51 of the robot's weight), the time constant 0.1 s and the top speed
+    0.5 m/s, while a slope of 0.45 alone pushes downhill at 0.44 m/s: hills and valleys
+    decide which moves are possible, and mud (``mu`` near 0.3) costs 0.29 m/s.
 
     ``SERVO``: velocity actuators ``F = servo_rate * mass * (r - v)`` toward the target
     ``r = u`` (the earlier world; the terrain barely shows through a stiff servo).
@@ -116,7 +116,7 @@ class RobotSettings:
     kind: RobotKind = RobotKind.ROVER
     radius: float = 0.15
     mass: float = 1.0
-    gain: float = 0.6
+    gain: float = 1.0
     u_max: float = 5.0
     damping: float = 10.0
     servo_rate: float = 50.0

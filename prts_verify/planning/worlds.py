@@ -201,7 +201,7 @@ register_world(WorldEntry("ode", _build_ode, "the problem's own f, g integrated 
 
 # ---------------------------------------------------------------------------- mujoco
 #: Settings of each terrain robot: how it is identified and how long its missions may take.
-#: The rover settles in 0.1 s and moves at up to 0.3 m/s, so identification steps are 0.3 s
+#: The rover settles in 0.1 s and moves at up to 0.5 m/s, so identification steps are 0.3 s
 #: (three time constants: the measured velocity is the one the command produces) with
 #: excitation of 4 (static friction swallows smaller commands), and budgets are longer.
 _TERRAIN_ROBOTS: dict[str, dict[str, Any]] = {

@@ -30,7 +30,7 @@ def _diverge():
 
 
 #: The rover's case in tests/envs/test_conformance.py: from (0.5, 0.5) full command north-east
-#: leaves the unit cell in about 1.5 s (0.3 m/s).
+#: leaves the unit cell in about a second (0.5 m/s on flat ground).
 CONFORMANCE = dict(
     make=lambda noise: MuJoCoWorld(LO, HI, seed=0, velocity_noise=noise),
     x0=np.array([0.5, 0.5]),
@@ -53,7 +53,7 @@ def _steady(w, x0, u, t=1.0):
 
 def test_defaults_are_the_documented_rover():
     assert MuJoCoWorld(LO, HI).robot == ROVER and ROVER.kind is RobotKind.ROVER
-    assert ROVER.time_constant == pytest.approx(0.1) and ROVER.top_speed == pytest.approx(0.3)
+    assert ROVER.time_constant == pytest.approx(0.1) and ROVER.top_speed == pytest.approx(0.5)
     assert MuJoCoWorld(LO, HI).terrain_settings == DEFAULT_TERRAIN
 
 
@@ -77,15 +77,15 @@ def test_mud_costs_speed():
     v_mud = _steady(w, (-5.0, 0.0), (5.0, 0.0))[0]
     v_firm = _steady(w, (5.0, 0.0), (5.0, 0.0))[0]
     assert v_firm - v_mud == pytest.approx((0.25 - 0.05) * G * ROVER.time_constant, abs=0.02)
-    assert v_mud < 0.3 * v_firm
+    assert v_mud < 0.6 * v_firm
 
 
 def test_slope_drifts_downhill_and_a_steep_one_cannot_be_climbed():
-    # a long ramp: a wide bump whose flank near x = -3 has slope about 0.45
-    hill = TerrainSettings(bumps=[Bump((0.0, 0.0), 3.0, 4.0)], friction_patches=0, base_friction=0.05)
+    # a long ramp: a wide bump whose flank at x = -4 has slope 0.61 (the motor climbs 0.51 - 0.05)
+    hill = TerrainSettings(bumps=[Bump((0.0, 0.0), 4.0, 4.0)], friction_patches=0, base_friction=0.05)
     w = MuJoCoWorld(LO, HI, terrain=hill)
     s = w._terrain.slope_at(-4.0, 0.0)
-    assert s[0] > 0.4
+    assert s[0] > 0.55
     # at rest with no command the robot rolls downhill (-x1)
     v0 = _steady(w, (-4.0, 0.0), (0.0, 0.0), t=0.5)
     assert v0[0] < -0.1
