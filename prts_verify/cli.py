@@ -223,6 +223,14 @@ def _cmd_mission(args: argparse.Namespace) -> int:
     from prts_verify.viz.video import save_video_source
 
     save_video_source(setup.env, res.log.t, res.log.x, out)  # for `figures --log OUT --video`
+    if setup.true_system is None and res.log.identifications:
+        from prts_verify.planning.worlds import identification_errors
+
+        ie = identification_errors(setup.env, problem, res.log.identifications)
+        (out / "identification_errors.json").write_text(json.dumps(ie, indent=2) + "\n", encoding="utf-8")
+        print(f"identified models vs finite differences of the world ({len(ie['cells'])} cells): velocity error "
+              f"median {ie['velocity_error']['median']:.3g}, max {ie['velocity_error']['max']:.3g}; "
+              f"|A - A_fd| max {ie['A_error']['max']:.3g}, |B - B_fd| max {ie['B_error']['max']:.3g}")
     figs = _draw_figures(res.log, out, world=setup.env if hasattr(setup.env, "terrain_info") else None)
     s = res.log.summary()
     print(

@@ -17,7 +17,16 @@ import numpy as np
 from prts_verify.errors import DimensionError, IdentificationError, NonFiniteError
 from prts_verify.numeric import SYSID_RANK_TOL, readonly
 
-__all__ = ["Authority", "LocalFit", "LipschitzEstimate", "control_authority", "identify_local", "estimate_lipschitz"]
+__all__ = [
+    "Authority",
+    "FiniteDifferenceModel",
+    "LocalFit",
+    "LipschitzEstimate",
+    "control_authority",
+    "estimate_lipschitz",
+    "finite_difference_model",
+    "identify_local",
+]
 
 
 def _vector(value: object, n: int, name: str) -> np.ndarray:
@@ -281,3 +290,68 @@ def control_authority(world: Any, points: object, commands: object, *, hold: flo
             world.step(u, pre)
             V[i, j] = np.mean([world.step(u, dtp).xdot for _ in range(k_avg)], axis=0)
     return Authority(points=readonly(P), commands=readonly(U), velocity=readonly(V), hold=float(hold))
+
+
+@dataclass(frozen=True, eq=False)
+class FiniteDifferenceModel:
+    """``A, B, c`` of a world at ``x0`` by central differences of steady velocities.
+
+    Each velocity is the end velocity of a short run (the world's settling time) whose start is
+    placed by a pre-roll so that it ends at the evaluation point (as in :func:`identify_local`).
+    ``runs`` counts the world runs behind the model.
+    """
+
+    x0: np.ndarray
+    u0: np.ndarray
+    A: np.ndarray
+    B: np.ndarray
+    c: np.ndarray
+    runs: int
+
+    def velocity(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        return self.A @ np.asarray(x) + self.B @ np.asarray(u) + self.c
+
+
+def _placed_velocity(world: Any, p: np.ndarray, u: np.ndarray, dur: float) -> tuple[np.ndarray, np.ndarray]:
+    world.reset(p)
+    disp = world.step(u, dur).x - p
+    world.reset(p - disp)
+    r = world.step(u, dur)
+    return r.x, r.xdot
+
+
+def finite_difference_model(
+    world: Any, x0: object, u0: object, *, delta_x: float = 0.1, delta_u: float = 0.5, duration: float | None = None
+) -> FiniteDifferenceModel:
+    """Central-difference model of ``world`` about ``(x0, u0)`` from ``2 (n + m) + 1`` placed runs.
+
+    .. math::  A_{:,k} \\approx \\frac{\\dot x(x_0 + \\delta e_k, u_0) - \\dot x(x_0 - \\delta e_k, u_0)}
+               {(x_0 + \\delta e_k)_k^{end} - (x_0 - \\delta e_k)_k^{end}}
+
+    (the denominators use the measured end points), ``B`` likewise in ``u``, and ``c`` so that
+    the model reproduces the velocity at ``(x0, u0)``. The reference against which
+    identification errors are reported (``prts-verify mission --env mujoco``).
+    """
+    n, m = int(world.state_dim), int(world.control_dim)
+    x0 = _vector(x0, n, "finite_difference_model: x0")
+    u0 = _vector(u0, m, "finite_difference_model: u0")
+    dtp = float(world.dt_physics)
+    dur = float(world.settling_time) if duration is None else float(duration)
+    dur = dtp * max(1, round(dur / dtp))
+    xe, v0 = _placed_velocity(world, x0, u0, dur)
+    A = np.empty((n, n))
+    for k in range(n):
+        e = np.zeros(n)
+        e[k] = delta_x
+        xp, vp = _placed_velocity(world, x0 + e, u0, dur)
+        xm, vm = _placed_velocity(world, x0 - e, u0, dur)
+        A[:, k] = (vp - vm) / max(xp[k] - xm[k], 1e-3 * delta_x)
+    B = np.empty((n, m))
+    for k in range(m):
+        e = np.zeros(m)
+        e[k] = delta_u
+        _, vp = _placed_velocity(world, x0, u0 + e, dur)
+        _, vm = _placed_velocity(world, x0, u0 - e, dur)
+        B[:, k] = (vp - vm) / (2 * delta_u)
+    c = v0 - A @ xe - B @ u0
+    return FiniteDifferenceModel(readonly(x0), readonly(u0), readonly(A), readonly(B), readonly(c), 2 * (2 * (n + m) + 1))

@@ -47,6 +47,7 @@ __all__ = [
     "WorldOptions",
     "WorldSetup",
     "WORLDS",
+    "identification_errors",
     "identified_ground_truth",
     "make_world",
     "probe_world",
@@ -203,10 +204,10 @@ register_world(WorldEntry("ode", _build_ode, "the problem's own f, g integrated 
 #: Settings of each terrain robot: how it is identified and how long its missions may take.
 #: The rover settles in 0.1 s and moves at up to 0.5 m/s, so identification steps are 0.3 s
 #: (three time constants: the measured velocity is the one the command produces) with
-#: excitation of 4 (static friction swallows smaller commands), and budgets are longer.
+#: excitation of 2 (twice what static friction on firm ground swallows), and budgets are longer.
 _TERRAIN_ROBOTS: dict[str, dict[str, Any]] = {
     "rover": dict(
-        sysid_dt=0.3, sysid_u_scale=4.0, probe_u_spread=4.0, gt_samples=40,
+        sysid_dt=0.3, sysid_u_scale=2.0, probe_u_spread=2.0, gt_samples=40,
         planner=dict(sim_time_budget=6000.0, segment_cap=60.0, segment_floor=2.0, settle_time=1.0,
                      final_time=10.0, final_gain=2.0),
     ),
@@ -354,3 +355,38 @@ def identified_ground_truth(
         models_out.update(models)
     verdicts = classify_edges(part, models, P_u)
     return [e for e, v in verdicts.items() if v.edge_class is EdgeClass.CERTAIN]
+
+
+# ---------------------------------------------------------------------------- identification error
+def identification_errors(world: Any, problem: Problem, identifications: list[Any]) -> dict[str, Any]:
+    """Error of every identified model against a finite-difference model of the same world.
+
+    For each identification record (cell, centre, ``A, B, c``) the reference is
+    :func:`prts_verify.envs.probe.finite_difference_model` at the cell centre and at the
+    model's holding command ``u_h`` (``B u_h = -(A x_c + c)`` clipped to ``P_u``: the
+    operating point identification excites around). Returned per cell: ``‖A - A_fd‖``,
+    ``‖B - B_fd‖`` (spectral norms) and the velocity error at ``(x_c, u_h)`` in state units
+    per second, with the median and maximum over cells. The guarantees of a MuJoCo mission
+    hold for the identified models; this error is what separates them from the world.
+    """
+    from prts_verify.envs.probe import finite_difference_model
+
+    V = np.asarray(problem.P_u.vertices_float)
+    lo_u, hi_u = V.min(axis=0), V.max(axis=0)
+    rows = []
+    for rec in identifications:
+        A, B, c = (np.asarray(v, dtype=float) for v in (rec.A, rec.B, rec.c))
+        xc = np.asarray(rec.center, dtype=float)
+        u_h = np.clip(np.linalg.lstsq(B, -(A @ xc + c), rcond=None)[0], lo_u, hi_u)
+        fd = finite_difference_model(world, xc, u_h)
+        dv = (A @ xc + B @ u_h + c) - fd.velocity(xc, u_h)
+        rows.append({"cell": list(rec.cell) if isinstance(rec.cell, tuple) else rec.cell, "u_hold": u_h.tolist(),
+                     "A_error": float(np.linalg.norm(A - fd.A, 2)), "B_error": float(np.linalg.norm(B - fd.B, 2)),
+                     "velocity_error": float(np.linalg.norm(dv)), "runs": fd.runs})
+
+    def stats(key: str) -> dict[str, float]:
+        vals = [r[key] for r in rows]
+        return {"median": float(np.median(vals)), "max": float(np.max(vals))} if vals else {}
+
+    return {"cells": rows, "A_error": stats("A_error"), "B_error": stats("B_error"),
+            "velocity_error": stats("velocity_error")}
