@@ -144,7 +144,7 @@ def run_mission_task(source: str, pair_index: int, pair: dict[str, Any], seed: i
                      out_dir: str | None, planner: str = "recoverable", env_name: str = "ode") -> dict[str, Any]:
     """One mission (picklable task); returns its table row (also written to ``out_dir/rows/``)."""
     from prts_verify.planning import PlannerConfig, run_mission
-    from prts_verify.planning.worlds import identified_ground_truth, make_world
+    from prts_verify.planning.worlds import make_world
 
     problem = _problem(source)
     setup = make_world(problem, env_name, seed=int(seed))
@@ -152,8 +152,8 @@ def run_mission_task(source: str, pair_index: int, pair: dict[str, Any], seed: i
                                  "sysid_dt": setup.sysid_dt}
     gt_edges = None
     if setup.name != "ode":
-        overrides.update(L_df=setup.L_df, L_g=setup.L_g, sysid_ridge=setup.sysid_ridge, sysid_hold=True)
-        gt_edges = identified_ground_truth(problem, setup.env, dt=setup.sysid_dt, seed=int(seed), ridge=setup.sysid_ridge)
+        overrides.update(setup.planner_overrides)  # the world's registered planner overrides
+        gt_edges = setup.ground_truth(problem, seed=int(seed))
     cfg = PlannerConfig.from_problem(problem, **overrides)
     t0 = time.perf_counter()
     res = run_mission(problem, setup.env, cfg, env_name=setup.name, true_system=setup.true_system,

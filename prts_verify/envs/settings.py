@@ -57,11 +57,11 @@ class TerrainSettings:
         Height samples per tile edge.
     """
 
-    # Fifty hills and dips up to 1.2 m over 1-2 m: about a sixth of the cells have a slope
+    # Forty hills and dips up to 1.2 m over 1-2 m: about a quarter of the cells have a slope
     # component above 0.45, more than the rover's motor can climb. Coefficients are those of rolling resistance
     # (0.05 on firm ground, mud patches up to 0.3), not of a block sliding on the ground.
     bump_height: float = 1.2
-    bump_count: int = 50
+    bump_count: int = 40
     bump_width: float = 1.2
     bumps: tuple | None = None
     friction_patches: int | tuple = 6

@@ -215,6 +215,15 @@ _TERRAIN_ROBOTS: dict[str, dict[str, Any]] = {
 }
 
 
+#: The terrain of mission seed ``s`` is drawn with seed ``TERRAIN_SEED + s``. 17 is the first
+#: terrain seed (of 0-29) on which the paper's start and target neighbourhoods (2 m squares
+#: about them) have no slope steeper than 0.4, i.e. the rover can hold itself there; seeds
+#: 0-16 put one of them on a flank of 0.5-1.3 that drops toward the box corner, and the
+#: mission then ends in the first identification. Chosen so that the paper's mission is
+#: possible at all; sweeps (other seeds, other pairs) see other terrains.
+TERRAIN_SEED = 17
+
+
 def _mismatch(problem: Problem) -> WorldError:
     return WorldError(
         f"--env mujoco: problem {problem.name!r} has {problem.n} states and {problem.m} controls; the MuJoCo "
@@ -235,7 +244,8 @@ def _terrain_world(problem: Problem, opt: WorldOptions) -> tuple[Any, dict[str, 
         raise WorldError(f"unknown terrain robot {opt.robot!r}: expected one of {', '.join(_TERRAIN_ROBOTS)}")
     lo, hi = _box(problem)
     spec = _TERRAIN_ROBOTS[opt.robot]
-    notes = [f"MuJoCo terrain seed {opt.seed}, robot {opt.robot}"]
+    terrain_seed = TERRAIN_SEED + opt.seed
+    notes = [f"MuJoCo terrain seed {terrain_seed} (= {TERRAIN_SEED} + mission seed {opt.seed}), robot {opt.robot}"]
     if opt.robot == "servo":
         # A stiff velocity servo (5 ms time constant) keeps the single-integrator abstraction
         # honest at the identification step of 20 ms.
@@ -247,7 +257,7 @@ def _terrain_world(problem: Problem, opt: WorldOptions) -> tuple[Any, dict[str, 
         robot = RobotSettings(gain=10.0)
     else:
         robot = RobotSettings()
-    kw: dict[str, Any] = {"seed": opt.seed, "robot": robot}
+    kw: dict[str, Any] = {"seed": terrain_seed, "robot": robot}
     if opt.drift:
         kw.update(drift="paper", input_map="paper")
         notes.append("the paper's drift field and input map act as a current and a command map")

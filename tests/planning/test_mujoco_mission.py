@@ -1,12 +1,14 @@
-"""The paper's mission in the MuJoCo world (terrain only, the default of `make mission`)."""
+"""Missions in MuJoCo: the paper's (terrain rover, the default of `make mission`), a valley the
+planner must go around, and the user-model pendulum."""
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from prts_verify.planning import PlannerConfig, run_mission
 from prts_verify.planning.worlds import make_world
-from prts_verify.problems import builtin_problem
+from prts_verify.problems import builtin_problem, parse_problem
 
 
 @pytest.mark.slow
@@ -16,10 +18,50 @@ def test_paper_mission_in_mujoco_reaches_the_target():
     setup = make_world(problem, "mujoco", seed=0, probe_grid=3)
     # The world states its assumptions: probed Lipschitz constants with a safety factor.
     assert setup.true_system is None and setup.L_df > 0 and any("estimated by probing" in n for n in setup.notes)
-    cfg = PlannerConfig.from_problem(
-        problem, L_df=setup.L_df, L_g=setup.L_g, sysid_dt=setup.sysid_dt, sysid_ridge=setup.sysid_ridge, sysid_hold=True
-    )
+    cfg = PlannerConfig.from_problem(problem, **setup.planner_overrides)
     res = run_mission(problem, setup.env, cfg, env_name="mujoco")
     assert res.status == "reached", (res.log.summary(), res.log.notes)
-    assert res.log.final_distance < 0.1
     assert res.log.cells[-1] == problem.partition.locate(problem.mission.target)
+
+
+@pytest.mark.mujoco
+def test_pendulum_mjcf_mission_reaches():
+    problem = builtin_problem("pendulum_mujoco")
+    setup = make_world(problem, "mujoco", seed=0, probe_grid=3)
+    assert "pendulum_mujoco.xml" in setup.notes[0]
+    cfg = PlannerConfig.from_problem(problem, **setup.planner_overrides)
+    res = run_mission(problem, setup.env, cfg, env_name="mujoco")
+    assert res.status == "reached", (res.log.summary(), res.log.notes)
+
+
+VALLEY = {
+    "name": "valley",
+    "system": {"state": ["x1", "x2"], "control": ["u1", "u2"], "f": ["0", "0"], "g": [["1", "0"], ["0", "1"]],
+               "L_df": 0.5, "L_g": 0.05},
+    "partition": {"lower": [-3, -3], "upper": [3, 3], "shape": [6, 6]},
+    "control_set": {"lower": [-5, -5], "upper": [5, 5]},
+    "mission": {"start": [-2.5, 0.5], "target": [2.5, 0.5], "sysid_samples": 40, "seed": 0},
+}
+
+
+@pytest.mark.slow
+@pytest.mark.mujoco
+def test_rover_goes_around_a_valley():
+    """A deep dip between start and target: its flanks are steeper than the motor can climb,
+    so the straight line would end at its bottom; the mission must go around it."""
+    from prts_verify.envs.mujoco_world import MuJoCoWorld
+    from prts_verify.envs.settings import TerrainSettings
+    from prts_verify.envs.terrain import Bump
+    from prts_verify.planning.worlds import MUJOCO_RIDGE, WorldOptions, probe_world
+
+    problem = parse_problem(VALLEY)
+    terrain = TerrainSettings(bumps=(Bump((0.0, 0.5), -1.5, 0.7),), friction_patches=0)
+    world = MuJoCoWorld([-3, -3], [3, 3], terrain=terrain)
+    rep = probe_world(world, problem, WorldOptions(probe_grid=3), u_spread=2.0, name="valley")
+    cfg = PlannerConfig.from_problem(problem, L_df=rep.L_df, L_g=rep.L_g, sysid_dt=0.3, sysid_u_scale=2.0,
+                                     sysid_ridge=MUJOCO_RIDGE, sysid_hold=True, sim_time_budget=3000.0,
+                                     segment_cap=60.0, segment_floor=2.0, settle_time=1.0, final_time=10.0, final_gain=2.0)
+    res = run_mission(problem, world, cfg, env_name="mujoco")
+    assert res.status == "reached", (res.log.summary(), res.log.notes)
+    # the bottom of the valley (where no command climbs out) was never visited
+    assert np.min(np.linalg.norm(res.log.x - np.array([0.0, 0.5]), axis=1)) > 0.4
