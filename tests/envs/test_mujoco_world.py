@@ -334,7 +334,7 @@ def test_bad_construction_raises_typed_errors(kwargs, err, match):
 def test_settings_must_be_settings_objects():
     with pytest.raises(DimensionError, match="TerrainSettings"):
         MuJoCoWorld(LO, HI, terrain={"bump_height": 0.0})
-    with pytest.raises(DimensionError, match="RobotSettings.kind"):
+    with pytest.raises(DimensionError, match=r"RobotSettings\.kind"):
         RobotSettings(kind="hovercraft")
 
 
