@@ -74,7 +74,8 @@ def main() -> None:
     servo = RobotSettings(kind=RobotKind.SERVO, servo_rate=200.0)
     worlds = {
         "rover": (dict(), _circle),
-        "rover + drift": (dict(drift="paper", input_map="paper", robot=RobotSettings(gain=10.0)), _against_current),
+        "rover + drift": (dict(drift="paper", input_map="paper", robot=RobotSettings(gain=100.0, damping=100.0)),
+                          _against_current),
         "servo": (dict(robot=servo), _circle),
         "servo + drift": (dict(drift="paper", input_map="paper", robot=servo), _against_current),
     }

@@ -395,8 +395,13 @@ def identify(
         if Hn is not None and (i >= warmup or prior is not None):
             dist = float(np.min(hn - Hn @ x))
             if hold or dist < _RECENTRE_FRACTION * d_center:
+                if hold:
+                    # Where the world's drift is close to the inputs' authority (a MuJoCo rover on
+                    # a slope) full excitation near the boundary pushes the state out of the cell,
+                    # and then out of the box: shrink it with the distance left to the boundary.
+                    u = u * float(np.clip(dist / (_RECENTRE_FRACTION * d_center), 0.25, 1.0))
                 if i >= warmup:
-                    u = u + _steer(X[:i], U[:i], Y[:i], xc, x, dt, bilinear)
+                    u = u + _steer(X[:i], U[:i], Y[:i], xc, x, dt, bilinear, ridge)
                 else:
                     u = u + _steer_with(prior, xc, x, dt)
                 recentred += 1
@@ -440,11 +445,15 @@ def identify(
 
 
 def _steer(
-    X: np.ndarray, U: np.ndarray, Y: np.ndarray, xc: np.ndarray, x: np.ndarray, dt: float, bilinear: bool
+    X: np.ndarray, U: np.ndarray, Y: np.ndarray, xc: np.ndarray, x: np.ndarray, dt: float, bilinear: bool,
+    ridge: float = 0.0,
 ) -> np.ndarray:
-    """An input that moves the state toward the centre under the running fit (zero if none)."""
+    """An input that moves the state toward the centre under the running fit (zero if none).
+
+    The running fit uses the identification's ridge: with contact noise an unregularized ``A``
+    from a few samples steers the wrong way."""
     try:
-        model, _ = fit_affine(X, U, Y, xc, bilinear=bilinear)
+        model, _ = fit_affine(X, U, Y, xc, bilinear=bilinear, ridge=ridge)
     except IdentificationError:
         return np.zeros(U.shape[1])
     return _steer_with(model, xc, x, dt)

@@ -208,20 +208,29 @@ register_world(WorldEntry("ode", _build_ode, "the problem's own f, g integrated 
 _TERRAIN_ROBOTS: dict[str, dict[str, Any]] = {
     "rover": dict(
         sysid_dt=0.3, sysid_u_scale=2.0, probe_u_spread=2.0, gt_samples=40,
+        # The recoverable planner backtracks out of the dead ends the terrain makes (a move the
+        # identified model certifies but the slope refuses ends "stuck"); Algorithm 1 as written
+        # ("paper") ends in the first of them on the default terrain (docs/mujoco_world.md).
         planner=dict(sim_time_budget=6000.0, segment_cap=60.0, segment_floor=2.0, settle_time=1.0,
-                     final_time=10.0, final_gain=2.0),
+                     final_time=10.0, final_gain=2.0, planner="recoverable"),
     ),
     "servo": dict(sysid_dt=0.02, sysid_u_scale=0.5, probe_u_spread=1.0, gt_samples=100, planner={}),
+    # --drift: a stiff rover (10 ms) whose flat-ground speed is the command, identified in 30 ms
+    # steps: in a 4.5 m/s current the ten unsteered first samples of Algorithm 2 already carry
+    # it 1.35 m; with the default rover's 0.3 s steps they would carry it 13.5 m, out of the box.
+    "rover-drift": dict(sysid_dt=0.03, sysid_u_scale=0.5, probe_u_spread=1.0, gt_samples=100, planner={}),
 }
 
 
-#: The terrain of mission seed ``s`` is drawn with seed ``TERRAIN_SEED + s``. 17 is the first
-#: terrain seed (of 0-29) on which the paper's start and target neighbourhoods (2 m squares
-#: about them) have no slope steeper than 0.4, i.e. the rover can hold itself there; seeds
-#: 0-16 put one of them on a flank of 0.5-1.3 that drops toward the box corner, and the
-#: mission then ends in the first identification. Chosen so that the paper's mission is
-#: possible at all; sweeps (other seeds, other pairs) see other terrains.
-TERRAIN_SEED = 17
+#: The terrain of mission seed ``s`` is drawn with seed ``TERRAIN_SEED + s``. On most terrain
+#: seeds the paper's start or target lies on a flank steeper than the rover can hold itself on
+#: (of seeds 0-29 only 17, 19, 22 and 23 keep both 2 m neighbourhoods below a slope of 0.4;
+#: on seed 0 the start cell drops toward the box corner at up to 1.3 and the mission ends in
+#: its first identification). Of those, the paper's mission reaches on 22; on 17 it ends
+#: stuck in a mud valley, on 19 stuck against a slope (see docs/mujoco_world.md). Chosen so
+#: that the paper's mission is possible at all; sweeps (other seeds, other pairs) see other
+#: terrains.
+TERRAIN_SEED = 22
 
 
 def _mismatch(problem: Problem) -> WorldError:
@@ -253,8 +262,9 @@ def _terrain_world(problem: Problem, opt: WorldOptions) -> tuple[Any, dict[str, 
     elif opt.drift:
         # The paper's f, g are velocities of up to 5 m/s: the command map needs a motor whose
         # flat-ground speed is the command (gain = damping), or no controller could hold
-        # against the 4.5 m/s current at all.
-        robot = RobotSettings(gain=10.0)
+        # against the 4.5 m/s current at all; and a short time constant (see "rover-drift").
+        robot = RobotSettings(gain=100.0, damping=100.0)
+        spec = _TERRAIN_ROBOTS["rover-drift"]
     else:
         robot = RobotSettings()
     kw: dict[str, Any] = {"seed": terrain_seed, "robot": robot}
