@@ -70,7 +70,12 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=20.0)
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--authority", metavar="PNG", default=None,
+                    help="instead: measure the control authority of the --drift world on the paper's grid and plot it")
     args = ap.parse_args()
+    if args.authority:
+        authority_figure(args.authority)
+        return
     servo = RobotSettings(kind=RobotKind.SERVO, servo_rate=200.0)
     worlds = {
         "rover": (dict(), _circle),
@@ -100,6 +105,35 @@ def main() -> None:
             f"batched / per-step {slow / fast:.2f}x"
         )
     bench_pendulum(args.seconds, args.repeat)
+
+
+def authority_figure(path: str) -> None:
+    """The control-authority figure of docs/mujoco_world.md: the --drift world of the paper's mission."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from prts_verify.envs.probe import control_authority
+    from prts_verify.planning.worlds import WorldOptions, _terrain_world
+    from prts_verify.problems import builtin_problem
+    from prts_verify.viz.terrain import plot_authority
+
+    problem = builtin_problem("paper")
+    world, _, _ = _terrain_world(problem, WorldOptions(seed=0, drift=True))
+    c = np.arange(-9.5, 10.0, 1.0)
+    pts = np.array([[x, y] for y in c for x in c])
+    corners = np.array([[a, b] for a in (-5.0, 5.0) for b in (-5.0, 5.0)])
+    t0 = time.perf_counter()
+    auth = control_authority(world, pts, corners, hold=0.3, average=0.1)
+    print(f"authority: {len(pts)} cell centres x {len(corners)} corner commands in {time.perf_counter() - t0:.1f} s")
+    for name, n in (("east", (1, 0)), ("west", (-1, 0)), ("north", (0, 1)), ("south", (0, -1))):
+        b = auth.best(n).reshape(20, 20)
+        blocked_cols = [int(j) for j in range(20) if (b[:, j] < 0).all()]
+        print(f"  {name:>5}: {int((b < 0).sum())} cells where no command moves the robot {name}; "
+              f"best {b.max():.2f} m/s, worst {b.min():.2f} m/s; columns blocked over their whole height {blocked_cols}")
+    fig = plot_authority(auth, (20, 20), (-10, -10), (10, 10),
+                         title="--drift world: best velocity any corner of P_u reaches, per cell centre")
+    fig.savefig(path, dpi=110)
+    print(f"wrote {path}")
 
 
 def bench_pendulum(seconds: float, repeat: int) -> None:

@@ -200,8 +200,9 @@ def _cmd_mission(args: argparse.Namespace) -> int:
     setup = make_world(problem, args.env, seed=args.seed, drift=args.drift, robot=args.robot)
     for note in setup.notes:
         print(f"  {note}")
-    overrides = {**setup.planner_overrides, "seed": args.seed, "bounds": args.bounds, "soundness": args.soundness,
-                 "planner": args.planner}
+    # The world's overrides, then what the command line states (an unset flag keeps the world's).
+    given = {"seed": args.seed, "bounds": args.bounds, "soundness": args.soundness, "planner": args.planner}
+    overrides = {**setup.planner_overrides, **{k: v for k, v in given.items() if v is not None}}
     cfg = PlannerConfig.from_problem(problem, **overrides)
     gt_edges = None
     if setup.true_system is None and not args.no_ground_truth:

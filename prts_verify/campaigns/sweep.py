@@ -152,7 +152,7 @@ def run_mission_task(source: str, pair_index: int, pair: dict[str, Any], seed: i
                                  "sysid_dt": setup.sysid_dt}
     gt_edges = None
     if setup.name != "ode":
-        overrides.update(setup.planner_overrides)  # the world's registered planner overrides
+        overrides = {**setup.planner_overrides, **overrides}  # the world's overrides; the sweep's settings win
         gt_edges = setup.ground_truth(problem, seed=int(seed))
     cfg = PlannerConfig.from_problem(problem, **overrides)
     t0 = time.perf_counter()

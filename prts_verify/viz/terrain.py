@@ -18,7 +18,7 @@ from matplotlib.patches import Rectangle
 
 from prts_verify.errors import DimensionError, NonFiniteError
 
-__all__ = ["FrameResult", "plot_terrain", "save_terrain_figure", "render_frame"]
+__all__ = ["FrameResult", "plot_authority", "plot_terrain", "save_terrain_figure", "render_frame"]
 
 START_COLOR = "tab:green"
 TARGET_COLOR = "tab:purple"
@@ -196,3 +196,30 @@ def render_frame(world: object, path: str | Path, *, width: int = 640, height: i
     out.parent.mkdir(parents=True, exist_ok=True)
     imsave(out.with_suffix(".png"), res.image)
     return FrameResult(path=out.with_suffix(".png"), backend=res.backend, reason="ok")
+
+
+def plot_authority(authority: object, shape: tuple[int, int], lower: object, upper: object, *,
+                   title: str = "control authority") -> Figure:
+    """Map the measured control authority (:class:`prts_verify.envs.probe.Authority`) on a grid.
+
+    Four panels: for each direction ``+x1, -x1, +x2, -x2`` the largest velocity component
+    along it that any corner command of ``P_u`` reaches from rest at each cell centre. Red
+    cells (negative) are cells where no admissible command moves the state that way: there
+    the state cannot be held, and every identification drifts out.
+    """
+    lo = np.asarray(lower, dtype=float)
+    hi = np.asarray(upper, dtype=float)
+    fig = Figure(figsize=(11, 3.2), constrained_layout=True)
+    dirs = (("+x1 (east)", (1, 0)), ("-x1 (west)", (-1, 0)), ("+x2 (north)", (0, 1)), ("-x2 (south)", (0, -1)))
+    vals = [authority.best(n).reshape(shape[1], shape[0]) for _, n in dirs]  # points listed row by row (x2 outer)
+    vmax = max(float(np.max(np.abs(v))) for v in vals)
+    norm = Normalize(-vmax, vmax)
+    axes = fig.subplots(1, 4)
+    for ax, (name, _), v in zip(axes, dirs, vals):
+        im = ax.imshow(v, origin="lower", extent=(lo[0], hi[0], lo[1], hi[1]), cmap="RdBu", norm=norm)
+        ax.set_title(f"{name}: {int(np.sum(v < 0))} cells < 0", fontsize=9)
+        ax.set_xlabel("x1 [m]")
+    axes[0].set_ylabel("x2 [m]")
+    fig.colorbar(im, ax=list(axes), shrink=0.9, label="best velocity along the direction [m/s]")
+    fig.suptitle(title, fontsize=10)
+    return fig
