@@ -212,14 +212,14 @@ def plot_authority(authority: object, shape: tuple[int, int], lower: object, upp
     fig = Figure(figsize=(11, 3.2), constrained_layout=True)
     dirs = (("+x1 (east)", (1, 0)), ("-x1 (west)", (-1, 0)), ("+x2 (north)", (0, 1)), ("-x2 (south)", (0, -1)))
     vals = [authority.best(n).reshape(shape[1], shape[0]) for _, n in dirs]  # points listed row by row (x2 outer)
-    vmax = max(float(np.max(np.abs(v))) for v in vals)
-    norm = Normalize(-vmax, vmax)
     axes = fig.subplots(1, 4)
     for ax, (name, _), v in zip(axes, dirs, vals):
-        im = ax.imshow(v, origin="lower", extent=(lo[0], hi[0], lo[1], hi[1]), cmap="RdBu", norm=norm)
+        # one symmetric scale per panel: margins of a few tenths matter next to speeds of ten
+        vmax = max(float(np.max(np.abs(v))), 1e-9)
+        im = ax.imshow(v, origin="lower", extent=(lo[0], hi[0], lo[1], hi[1]), cmap="RdBu", norm=Normalize(-vmax, vmax))
         ax.set_title(f"{name}: {int(np.sum(v < 0))} cells < 0", fontsize=9)
         ax.set_xlabel("x1 [m]")
+        fig.colorbar(im, ax=ax, shrink=0.8, label="m/s")
     axes[0].set_ylabel("x2 [m]")
-    fig.colorbar(im, ax=list(axes), shrink=0.9, label="best velocity along the direction [m/s]")
     fig.suptitle(title, fontsize=10)
     return fig

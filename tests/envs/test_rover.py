@@ -132,3 +132,16 @@ def test_bad_robot_settings(kw, err):
 def test_divergence_is_reported():
     with pytest.raises(SimulationDivergedError):
         _diverge()
+
+
+def test_finite_difference_model_and_authority_on_flat_ground():
+    from prts_verify.envs.probe import control_authority, finite_difference_model
+
+    w = MuJoCoWorld(LO, HI, terrain=FLAT)
+    fd = finite_difference_model(w, (0.0, 0.0), (3.0, 0.0))
+    # along the motion the gain is gain / damping; across it Coulomb friction shrinks it
+    assert fd.B[0, 0] == pytest.approx(ROVER.gain / ROVER.damping, abs=0.01)
+    assert 0.0 < fd.B[1, 1] < fd.B[0, 0] and np.abs(fd.A).max() < 0.05
+    auth = control_authority(w, [[0.0, 0.0]], [[5.0, 0.0], [-5.0, 0.0]], hold=0.6)
+    assert auth.best((1, 0))[0] == pytest.approx(ROVER.top_speed - 0.05 * G * 0.1, abs=0.02)
+    assert auth.best((0, 1))[0] == pytest.approx(0.0, abs=0.01)

@@ -8,6 +8,7 @@ from matplotlib.image import AxesImage
 from matplotlib.patches import Rectangle
 
 from prts_verify.envs.mujoco_world import MuJoCoWorld
+from prts_verify.envs.settings import TerrainSettings
 from prts_verify.envs.terrain import FrictionPatch
 from prts_verify.errors import DimensionError
 from prts_verify.viz.terrain import FrameResult, plot_terrain, render_frame, save_terrain_figure
@@ -19,7 +20,7 @@ def world():
         [-10, -10],
         [10, 10],
         seed=4,
-        friction_patches=[FrictionPatch((-6, 2), (-2, 7), 0.8), FrictionPatch((3, -8), (7, -4), 0.1)],
+        terrain=TerrainSettings(friction_patches=(FrictionPatch((-6, 2), (-2, 7), 0.8), FrictionPatch((3, -8), (7, -4), 0.1))),
     )
 
 
