@@ -25,6 +25,7 @@ mission relies on:
 
 from __future__ import annotations
 
+import hashlib
 import sys
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -130,13 +131,25 @@ class WorldSetup:
     ground_truth_kwargs: Mapping[str, Any] = field(default_factory=dict)
 
     def ground_truth(self, problem: Problem, seed: int = 0) -> list[tuple[Any, Any]] | None:
-        """Identified ground truth for a world without analytic ``f, g`` (``None`` for the ODE world)."""
+        """Identified ground truth for a world without analytic ``f, g`` (``None`` for the ODE world).
+
+        Cached per process on the world's model, the partition, the seed and the settings: a
+        sweep's missions on one world share one ground truth (400 identifications).
+        """
         if self.true_system is not None:
             return None
         kw = dict(self.ground_truth_kwargs)
         kw.setdefault("dt", self.sysid_dt)
         kw.setdefault("ridge", self.sysid_ridge)
-        return identified_ground_truth(problem, self.env, seed=seed, **kw)
+        model = getattr(self.env, "mjcf", None) or str(getattr(self.env, "model_path", id(self.env)))
+        key = (hashlib.sha256(model.encode()).hexdigest(), repr(problem.partition), repr(problem.raw.get("control_set")),
+               int(seed), tuple(sorted(kw.items())))
+        if key not in _GT_CACHE:
+            _GT_CACHE[key] = identified_ground_truth(problem, self.env, seed=seed, **kw)
+        return list(_GT_CACHE[key])
+
+
+_GT_CACHE: dict[tuple, list] = {}
 
 
 @dataclass(frozen=True)
