@@ -23,7 +23,7 @@ test: setup
 # Redraw the README gallery from the logs of `make mission` (committed under docs/figures/).
 gallery: setup
 	$(BIN)/prts-verify figures --log $(OUT)/ode --out docs/figures/ode
-	$(BIN)/prts-verify figures --log $(OUT)/mujoco --out docs/figures/mujoco
+	$(BIN)/prts-verify figures --log $(OUT)/mujoco --out docs/figures/mujoco --video
 	cp $(OUT)/mujoco/fig2_terrain.png docs/figures/mujoco/
 
 lab: setup

@@ -41,14 +41,17 @@ def _against_current(x: np.ndarray) -> np.ndarray:
 
 
 def bench_world(world: MuJoCoWorld, policy, seconds: float) -> float:
-    """Wall time of ``run_feedback`` over ``seconds`` of simulated time."""
+    """Wall time of ``run_feedback`` per ``seconds`` of simulated time.
+
+    A run that ends early (the terrain can stop or divert the rover) is scaled to ``seconds``;
+    runs shorter than a quarter of it are an error (too little to time)."""
     world.reset(np.array([3.0, 0.0]))
     t0 = time.perf_counter()
     ro = world.run_feedback(policy, t_max=seconds, region=EVERYWHERE, record_dt=0.1)
     wall = time.perf_counter() - t0
-    if ro.reason not in ("time", "stuck", "fell"):
+    if ro.duration < 0.25 * seconds:
         raise RuntimeError(f"benchmark run ended early: {ro.reason} at t={ro.t[-1]}")
-    return wall
+    return wall * seconds / ro.duration
 
 
 def bench_naive(world: MuJoCoWorld, policy, seconds: float) -> float:

@@ -357,6 +357,8 @@ class MuJoCoWorld:
       <!-- zero friction on the robot: contacts take the larger coefficient, i.e. the tile's -->
       <geom name="robot" type="sphere" size="{_fmt(r)}" mass="{_fmt(self._mass)}" friction="0 0 0"
             rgba="0.9 0.2 0.2 1"/>
+      <!-- a visual marker only (no mass, no contact), so that videos of a 24 m scene show the robot -->
+      <geom name="marker" type="sphere" size="{_fmt(3 * r)}" mass="0" contype="0" conaffinity="0" rgba="1 0.15 0.1 0.5"/>
     </body>
   </worldbody>
   <actuator>
