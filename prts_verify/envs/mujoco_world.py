@@ -1,29 +1,30 @@
-"""The MuJoCo world: a holonomic robot on seeded bumpy terrain with friction patches.
+r"""The MuJoCo terrain world: a robot on seeded bumpy terrain with friction patches.
 
-This module is the only importer of ``mujoco`` in the package (import-linter keeps it so
-for the rest of the layers by convention; see ``docs/mujoco_world.md``).
+One of the two modules that import ``mujoco`` (with :mod:`prts_verify.envs.mjcf_world`; an
+import-linter contract keeps the rest of the package free of it). Settings are frozen
+values (:mod:`prts_verify.envs.settings`); rendering (:mod:`prts_verify.envs.render`), probing
+(:mod:`prts_verify.envs.probe`) and the closed-loop rollout (:mod:`prts_verify.envs.rollout`)
+live in modules of their own.
 
 Physics
 -------
-The robot is a sphere of radius ``radius`` and mass ``mass`` on three slide joints
-(``x``, ``y`` horizontal, ``z`` vertical and unactuated, so it rides the terrain under
-gravity and contact). Two velocity actuators on ``x`` and ``y`` apply
+The robot is a sphere on three slide joints (``x``, ``y`` horizontal and actuated, ``z``
+vertical and free, so it rides the terrain under gravity and contact); contact with the
+terrain is Coulomb friction (elliptic cone) with the tile's coefficient.
 
-.. math::  F = k_v\\,(r - v_{xy}),\\qquad r = d(x) + G(x)\\,u
+Rover (the default, :attr:`RobotKind.ROVER`): motor forces ``F = gain * G(x) u_c`` (``u_c``
+the command clipped to ``u_max``) against viscous joint damping ``c``, and the optional current
+``d(x)`` as the external force ``c d(x)``. In steady state
 
-where ``u`` is the command, ``d`` the optional drift current and ``G`` the optional input
-map (both identity/zero by default). Contact with the terrain is Coulomb friction (elliptic
-cone) with the friction coefficient of the tile under the robot. Once the servo has settled
-(time constant ``mass / k_v``) the planar velocity is approximately
+.. math::  \dot x \approx d(x) + \frac{\mathrm{gain}}{c} G(x) u
+           - \frac{m g}{c}\Big(\nabla h(x) + \mu(x)\,\frac{\dot x}{\|\dot x\|}\Big),
 
-.. math::  \\dot x \\approx d(x) + G(x) u
-           - \\frac{m g}{k_v}\\Big(\\nabla h(x) + \\mu(x)\\,\\frac{\\dot x}{\\|\\dot x\\|}\\Big),
-
-so in the single-integrator abstraction of the paper (Sec. V) ``f(x)`` collects the current,
-a downhill term proportional to the slope ``grad h`` and a drag of constant magnitude
-``mu m g / k_v`` against the motion, and ``g(x)`` is ``G(x)`` shrunk across the direction of
-motion by ``mu m g / (k_v |xdot|)`` (the linearization of the drag). Friction jumps at tile
-seams, so ``f`` is only piecewise Lipschitz: :func:`estimate_lipschitz` measures it.
+so slopes push downhill at ``m g / c`` per unit slope and the motor (at most ``gain u_max``)
+cannot climb slopes steeper than about ``gain u_max / (m g) - mu``: the terrain decides which
+moves are possible. Servo (:attr:`RobotKind.SERVO`, the earlier world): velocity actuators
+``F = k_v (r - v)`` toward ``r = d(x) + G(x) u``, which the stiff servo tracks whatever the
+terrain. Friction jumps at tile seams, so ``f`` is only piecewise Lipschitz:
+:func:`prts_verify.envs.probe.estimate_lipschitz` measures it.
 """
 
 from __future__ import annotations
@@ -172,43 +173,41 @@ def _fmt(v: float) -> str:
 class MuJoCoWorld:
     """A MuJoCo terrain world implementing the :class:`~prts_verify.envs.base.Environment` protocol.
 
-    State ``x`` is the robot's planar position, control ``u`` its two velocity commands.
+    State ``x`` is the robot's planar position, control ``u`` its two commands.
 
     Parameters
     ----------
     lower, upper : (2,) array_like
         The problem's state box (the domain), e.g. ``[-10, -10]`` and ``[10, 10]`` metres.
     seed : int
-        Seeds the terrain (bumps and friction patches).
-    bump_height, bump_count, bump_width, bumps, friction_patches, base_friction, friction_range,
-    margin, tile_size, tile_samples
-        Terrain parameters, see :func:`prts_verify.envs.terrain.generate_terrain`.
+        Seeds the terrain (bumps and friction patches) and the noise stream.
+    terrain : TerrainSettings
+        Every terrain parameter (:class:`prts_verify.envs.settings.TerrainSettings`).
+    robot : RobotSettings
+        The robot: the force-limited rover (default) or the velocity servo.
     drift : callable, ``"paper"`` or None
-        Velocity current ``d(x)`` added to the servo target (``"paper"``: :func:`paper_drift`).
+        Current ``d(x)`` (``"paper"``: :func:`paper_drift`): a force ``damping * d(x)`` on the
+        rover, added to the target velocity of the servo.
     input_map : callable, ``"paper"`` or None
-        Matrix ``G(x)`` mapping the command to the servo target (default identity).
+        Matrix ``G(x)`` applied to the command (default identity).
     dt_physics : float
         MuJoCo time step in seconds.
     control_dt : float
         Control period of :meth:`run_feedback` and the update period of the drift current
         inside :meth:`step`; a multiple of ``dt_physics``.
-    radius, mass : float
-        Robot sphere radius (m) and mass (kg).
-    servo_rate : float
-        ``k_v / mass`` in 1/s, the inverse time constant of the velocity servo.
     velocity_noise : float
         Standard deviation (m/s) of Gaussian noise on reported velocities (default 0; the
         noise stream is seeded by :meth:`reset`).
     stuck_window, stuck_distance : float
         A run is ``"stuck"`` when over ``stuck_window`` seconds the robot moved less than
-        ``stuck_distance`` metres while the servo targets asked for at least five times that.
+        ``stuck_distance`` metres while the commands asked for at least five times that.
     fall_clearance : float
         A run has ``"fell"`` when the sphere is more than this far above the surface (thrown
         off) or sunk below it by more than its radius.
     max_speed : float
         Speeds above this (m/s) are treated as a diverged simulation.
     integrator : str
-        MuJoCo integrator name; ``"implicitfast"`` integrates the servo damping implicitly.
+        MuJoCo integrator name; ``"implicitfast"`` integrates servo and joint damping implicitly.
 
     Notes
     -----
