@@ -28,6 +28,7 @@ BUILTIN_BASE = {
     "GraphError": ValueError,
     "UnsupportedExpressionError": NotImplementedError,
     "ResetNeededError": RuntimeError,
+    "WorldError": ValueError,
 }
 
 
