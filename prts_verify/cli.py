@@ -134,29 +134,19 @@ def _cmd_lipschitz(args: argparse.Namespace) -> int:
     problem = load_problem(args.file)
     lo, hi = _domain_box(problem)
     if args.env == "mujoco":
-        from prts_verify.envs.mujoco_world import MuJoCoWorld, estimate_lipschitz
+        from prts_verify.planning.worlds import make_world
 
-        world = MuJoCoWorld(lo, hi, seed=args.seed, drift="paper", input_map="paper")
-        est = estimate_lipschitz(world, lo, hi, grid=(args.grid, args.grid), seed=args.seed)
-        safe_df, safe_g = est.with_safety(args.safety)
-        print(f"problem {problem.name!r} in the MuJoCo world (terrain seed {args.seed}): no analytic f, g;")
+        # The very construction (and seed) of `mission --env mujoco`: one probe per world.
+        setup = make_world(problem, "mujoco", seed=args.seed, drift=args.drift, safety=args.safety,
+                           probe_grid=args.grid, robot=args.robot)
+        rep = setup.probe
+        print(f"problem {problem.name!r} in {rep.world} (seed {args.seed}): no analytic f, g;")
         print("constants ESTIMATED by probing (local affine fits on a grid, differences of neighbours)")
-        print(f"  L_df  estimate {est.L_df:.4g}  x safety {args.safety:g} = {safe_df:.4g}   (stated for the ODE problem: {problem.L_df:g})")
-        print(f"  L_g   estimate {est.L_g:.4g}  x safety {args.safety:g} = {safe_g:.4g}   (stated: {problem.L_g:g})")
-        print(f"  largest local-fit residual {est.max_residual:.3g} m/s over {len(est.fits)} probe points")
+        print(f"  L_df  estimate {rep.L_df_estimate:.4g}  x safety {rep.safety:g} = {rep.L_df:.4g}   (stated for the ODE problem: {problem.L_df:g})")
+        print(f"  L_g   estimate {rep.L_g_estimate:.4g}  x safety {rep.safety:g} = {rep.L_g:.4g}   (stated: {problem.L_g:g})")
+        print(f"  {rep.probe_points} probe points, {rep.samples} local samples, largest local-fit residual {rep.max_residual:.3g}")
         print("  These are assumptions, not bounds: every MuJoCo guarantee is relative to them.")
-        _write_json(
-            args.json,
-            {
-                "problem": problem.name,
-                "env": "mujoco",
-                "estimate": {"L_df": est.L_df, "L_g": est.L_g},
-                "safety_factor": args.safety,
-                "assumed": {"L_df": safe_df, "L_g": safe_g},
-                "max_residual": est.max_residual,
-                "probe_points": len(est.fits),
-            },
-        )
+        _write_json(args.json, {"problem": problem.name, "env": "mujoco", **rep.to_json()})
         return 0
     from prts_verify.dynamics.lipschitz import check_lipschitz
 
@@ -191,6 +181,8 @@ def _add_lipschitz(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--samples", type=positive_int, default=4000, help="sampled pairs for the lower estimate")
     p.add_argument("--grid", type=positive_int, default=5, help="mujoco: probe points per axis")
     p.add_argument("--safety", type=float, default=2.0, help="mujoco: safety factor applied to the estimates")
+    p.add_argument("--drift", action="store_true", help="mujoco: the world of `mission --drift`")
+    p.add_argument("--robot", choices=["rover", "servo"], default="rover", help="mujoco terrain robot (as `mission --robot`)")
     p.add_argument("--seed", type=non_negative_int, default=0)
     p.add_argument("--json", metavar="PATH", help="also write the report as JSON")
     p.set_defaults(func=_cmd_lipschitz)
@@ -334,7 +326,7 @@ def _cmd_mission(args: argparse.Namespace) -> int:
 
     from prts_verify.planning import PlannerConfig
     from prts_verify.planning.algorithm1 import Mission
-    from prts_verify.planning.worlds import identified_ground_truth, make_world
+    from prts_verify.planning.worlds import make_world
     from prts_verify.problems import load_problem
     from prts_verify.problems.check import check_budget
 
@@ -346,18 +338,17 @@ def _cmd_mission(args: argparse.Namespace) -> int:
     if args.seed is None:
         args.seed = problem.mission.seed if problem.mission is not None else 0
     print(f"building the {args.env} world for {problem.name!r} ...", flush=True)
-    setup = make_world(problem, args.env, seed=args.seed, drift=args.drift)
+    setup = make_world(problem, args.env, seed=args.seed, drift=args.drift, robot=args.robot)
     for note in setup.notes:
         print(f"  {note}")
-    overrides = {"seed": args.seed, "bounds": args.bounds, "soundness": args.soundness, "sysid_dt": setup.sysid_dt,
-                 "planner": args.planner}
-    if setup.name != "ode":
-        overrides.update(L_df=setup.L_df, L_g=setup.L_g, sysid_ridge=setup.sysid_ridge, sysid_hold=True)
+    # The world's overrides, then what the command line states (an unset flag keeps the world's).
+    given = {"seed": args.seed, "bounds": args.bounds, "soundness": args.soundness, "planner": args.planner}
+    overrides = {**setup.planner_overrides, **{k: v for k, v in given.items() if v is not None}}
     cfg = PlannerConfig.from_problem(problem, **overrides)
     gt_edges = None
     if setup.true_system is None and not args.no_ground_truth:
         print("identifying every cell centre for the ground truth of Fig. 1 (left) ...", flush=True)
-        gt_edges = identified_ground_truth(problem, setup.env, dt=setup.sysid_dt, seed=args.seed, ridge=setup.sysid_ridge)
+        gt_edges = setup.ground_truth(problem, seed=args.seed)
     print(f"running Algorithm 1 (planner={cfg.planner}, bounds={cfg.bounds}, soundness={cfg.soundness}, seed={cfg.seed}) ...", flush=True)
     mission = Mission(
         problem,
@@ -383,7 +374,18 @@ def _cmd_mission(args: argparse.Namespace) -> int:
         res.log.notes.append(f"constants {gate['constants']}" + (" (run with --allow-unproved)" if gate["allow_unproved"] else ""))
     res.log.wall_time = time.perf_counter() - t0
     path = res.log.save(out)
-    figs = _draw_figures(res.log, out, world=setup.env if setup.name == "mujoco" else None)
+    from prts_verify.viz.video import save_video_source
+
+    save_video_source(setup.env, res.log.t, res.log.x, out)  # for `figures --log OUT --video`
+    if setup.true_system is None and res.log.identifications:
+        from prts_verify.planning.worlds import identification_errors
+
+        ie = identification_errors(setup.env, problem, res.log.identifications)
+        (out / "identification_errors.json").write_text(json.dumps(ie, indent=2) + "\n", encoding="utf-8")
+        print(f"identified models vs finite differences of the world ({len(ie['cells'])} cells): velocity error "
+              f"median {ie['velocity_error']['median']:.3g}, max {ie['velocity_error']['max']:.3g}; "
+              f"|A - A_fd| max {ie['A_error']['max']:.3g}, |B - B_fd| max {ie['B_error']['max']:.3g}")
+    figs = _draw_figures(res.log, out, world=setup.env if hasattr(setup.env, "terrain_info") else None)
     s = res.log.summary()
     print(
         f"status {s['status']}: {len(s['cells'])} cells visited, {s['identifications']} identifications, "
@@ -462,6 +464,11 @@ def _cmd_figures(args: argparse.Namespace) -> int:
     paths = _draw_figures(log, out)
     for p in paths:
         print(f"wrote {p}")
+    if args.video:
+        from prts_verify.viz.video import write_video
+
+        v = write_video(args.log, out / "mission")
+        print(f"wrote {v.path} ({v.frames} frames)" if v.path is not None else f"no video: {v.reason}")
     return 0
 
 
@@ -481,6 +488,8 @@ def _add_mission(sub: argparse._SubParsersAction) -> None:
         action="store_true",
         help="mujoco: also apply the paper's drift field and input map as a velocity current (default: terrain only)",
     )
+    p.add_argument("--robot", choices=["rover", "servo"], default="rover",
+                   help="mujoco terrain robot: force-limited rover (default) or the stiff velocity servo, for comparison")
     p.add_argument("--no-ground-truth", action="store_true", help="mujoco: skip identifying every cell for Fig. 1 (left)")
     p.add_argument("--quiet", action="store_true", help="no per-iteration progress lines")
     add_gate_flags(p)
@@ -488,6 +497,7 @@ def _add_mission(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("figures", help="redraw the figures from a saved mission log")
     p.add_argument("--log", required=True, help="a mission output directory")
     p.add_argument("--out", default=None, help="where to write (default: the log directory)")
+    p.add_argument("--video", action="store_true", help="mujoco: also write mission.mp4 (or .gif) from offscreen frames")
     p.set_defaults(func=_cmd_figures)
 
 

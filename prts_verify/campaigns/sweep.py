@@ -267,7 +267,7 @@ def run_mission_task(source: str, pair_index: int, pair: dict[str, Any], seed: i
     the goal is a :class:`~prts_verify.specs.SpecGoal` whose ``target`` is the pair's target cell.
     """
     from prts_verify.planning import PlannerConfig, run_mission
-    from prts_verify.planning.worlds import identified_ground_truth, make_world
+    from prts_verify.planning.worlds import make_world
 
     problem = _problem(source)
     spec = sweep_specification(problem, formula)
@@ -281,8 +281,8 @@ def run_mission_task(source: str, pair_index: int, pair: dict[str, Any], seed: i
                                  "sysid_dt": setup.sysid_dt}
     gt_edges = None
     if setup.name != "ode":
-        overrides.update(L_df=setup.L_df, L_g=setup.L_g, sysid_ridge=setup.sysid_ridge, sysid_hold=True)
-        gt_edges = identified_ground_truth(problem, setup.env, dt=setup.sysid_dt, seed=int(seed), ridge=setup.sysid_ridge)
+        overrides = {**setup.planner_overrides, **overrides}  # the world's overrides; the sweep's settings win
+        gt_edges = setup.ground_truth(problem, seed=int(seed))
     cfg = PlannerConfig.from_problem(problem, **overrides)
     t0 = time.perf_counter()
     res = run_mission(problem, setup.env, cfg, env_name=setup.name, true_system=setup.true_system,

@@ -33,13 +33,15 @@ from prts_verify.numeric import to_exact_fraction
 from prts_verify.partition import GridPartition, Partition, PolytopePartition
 from prts_verify.problems.expressions import parse_formula
 from prts_verify.problems.smooth import check_smooth_on_box
+from prts_verify.problems.world_table import MuJoCoModelSpec, parse_world_table
 from prts_verify.specs.labels import Specification, parse_specification
 
 __all__ = ["Problem", "MissionSpec", "load_problem", "parse_problem", "builtin_problem", "BUILTIN_DIR"]
 
 BUILTIN_DIR = Path(__file__).resolve().parent
 
-_TOP_KEYS = {"name", "description", "system", "partition", "control_set", "mission", "labels", "specification"}
+_TOP_KEYS = {"name", "description", "system", "partition", "control_set", "mission", "labels", "specification",
+             "world"}
 _SYSTEM_KEYS = {"state", "control", "f", "g", "L_df", "L_g"}
 _MISSION_KEYS = {"start", "target", "gamma", "sysid_samples", "sysid_dt", "sysid_u_scale", "seed", "max_iterations", "bounds", "soundness", "planner"}
 
@@ -89,6 +91,7 @@ class Problem:
     source: str = ""
     raw: Mapping[str, Any] = field(default_factory=dict, repr=False)
     specification: Specification | None = None  # [labels] / [specification] (SPEC section 5); None: F target
+    world: MuJoCoModelSpec | None = None  # the [world.mujoco] table (prts_verify.problems.world_table)
 
     @property
     def n(self) -> int:
@@ -363,6 +366,7 @@ def parse_problem(doc: Mapping[str, Any], *, source: str = "") -> Problem:
 
     spec = parse_specification(doc.get("labels"), doc.get("specification"), partition,
                                mission.target if mission is not None else None)
+    world = parse_world_table(doc["world"], source=source, n=n, m=m) if "world" in doc else None
     description = doc.get("description", "")
     if not isinstance(description, str):
         raise ProblemFileError("description: expected a string")
@@ -381,6 +385,7 @@ def parse_problem(doc: Mapping[str, Any], *, source: str = "") -> Problem:
         source=source,
         raw=dict(doc),
         specification=spec,
+        world=world,
     )
 
 

@@ -32,6 +32,7 @@ BUILTIN_BASE = {
     "BudgetExceededError": RuntimeError,
     "AssumptionRefutedError": ValueError,
     "OptionError": ValueError,
+    "WorldError": ValueError,
 }
 
 
