@@ -13,25 +13,7 @@ from pathlib import Path
 PACKAGE = Path(__file__).resolve().parents[1] / "prts_verify"
 
 #: Known gaps, to be documented (remove a line when its docstring is written).
-UNDOCUMENTED: frozenset[str] = frozenset({
-    "prts_verify.envs.base.Environment.control_dim",
-    "prts_verify.envs.base.Environment.state",
-    "prts_verify.envs.base.Environment.state_dim",
-    "prts_verify.envs.base.Environment.time",
-    "prts_verify.envs.base.Rollout.duration",
-    "prts_verify.envs.base.Rollout.final_state",
-    "prts_verify.envs.mujoco_world.MuJoCoWorld.control_dim",
-    "prts_verify.envs.mujoco_world.MuJoCoWorld.control_dt",
-    "prts_verify.envs.mujoco_world.MuJoCoWorld.dt_physics",
-    "prts_verify.envs.mujoco_world.MuJoCoWorld.lower",
-    "prts_verify.envs.mujoco_world.MuJoCoWorld.state_dim",
-    "prts_verify.envs.mujoco_world.MuJoCoWorld.time",
-    "prts_verify.envs.mujoco_world.MuJoCoWorld.upper",
-    "prts_verify.envs.ode_world.ODEWorld.control_dim",
-    "prts_verify.envs.ode_world.ODEWorld.state",
-    "prts_verify.envs.ode_world.ODEWorld.state_dim",
-    "prts_verify.envs.ode_world.ODEWorld.time",
-})
+UNDOCUMENTED: frozenset[str] = frozenset()
 
 
 def _public_definitions() -> dict[str, bool]:

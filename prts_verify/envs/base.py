@@ -74,10 +74,12 @@ class Rollout:
 
     @property
     def final_state(self) -> np.ndarray:
+        """The state at the end of the rollout."""
         return self.x[-1]
 
     @property
     def duration(self) -> float:
+        """Simulated duration of the rollout."""
         return float(self.t[-1] - self.t[0])
 
 
@@ -90,16 +92,24 @@ class Environment(Protocol):
     """
 
     @property
-    def state_dim(self) -> int: ...
+    def state_dim(self) -> int:
+        """Number of states ``n``."""
+        ...
 
     @property
-    def control_dim(self) -> int: ...
+    def control_dim(self) -> int:
+        """Number of controls ``m``."""
+        ...
 
     @property
-    def time(self) -> float: ...
+    def time(self) -> float:
+        """Simulated time since the last ``reset``."""
+        ...
 
     @property
-    def state(self) -> np.ndarray: ...
+    def state(self) -> np.ndarray:
+        """The current state (a copy)."""
+        ...
 
     def reset(self, x0: np.ndarray, *, seed: int | None = None) -> Observation:
         """Place the system at ``x0`` (time 0); ``seed`` fixes every random choice of the world."""

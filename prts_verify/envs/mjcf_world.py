@@ -130,22 +130,27 @@ class MJCFWorld:
     # ------------------------------------------------------------------ protocol
     @property
     def state_dim(self) -> int:
+        """Number of states ``n``."""
         return self._n
 
     @property
     def control_dim(self) -> int:
+        """Number of controls ``m``."""
         return self._m
 
     @property
     def time(self) -> float:
+        """Simulated time since the last ``reset``."""
         return float(self._data.time)
 
     @property
     def dt_physics(self) -> float:
+        """The physics time step of the model."""
         return self._dt
 
     @property
     def control_dt(self) -> float:
+        """The control period: a control is held this long."""
         return self._control_steps * self._dt
 
     @property
@@ -155,18 +160,22 @@ class MJCFWorld:
 
     @property
     def lower(self) -> np.ndarray:
+        """Lower corner of the state box."""
         return self._lo.copy()
 
     @property
     def upper(self) -> np.ndarray:
+        """Upper corner of the state box."""
         return self._hi.copy()
 
     @property
     def model_path(self) -> Path:
+        """The MJCF file the world was built from."""
         return self._spec.model
 
     @property
     def state(self) -> np.ndarray:
+        """The current state (a copy)."""
         d = self._data
         out = np.empty(self._n)
         for i, (kind, adr, dof) in enumerate(self._src):

@@ -369,14 +369,17 @@ class MuJoCoWorld:
     # ------------------------------------------------------------------ protocol
     @property
     def state_dim(self) -> int:
+        """Number of states ``n``."""
         return 2
 
     @property
     def control_dim(self) -> int:
+        """Number of controls ``m``."""
         return 2
 
     @property
     def time(self) -> float:
+        """Simulated time since the last ``reset``."""
         return float(self._data.time)
 
     @property
@@ -391,10 +394,12 @@ class MuJoCoWorld:
 
     @property
     def dt_physics(self) -> float:
+        """The physics time step of the model."""
         return self._dt
 
     @property
     def control_dt(self) -> float:
+        """The control period: a control is held this long."""
         return self._control_steps * self._dt
 
     @property
@@ -404,18 +409,22 @@ class MuJoCoWorld:
 
     @property
     def robot(self) -> RobotSettings:
+        """The terrain robot's settings (rover or servo)."""
         return self._robot
 
     @property
     def terrain_settings(self) -> TerrainSettings:
+        """The terrain's settings (one frozen object)."""
         return self._terrain_settings
 
     @property
     def lower(self) -> np.ndarray:
+        """Lower corner of the state box."""
         return self._terrain.lower
 
     @property
     def upper(self) -> np.ndarray:
+        """Upper corner of the state box."""
         return self._terrain.upper
 
     @property

@@ -196,18 +196,22 @@ class ODEWorld:
     # ------------------------------------------------------------------ protocol
     @property
     def state_dim(self) -> int:
+        """Number of states ``n``."""
         return self._n
 
     @property
     def control_dim(self) -> int:
+        """Number of controls ``m``."""
         return self._m
 
     @property
     def time(self) -> float:
+        """Simulated time since the last ``reset``."""
         return self._t
 
     @property
     def state(self) -> np.ndarray:
+        """The current state (a copy)."""
         out = self._x.copy()
         out.setflags(write=False)
         return out

@@ -272,6 +272,7 @@ class Authority:
     hold: float
 
     def best(self, n: object) -> np.ndarray:
+        """The largest speed reachable in each direction (the control-authority figure's value)."""
         nv = np.asarray(n, dtype=np.float64).reshape(-1)
         return np.max(self.velocity @ nv, axis=1)
 
@@ -309,6 +310,7 @@ class FiniteDifferenceModel:
     runs: int
 
     def velocity(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """The finite-difference model's velocity at ``x`` under ``u``."""
         return self.A @ np.asarray(x) + self.B @ np.asarray(u) + self.c
 
 

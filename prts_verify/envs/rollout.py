@@ -31,10 +31,14 @@ class Stepper(Protocol):
     """What :func:`run_feedback` needs from a simulated world."""
 
     @property
-    def state(self) -> np.ndarray: ...
+    def state(self) -> np.ndarray:
+        """The current state."""
+        ...
 
     @property
-    def time(self) -> float: ...
+    def time(self) -> float:
+        """The current simulated time."""
+        ...
 
     dt_physics: float
     control_steps: int
@@ -47,9 +51,13 @@ class Stepper(Protocol):
         """Advance ``k`` physics steps (raises SimulationDivergedError on a blow-up)."""
         ...
 
-    def snapshot(self) -> Any: ...
+    def snapshot(self) -> Any:
+        """The physics state and time, to :meth:`restore` later (event location replays from it)."""
+        ...
 
-    def restore(self, snap: Any) -> None: ...
+    def restore(self, snap: Any) -> None:
+        """Restore a :meth:`snapshot` (physics state and time)."""
+        ...
 
     def ended(self) -> RolloutReason | None:
         """A world-specific end (``FELL``), or None."""

@@ -91,6 +91,7 @@ class ProbeReport:
     max_residual: float
 
     def lines(self) -> list[str]:
+        """The report as lines for the command's notes."""
         return [
             f"Lipschitz constants estimated by probing {self.world}: {self.probe_points} probe points, "
             f"{self.samples} local samples, largest local-fit residual {self.max_residual:.3g}",
@@ -99,6 +100,7 @@ class ProbeReport:
         ]
 
     def to_json(self) -> dict:
+        """The report as a JSON object."""
         return {
             "world": self.world,
             "estimate": {"L_df": self.L_df_estimate, "L_g": self.L_g_estimate},
