@@ -224,11 +224,12 @@ register_world(WorldEntry("ode", _build_ode, "the problem's own f, g integrated 
 _TERRAIN_ROBOTS: dict[str, dict[str, Any]] = {
     "rover": dict(
         sysid_dt=0.3, sysid_u_scale=2.0, probe_u_spread=2.0, gt_samples=40,
-        # The recoverable planner backtracks out of the dead ends the terrain makes (a move the
-        # identified model certifies but the slope refuses ends "stuck"); Algorithm 1 as written
-        # ("paper") ends in the first of them on the default terrain (docs/mujoco_world.md).
+        # The default (cautious) planner: on the default terrain it reaches the paper's target
+        # (49 cells, 3 unintended transitions); the recoverable one now ends no_path after
+        # repeated bounces and Algorithm 1 as written ("paper") stuck in the first dead end the
+        # terrain makes (a move the identified model certifies but the slope refuses).
         planner=dict(sim_time_budget=6000.0, segment_cap=60.0, segment_floor=2.0, settle_time=1.0,
-                     final_time=10.0, final_gain=2.0, planner="recoverable"),
+                     final_time=10.0, final_gain=2.0),
     ),
     "servo": dict(sysid_dt=0.02, sysid_u_scale=0.5, probe_u_spread=1.0, gt_samples=100, planner={}),
     # --drift: a stiff rover (10 ms) whose flat-ground speed is the command, identified in 30 ms

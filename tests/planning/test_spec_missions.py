@@ -89,9 +89,8 @@ def test_specification_missions_reach_in_mujoco(name):
 
     problem = builtin_problem(name)
     setup = make_world(problem, "mujoco", seed=0, probe_grid=3)
-    cfg = PlannerConfig.from_problem(
-        problem, L_df=setup.L_df, L_g=setup.L_g, sysid_dt=setup.sysid_dt, sysid_ridge=setup.sysid_ridge, sysid_hold=True
-    )
+    # the world's own settings (probed constants, identification step, segment and time budgets)
+    cfg = PlannerConfig.from_problem(problem, **setup.planner_overrides)
     planner = CheckingPlanner(make_planner(cfg.planner))
     res = run_mission(problem, setup.env, cfg, env_name="mujoco", planner=planner)
     assert res.status == "reached", (res.log.summary(), res.log.notes)
