@@ -88,7 +88,7 @@ def check_controls_float(rows: VertexRows, u: np.ndarray, P_u: ControlSet) -> tu
     :func:`~prts_verify.reach.rigorous.rigorous_sum_planar` (the same Higham bound -- rigorous
     for any order -- with the sums in numpy's own order), so values, bounds, ``ok`` and
     ``lower`` equal those of the row-by-row evaluation
-    (:func:`check_controls_float_reference`, compared bitwise in tests/unit/reach/test_kernels.py).
+    (the row-by-row reference in tests/unit/reach/oracles.py, compared bitwise in tests/unit/reach/test_kernels.py).
     """
     u = np.asarray(u, dtype=np.float64)
     finite = np.all(np.isfinite(u), axis=-1)
@@ -156,40 +156,6 @@ def _in_P_u(P_u: ControlSet, u: np.ndarray) -> np.ndarray:
 
 
 _SIGNS: dict[int, np.ndarray] = {0: np.array([[-1.0]])}
-
-
-def check_controls_float_reference(rows: VertexRows, u: np.ndarray, P_u: ControlSet
-                                   ) -> tuple[np.ndarray, np.ndarray]:
-    """The row-by-row form of :func:`check_controls_float` (kept as its test oracle)."""
-    u = np.asarray(u, dtype=np.float64)
-    finite = np.all(np.isfinite(u), axis=-1)
-    u = np.where(finite[:, None], u, 0.0)
-    au = np.abs(u)
-    extras = [rows.delta, rows.rho]
-    t = row_terms(rows.ne, rows.nbe, -1.0, rows.v, rows.A, rows.B, rows.c, u, au, rows.eps, extras)
-    val, err = rigorous_sum(t, 3)
-    inexact = bool(np.any(rows.dv))
-    if inexact:
-        err = err + vertex_error_bound(rows.ne, rows.A, rows.dv)
-    lower = np.nextafter(val - err, -np.inf)
-    ok = (val - err > 0) & finite & rows.exact
-    if rows.R:
-        tn = row_terms(
-            rows.ns, rows.nbs, 1.0, rows.v[:, None], rows.A[:, None], rows.B[:, None], rows.c[:, None],
-            u[:, None], au[:, None], rows.eps[:, None], [rows.delta[:, None], rows.rho[:, None]],
-        )
-        vn, en = rigorous_sum(tn, 3)
-        if inexact:
-            en = en + vertex_error_bound(rows.ns, rows.A[:, None], rows.dv[:, None])
-        ok &= np.all(vn + en <= 0, axis=1)
-    if not P_u.float_exact:
-        ok &= False
-    else:
-        H, h = P_u.H_float, P_u.h_float
-        tp = np.concatenate([H[None] * u[:, None, :], np.broadcast_to(-h, (u.shape[0], h.shape[0]))[..., None]], axis=-1)
-        vp, ep = rigorous_sum(tp, 2)
-        ok &= np.all(vp + ep <= 0, axis=1)
-    return ok, lower
 
 
 def check_farkas_float(

@@ -248,11 +248,7 @@ def _phase1_farkas(g: np.ndarray, rg: np.ndarray, a: np.ndarray, r: np.ndarray, 
 
     lam, ok = _solve_small(np.swapaxes(GS, 1, 2), cp[idx], tol=1e-13)
     ok &= np.all(np.isfinite(lam), axis=1) & np.all(lam >= -1e-12, axis=1)
-    lam = np.maximum(lam, 0.0)
-    yy = np.zeros((idx.size, R))
-    for k in range(S.shape[1]):
-        on = S[:, k] < R
-        yy[np.nonzero(on)[0], S[on, k]] = lam[on, k]
+    yy = _row_multipliers(S, np.maximum(lam, 0.0), R)
     amax = (a[idx] @ W.T).max(axis=1) + r[idx]
     Y = (2.0 * np.maximum(amax, 0.0) + 1e-6 * (1.0 + np.abs(r[idx]))) / tstar[idx]
     yy = yy * Y[:, None] / scale[idx]
@@ -292,13 +288,19 @@ def _kkt_multipliers(status: np.ndarray, act: np.ndarray, G: np.ndarray, a: np.n
     lam, ok = _solve_small(np.swapaxes(GS, 1, 2), a[idx], tol=1e-13)
     ok &= np.all(np.isfinite(lam), axis=1) & np.all(lam >= -1e-12 * (1.0 + np.abs(lam).max(axis=1, keepdims=True)),
                                                      axis=1)
-    lam = np.maximum(lam, 0.0)
-    yy = np.zeros((idx.size, R))
+    yy = _row_multipliers(S, np.maximum(lam, 0.0), R)
+    y[idx[ok]] = yy[ok]
+    return y
+
+
+def _row_multipliers(S: np.ndarray, lam: np.ndarray, R: int) -> np.ndarray:
+    """Scatter the KKT multipliers ``lam`` (q, p) of the active rows ``S`` (q, p) onto the ``R``
+    non-strict rows (indices below ``R``; the rows of the piece get none): (q, R)."""
+    yy = np.zeros((S.shape[0], R))
     for k in range(S.shape[1]):
         on = S[:, k] < R
         yy[np.nonzero(on)[0], S[on, k]] = lam[on, k]
-    y[idx[ok]] = yy[ok]
-    return y
+    return yy
 
 
 @dataclass(frozen=True, eq=False)

@@ -7,10 +7,11 @@ import numpy as np
 import pytest
 
 from prts_verify.graph import EdgeClass
-from prts_verify.reach.certificates import check_controls_float, check_controls_float_reference
+from prts_verify.reach.certificates import check_controls_float
 from prts_verify.reach.conditions import ControlSet
 from prts_verify.reach.rows import VertexRows, row_terms, row_terms_planar
 from prts_verify.reach.verdict import EdgeVerdict, deferred, new_verdict
+from tests.unit.reach.oracles import check_controls_float_reference
 
 
 def _rows(rng, Q, R, n, m, dv):
