@@ -232,32 +232,25 @@ def _check(rec: Any) -> None:
             g = [gl + sgn * nb[i] * eps * s for gl, s in zip(g, sigma)]
         return g, r
 
-    if kind == "socp vertex controls":
-        # Prop. 1 with the B-term eps ||n|| ||u||_2: rows with s = a rational upper bound of ||u||_2
+    if kind in ("vertex controls", "socp vertex controls"):
         U = _mat(rec.get("controls"), "controls", m)
         if len(U) != len(V):
             raise _RejectedError(f"controls: expected one control per vertex ({len(V)}), got {len(U)}")
         for j, u in enumerate(U):
             if not all(_dot(a, u) <= bi for a, bi in zip(H, h)):
                 raise _RejectedError(f"controls[{j}] is not in P_u")
-            s_up = _sqrt_upper(sum((x * x for x in u), Fraction(0)))
-            for i in [e, *[f for f in W[j] if f != e]]:
-                strict = i == e
-                val = sum((a * x for a, x in zip(nB[i], u)), Fraction(0))
-                val += sum((NA[i][k] * (_dot(A[k], V[j]) + c[k]) for k in range(n)), Fraction(0))
-                extra = nb[i] * (eps * s_up + delta[j] + rho)
-                if strict and not val - extra > 0:
-                    raise _RejectedError(f"vertex {j}: the SOCP exit row is not > 0")
-                if not strict and not val + extra <= 0:
-                    raise _RejectedError(f"vertex {j}: the SOCP row of facet {i} is not <= 0")
-        return
-    if kind == "vertex controls":
-        U = _mat(rec.get("controls"), "controls", m)
-        if len(U) != len(V):
-            raise _RejectedError(f"controls: expected one control per vertex ({len(V)}), got {len(U)}")
-        for j, u in enumerate(U):
-            if not all(_dot(a, u) <= bi for a, bi in zip(H, h)):
-                raise _RejectedError(f"controls[{j}] is not in P_u")
+            if kind == "socp vertex controls":
+                # Prop. 1 with the B-term eps ||n|| ||u||_2: s = a rational upper bound of ||u||_2
+                s_up = _sqrt_upper(sum((x * x for x in u), Fraction(0)))
+                for i in [e, *[f for f in W[j] if f != e]]:
+                    val = sum((a * x for a, x in zip(nB[i], u)), Fraction(0))
+                    val += sum((NA[i][k] * (_dot(A[k], V[j]) + c[k]) for k in range(n)), Fraction(0))
+                    extra = nb[i] * (eps * s_up + delta[j] + rho)
+                    if i == e and not val - extra > 0:
+                        raise _RejectedError(f"vertex {j}: the SOCP exit row is not > 0")
+                    if i != e and not val + extra <= 0:
+                        raise _RejectedError(f"vertex {j}: the SOCP row of facet {i} is not <= 0")
+                continue
             sigma = tuple(1 if x >= 0 else -1 for x in u)
             g, r = row(j, e, True, sigma)
             if not _dot(g, u) + r > 0:
