@@ -25,7 +25,8 @@ import mujoco
 import numpy as np
 
 from prts_verify.envs import rollout
-from prts_verify.envs.base import Observation, Policy, Rollout, RolloutReason, StepResult
+from prts_verify.envs.base import Observation, Policy, Rollout, StepResult
+from prts_verify.envs.mujoco_world import MuJoCoStepper
 from prts_verify.envs.render import RenderResult, render_mjcf
 from prts_verify.errors import (
     DimensionError,
@@ -301,34 +302,13 @@ class MJCFWorld:
         return v
 
 
-class _Stepper:
-    def __init__(self, w: MJCFWorld) -> None:
-        self._w = w
-        self.dt_physics = w._dt
-        self.control_steps = w._control_steps
-        self._buf = np.empty(mujoco.mj_stateSize(w._model, _SNAPSHOT))
-
-    @property
-    def state(self) -> np.ndarray:
-        return self._w.state
-
-    @property
-    def time(self) -> float:
-        return self._w.time
-
-    def apply(self, u: np.ndarray) -> float:
-        return self._w._apply(u)
+class _Stepper(MuJoCoStepper):
+    """The user-model world: the world's own advance (its divergence checks), and derived
+    quantities (sensors) recomputed after a restore."""
 
     def advance(self, k: int) -> None:
         self._w._advance(k)
 
-    def snapshot(self) -> np.ndarray:
-        mujoco.mj_getState(self._w._model, self._w._data, self._buf, _SNAPSHOT)
-        return self._buf
-
     def restore(self, snap: np.ndarray) -> None:
-        mujoco.mj_setState(self._w._model, self._w._data, snap, _SNAPSHOT)
+        super().restore(snap)
         mujoco.mj_forward(self._w._model, self._w._data)
-
-    def ended(self) -> RolloutReason | None:
-        return None

@@ -33,6 +33,7 @@ import logging
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -637,10 +638,12 @@ class MuJoCoWorld:
         return clearance > self._fall_clearance or clearance < -self._radius
 
 
-class _TerrainStepper:
-    """The terrain world as a :class:`prts_verify.envs.rollout.Stepper`."""
+class MuJoCoStepper:
+    """A MuJoCo world as a :class:`prts_verify.envs.rollout.Stepper` (shared by the terrain world
+    and the user-model world): the world's ``_apply``, ``state``, ``time``, physics snapshots.
+    Subclasses say how ``k`` physics steps advance and when a rollout ends early."""
 
-    def __init__(self, world: MuJoCoWorld) -> None:
+    def __init__(self, world: Any) -> None:
         self._w = world
         self.dt_physics = world._dt
         self.control_steps = world._control_steps
@@ -648,26 +651,42 @@ class _TerrainStepper:
 
     @property
     def state(self) -> np.ndarray:
+        """The current state."""
         return self._w.state
 
     @property
     def time(self) -> float:
+        """The current simulated time."""
         return self._w.time
 
     def apply(self, u: np.ndarray) -> float:
+        """Apply the control ``u`` (the world's own input map); returns its saturation measure."""
         return self._w._apply(u)
 
     def advance(self, k: int) -> None:
+        """Advance ``k`` physics steps."""
         mujoco.mj_step(self._w._model, self._w._data, nstep=k)
-        self._w._check_divergence("run_feedback")
 
     def snapshot(self) -> np.ndarray:
-        # Everything mj_step reads: replaying from it reproduces the steps bitwise.
+        """Everything mj_step reads: replaying from it reproduces the steps bitwise."""
         mujoco.mj_getState(self._w._model, self._w._data, self._buf, _SNAPSHOT)
         return self._buf
 
     def restore(self, snap: np.ndarray) -> None:
+        """Restore a :meth:`snapshot`."""
         mujoco.mj_setState(self._w._model, self._w._data, snap, _SNAPSHOT)
+
+    def ended(self) -> RolloutReason | None:
+        """Why the rollout ends early (None: it goes on)."""
+        return None
+
+
+class _TerrainStepper(MuJoCoStepper):
+    """The terrain world: divergence checked after every advance, a fall ends the rollout."""
+
+    def advance(self, k: int) -> None:
+        mujoco.mj_step(self._w._model, self._w._data, nstep=k)
+        self._w._check_divergence("run_feedback")
 
     def ended(self) -> RolloutReason | None:
         return RolloutReason.FELL if self._w._fell() else None
