@@ -71,6 +71,7 @@ from prts_verify.reach import (
     synthesize_feedback,
     time_bound,
 )
+from prts_verify.reach.feedback import ApproachLaw
 from prts_verify.reach.robust import balanced_verdict
 
 __all__ = ["HoldLaw", "Mission", "MissionResult", "MissionState", "MissionStatus", "PlannerConfig", "run_mission"]
@@ -879,7 +880,7 @@ class Mission:
 
 
 @dataclass(frozen=True, eq=False)
-class HoldLaw:
+class HoldLaw(ApproachLaw):
     """Settling law: cancel the model's drift, then head for the centre as fast as ``P_u`` allows.
 
     ``u = u_0 + s u_1`` with ``u_0 = B^+(-(A x + c))`` (the model's drift cancelled, clipped to
@@ -892,17 +893,9 @@ class HoldLaw:
     best-effort law for the few tenths of a second before the cell is identified.
     """
 
-    A: np.ndarray
-    B_pinv: np.ndarray
-    c: np.ndarray
-    x_star: np.ndarray
-    gain: float
-    lo: np.ndarray
-    hi: np.ndarray
-
     @classmethod
     def of(cls, law: Any) -> HoldLaw:
-        """The hold law with the data of an :class:`~prts_verify.reach.feedback.ApproachLaw`."""
+        """The hold law with the data (model, target, gain, box) of an :class:`ApproachLaw`."""
         return cls(law.A, law.B_pinv, law.c, law.x_star, law.gain, law.lo, law.hi)
 
     def __call__(self, x: object) -> np.ndarray:
