@@ -26,6 +26,7 @@ world's *current* state (the agent is wherever it entered the cell); it never re
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -292,6 +293,8 @@ def identify(
     ridge: float = 0.0,
     prior: AffineModel | None = None,
     hold: bool = False,
+    base: Callable[[np.ndarray], np.ndarray] | None = None,
+    anchor_ridge: float = 0.0,
 ) -> Identification:
     """Identify the affine model of the current cell from the world (paper Algorithm 2).
 
@@ -333,6 +336,18 @@ def identify(
     hold : bool
         Steer toward the centre at *every* step (inputs = holding input + excitation), not
         only near the boundary: for worlds whose drift crosses a cell within a few steps.
+    base : callable x -> u, optional
+        A feedback whose input the excitation is added to, instead of steering toward the
+        centre: a mission crossing a cell its controls can barely hold identifies it on the
+        way out, under a guessed law toward the next cell of its path
+        (:class:`~prts_verify.planning.algorithm1.PlannerConfig` ``transit``). The fit uses
+        the data alone, as with ``prior``.
+    anchor_ridge : float
+        Tikhonov weight pulling ``A`` toward ``prior``'s (needs ``prior``; 0: off). Samples of
+        a crossing lie near one line, so the data barely determine ``A`` across it (measured
+        on the paper's example: errors of 1.2 where ``A`` is 0.07); the Lipschitz bound of
+        :math:`\partial f` keeps the neighbour's ``A`` within :math:`L_{df} d` of this cell's,
+        which makes it the natural prior.
 
     Returns
     -------
@@ -394,7 +409,9 @@ def identify(
     warmup = p + 1
     for i in range(N):
         u = u_scale * rng.uniform(-1.0, 1.0, size=m)
-        if Hn is not None and (i >= warmup or prior is not None):
+        if base is not None:
+            u = u + np.asarray(base(x), dtype=np.float64).reshape(-1)
+        elif Hn is not None and (i >= warmup or prior is not None):
             dist = float(np.min(hn - Hn @ x))
             if hold or dist < _RECENTRE_FRACTION * d_center:
                 if hold:
@@ -420,7 +437,14 @@ def identify(
         X[i], U[i], Y[i] = x, u_applied, xdot
     if noise > 0:
         Y = Y + noise * rng.normal(size=Y.shape)
-    model, diag = fit_affine(X, U, Y, xc, bilinear=bilinear, ridge=ridge)
+    if anchor_ridge > 0 and prior is not None:
+        # Fit the deviation from the prior's A with the ridge on it, then add the prior back.
+        A0 = np.asarray(prior.A, dtype=np.float64)
+        dev, diag = fit_affine(X, U, Y - (X - xc) @ A0.T, xc, bilinear=bilinear, ridge=anchor_ridge)
+        model = AffineModel(A=dev.A + A0, B=dev.B, c=dev.c - A0 @ xc, x_e=xc, source="identified")
+        diag = {**diag, "anchor_ridge": float(anchor_ridge)}
+    else:
+        model, diag = fit_affine(X, U, Y, xc, bilinear=bilinear, ridge=ridge)
     displacement = float(np.max(np.linalg.norm(X - x0, axis=1)))
     diag = {**diag, "displacement": displacement, "recentred": recentred, "dt": float(dt),
             "u_scale": float(u_scale), "noise": float(noise)}

@@ -155,6 +155,21 @@ class PlannerConfig:
         cells whose centres lie within this distance of the new reference (``None``: all).
         The bounds grow with the distance ``d``, so far cells are rarely decided; this keeps
         each update proportional to a neighbourhood, not to the whole partition.
+    transit : bool or None
+        On entering an unexplored cell along a planned path, skip settling and identify it
+        under the feedback a *nominal* model certifies toward the next cell of the path (the
+        nearest identified model with its input matrix moved along the fitted gradient of
+        ``g``, as in the lookahead), with Algorithm 2's excitation added. Where the controls
+        can barely hold the state (a drift close to their authority), holding it at the
+        centre lets it slide out sideways, often into a sink, while a reach-control law toward
+        the exit keeps it off the side facets -- the way the true edge exists (a rush through
+        the cell). Not certified: the nominal model is a guess, so this is an exploration,
+        and a cell left before it is identified stays unexplored. ``None``: the planner's
+        default (``cautious``: on; the others: off, Algorithm 1 as written).
+    transit_ridge : float
+        Tikhonov weight pulling a transit identification's ``A`` toward the neighbouring
+        model's (:func:`~prts_verify.dynamics.sysid.identify` ``anchor_ridge``): the samples of
+        a crossing lie near one line and barely determine ``A`` across it.
     """
 
     bounds: str = "tight"
@@ -189,6 +204,8 @@ class PlannerConfig:
     lookahead_radius: float | None = None
     settle_law: str = "clip"
     slip_fraction: float = 0.15
+    transit: bool | None = None
+    transit_ridge: float = 1.0
 
     def __post_init__(self) -> None:
         make_planner(self.planner)  # a typo in the planner's name fails here, not mid-mission
@@ -309,6 +326,7 @@ class MissionState:
     avoided: set[tuple[Any, Any]] = field(default_factory=set)
     tried: list[tuple[Any, Any]] = field(default_factory=list)
     visited: list[Any] = field(default_factory=list)
+    plan: tuple[Any, ...] = ()
     ending: dict[str, Any] = field(default_factory=dict)
     ts: list = field(default_factory=list)
     xs: list = field(default_factory=list)
@@ -374,6 +392,7 @@ class Mission:
         self.max_it = cfg.max_iterations or 2 * len(part.cells)
         self.lookahead_radius = (cfg.lookahead_radius if cfg.lookahead_radius is not None
                                  else _LOOKAHEAD.get(self.planner.kind, 0.0))
+        self.transit = bool(cfg.transit if cfg.transit is not None else self.planner.kind in _TRANSIT)
         self.say = progress or (lambda _msg: None)
         self.wall0 = time.perf_counter()
         self.log = MissionLog(
@@ -412,6 +431,7 @@ class Mission:
             combine=cfg.combine,
         )
         self.hints: dict[tuple[Any, Any], EdgeClass] = {}
+        self.nominal: dict[Any, AffineModel] = {}
         self.hint_margins: dict[tuple[Any, Any], float] = {}
         self.slips: dict[Any, tuple[Any, ...]] = {}
         self._u_box = _box_bounds(problem)
@@ -458,10 +478,11 @@ class Mission:
         it = st.iteration
         st.iteration += 1
         t_it = time.perf_counter()
-        if st.just_entered and not self.settle(it):
+        base = self._transit_law(st.current) if st.just_entered and st.current not in st.models else None
+        if base is None and st.just_entered and not self.settle(it):
             return
         st.just_entered = False
-        if st.current not in st.models and not self.identify_step(it):
+        if st.current not in st.models and not self.identify_step(it, base):
             return
         t_upd = time.perf_counter()
         choice = self.choose()
@@ -500,11 +521,14 @@ class Mission:
             return False
         return True
 
-    def identify_step(self, it: int) -> bool:
-        """Identify the current cell and update the graph; ``False`` when the state moved or the run ended."""
+    def identify_step(self, it: int, base: Any = None) -> bool:
+        """Identify the current cell and update the graph; ``False`` when the state moved or the run ended.
+
+        ``base``: the transit law the excitation is added to (``PlannerConfig.transit``).
+        """
         st, part = self.state, self.part
         try:
-            self.identify_here(st.current)
+            self.identify_here(st.current, base)
         except IdentificationError as e:
             self.log.notes.append(f"iteration {it}: identification in {st.current} failed: {e}")
             st.end(MissionStatus.STUCK, f"identification in {st.current} failed (rank-deficient or unusable data): {e}",
@@ -610,9 +634,11 @@ class Mission:
                    "inside the cell (re-identified each time)", cell=cell_key(cur))
             return
         if entered is not None:
+            # The rest of the planned path: the transit law of the cell entered heads for its next cell.
+            st.plan = tuple(choice.path[1:]) if entered == nxt else ()
             self._enter(entered, planned=(entered == nxt), note=None)
 
-    def identify_here(self, cell: Any) -> None:
+    def identify_here(self, cell: Any, base: Any = None) -> None:
         """Algorithm 2 in ``cell``, then "Update G_s": own-model edges and predictions near it."""
         st, cfg, part, problem = self.state, self.cfg, self.part, self.problem
         P = part.cell(cell)
@@ -630,6 +656,8 @@ class Mission:
             ridge=cfg.sysid_ridge,
             prior=st.models.get(st.prev),
             hold=cfg.sysid_hold,
+            base=base,
+            anchor_ridge=cfg.transit_ridge if base is not None else 0.0,
         )
         st.ident_count += 1
         st.version += 1
@@ -761,6 +789,7 @@ class Mission:
             self.hint_margins[e] = float(v.margin)
         for s, m in models.items():
             self.slips[s] = self._slip_neighbours(s, m)
+            self.nominal[s] = m
 
     def _slip_neighbours(self, cell: Any, model: AffineModel) -> tuple[Any, ...]:
         """Neighbours across facets the controls can barely push away from, under ``model``.
@@ -814,12 +843,45 @@ class Mission:
         return MissionResult(st.status, log, self.graph)
 
     # ------------------------------------------------------------------ bookkeeping
+    def _transit_law(self, cell: Any) -> Any:
+        """The nominal model's certified feedback from ``cell`` toward the next cell of the plan, or ``None``.
+
+        Only for an unexplored cell entered along a plan whose next move the nominal model of the
+        lookahead certifies, and only where that model can barely hold the state off a facet
+        (``_slip_neighbours``; elsewhere the cell is identified at its centre) --
+        ``PlannerConfig.transit``. A guess, never a verdict of the graph.
+        """
+        plan = self.state.plan
+        if not self.transit or len(plan) < 2 or plan[0] != cell or cell not in self.nominal:
+            return None
+        if not self.slips.get(cell):
+            return None  # the state can be held here: identify at the centre, as Algorithm 2 does
+        e = (cell, plan[1])
+        if self.hints.get(e) is not EdgeClass.CERTAIN:
+            return None
+        v = classify_edges(self.part, {cell: self.nominal[cell]}, self.P_u, soundness=self.cfg.soundness,
+                           L_df=self.L_df, L_g=self.L_g, edges=[e], backend=self.cfg.lp_backend)[e]
+        if v.edge_class is not EdgeClass.CERTAIN:
+            return None
+        v = balanced_verdict(v) if self.cfg.balanced_controls else v
+        return synthesize_feedback(v.certificate)
+
     def _region(self, cell: Any) -> tuple[np.ndarray, np.ndarray]:
         P = self.part.cell(cell)
         return (np.asarray(P.A_float), np.asarray(P.b_float))
 
     def _drift_into(self, cell: Any, why: str) -> None:
-        """Record an unintended move of the state (not a planned segment) into ``cell``."""
+        """Record a move of the state outside a segment (settling, identifying) into ``cell``.
+
+        Into the next cell of the planned path it is the transit the steering headed for
+        (``PlannerConfig.transit``): planned, not unintended, and the path goes on from there.
+        """
+        st = self.state
+        if self.transit and len(st.plan) >= 2 and cell == st.plan[1]:
+            st.plan = st.plan[1:]
+            self._enter(cell, planned=True, note=f"{why} (the planned next cell: a transit)")
+            return
+        st.plan = ()
         self.log.unintended_transitions += 1
         self._enter(cell, planned=False, note=why)
 
@@ -1000,6 +1062,7 @@ def _cells_reaching(edges: Any, goals: list[Any]) -> set[Any]:
 # ------------------------------------------------------------------------------- helpers
 #: Lookahead radius (cell widths) per planner when the config leaves it open.
 _LOOKAHEAD = {PlannerKind.RECOVERABLE: 2.0, PlannerKind.CAUTIOUS: math.inf, PlannerKind.PAPER: 0.0}
+_TRANSIT = {PlannerKind.CAUTIOUS}
 
 
 def _input_gradient(X: np.ndarray, Bs: list[np.ndarray]) -> np.ndarray | None:
