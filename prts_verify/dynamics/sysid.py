@@ -341,12 +341,14 @@ def identify(
         centre: a mission crossing a cell its controls can barely hold identifies it on the
         way out, under a guessed law toward the next cell of its path
         (:class:`~prts_verify.planning.algorithm1.PlannerConfig` ``transit``). The fit uses
-        the data alone, as with ``prior``.
+        the data alone, as with ``prior``. With ``cell`` given, sampling stops where the state
+        leaves the cell (fewer than ``samples`` then; an ``IdentificationError`` when fewer
+        than the parameters).
     anchor_ridge : float
         Tikhonov weight pulling ``A`` toward ``prior``'s (needs ``prior``; 0: off). Samples of
         a crossing lie near one line, so the data barely determine ``A`` across it (measured
         on the paper's example: errors of 1.2 where ``A`` is 0.07); the Lipschitz bound of
-        :math:`\partial f` keeps the neighbour's ``A`` within :math:`L_{df} d` of this cell's,
+        :math:`\\partial f` keeps the neighbour's ``A`` within :math:`L_{df} d` of this cell's,
         which makes it the natural prior.
 
     Returns
@@ -434,6 +436,14 @@ def identify(
             raise DimensionError(f"identify: the world's step returned x {x.shape}, xdot {xdot.shape}, u {u_applied.shape}")
         if not (np.all(np.isfinite(x)) and np.all(np.isfinite(xdot))):
             raise NonFiniteError(f"identify: the world returned a non-finite state or velocity at step {i}")
+        if base is not None and Hn is not None and np.any(Hn @ x > hn):
+            # A crossing ends at the cell's boundary: samples beyond it belong to another cell.
+            N = i
+            if N < p:
+                raise IdentificationError(
+                    f"identify: the state left the cell after {N} samples, fewer than the {p} parameters per state")
+            X, U, Y = X[:N], U[:N], Y[:N]
+            break
         X[i], U[i], Y[i] = x, u_applied, xdot
     if noise > 0:
         Y = Y + noise * rng.normal(size=Y.shape)

@@ -530,6 +530,15 @@ class Mission:
         try:
             self.identify_here(st.current, base)
         except IdentificationError as e:
+            if base is not None and not bool(part.cell(st.current).contains_float(self.env.state)):
+                # A transit crossed the cell before it was determined: it stays unexplored.
+                _record_world(self.env, st.ts, st.xs, st.us)
+                if not bool(part.domain.contains_float(self.env.state)):
+                    st.end(MissionStatus.LEFT_DOMAIN, f"the state left the state box crossing {st.current}")
+                    return False
+                moved = _locate_state(part, self.env.state)
+                self._drift_into(moved, f"iteration {it}: crossing {st.current} (too fast to identify it) entered {moved}")
+                return False
             self.log.notes.append(f"iteration {it}: identification in {st.current} failed: {e}")
             st.end(MissionStatus.STUCK, f"identification in {st.current} failed (rank-deficient or unusable data): {e}",
                    cell=cell_key(st.current))
