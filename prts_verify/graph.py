@@ -1,12 +1,12 @@
 """The predictive reachability-guaranteed graph :math:`G_s = (V_s, E_s, w_s)` (paper Sec. IV-B).
 
 Nodes are cells, edges are the candidate edges ``s -> t`` between cells that share a facet.
-Each candidate edge carries an :class:`EdgeClass` decided by the reach module (from the
-identified model of an explored source, or predicted through Propositions 1-2 from an
-explored reference) together with its provenance (:class:`EdgeInfo`). The graph combines the
-verdicts, keeps a record of every flip and conflict, assigns the weights of the paper
-(constant or ``T0`` for certain edges, eq. (unknown weight) for uncertain ones) and finds
-shortest paths by Dijkstra.
+Each candidate edge carries the :class:`~prts_verify.verdict.EdgeVerdict` of the reach module
+(from the identified model of an explored source, or predicted through Propositions 1-2 from
+an explored reference), stored as it is, stamped with its reference and iteration. The graph
+combines the verdicts of several references (:func:`prts_verify.verdict.combine`), keeps a
+record of every flip and conflict, assigns the weights of the paper (constant or ``T0`` for
+certain edges, eq. (unknown weight) for uncertain ones) and finds shortest paths by Dijkstra.
 
 This module knows no polytopes: cell ids are opaque hashables (int tuples for grids, ints
 for general partitions) and geometry enters only as the cell centres (for the distance
@@ -21,13 +21,14 @@ import html
 import itertools
 import json
 import math
-from collections.abc import Hashable, Iterable, Mapping
-from dataclasses import dataclass, replace
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from prts_verify.errors import DimensionError, GraphError, NonFiniteError
+from prts_verify.verdict import CellId, Combination, Combine, EdgeClass, EdgeVerdict, combine
 
 __all__ = [
     "CellId",
@@ -35,27 +36,11 @@ __all__ = [
     "Combine",
     "Conflict",
     "EdgeClass",
-    "EdgeInfo",
+    "EdgeVerdict",
     "Flip",
     "GraphError",
     "PredictiveGraph",
 ]
-
-CellId = Hashable
-"""An opaque cell id: an int tuple ``(i_1, ..., i_n)`` on grids, an int otherwise."""
-
-
-class EdgeClass(enum.Enum):
-    """Class of a candidate edge ``s -> t`` (SPEC "Edge classes").
-
-    ``CERTAIN``: a vertex-control certificate is proved to exist; ``ABSENT``: proved that no
-    certificate *of this form* exists (the vertex conditions (1a)-(2b) are only sufficient,
-    SPEC erratum 2 -- never read it as "provably unreachable"); ``UNCERTAIN``: neither.
-    """
-
-    CERTAIN = "certain"
-    UNCERTAIN = "uncertain"
-    ABSENT = "absent"
 
 
 class CertainWeight(enum.Enum):
@@ -65,61 +50,13 @@ class CertainWeight(enum.Enum):
     T0 = "t0"
 
 
-class Combine(enum.Enum):
-    """How predictions for an unexplored source from several references are combined.
-
-    ``ALL``: CERTAIN if any reference proves it, ABSENT if any proves absence (SPEC "Edge
-    classes"); ``LATEST``: the paper's single-reference rule, the reference identified last
-    overrides the earlier ones.
-    """
-
-    ALL = "all"
-    LATEST = "latest"
-
-
-@dataclass(frozen=True)
-class EdgeInfo:
-    """The current verdict on one candidate edge and where it comes from.
-
-    Parameters
-    ----------
-    edge_class : EdgeClass
-        The verdict.
-    provenance : str
-        Human-readable origin: ``"own model"``, ``"Prop. 1 from (3, 4)"``, ``"Prop. 2 from 7"``,
-        ``"conflict: ..."``, ``"none"`` (never decided).
-    reference : CellId or None
-        The explored reference cell whose model gave the verdict (the source itself for an
-        own-model verdict), ``None`` when undecided.
-    bounds : str or None
-        ``"paper"`` or ``"tight"`` (Appendix A bounds used by a prediction), else ``None``.
-    margin : float
-        Slack of the deciding LP (NaN when unknown); for weights and plots.
-    certificate : object or None
-        The reach module's certificate (opaque here).
-    t0 : float or None
-        Upper bound on the time to leave through the facet (paper eq. (time bound)).
-    iteration : int or None
-        Number of explored cells when the verdict was recorded.
-    """
-
-    edge_class: EdgeClass
-    provenance: str = "none"
-    reference: CellId | None = None
-    bounds: str | None = None
-    margin: float = math.nan
-    certificate: object | None = None
-    t0: float | None = None
-    iteration: int | None = None
-
-
 @dataclass(frozen=True)
 class Flip:
     """An own-model verdict that reversed a CERTAIN/ABSENT prediction (identification error)."""
 
     edge: tuple[CellId, CellId]
-    old: EdgeInfo
-    new: EdgeInfo
+    old: EdgeVerdict
+    new: EdgeVerdict
     iteration: int
 
 
@@ -132,12 +69,12 @@ class Conflict:
     """
 
     edge: tuple[CellId, CellId]
-    certain: EdgeInfo
-    absent: EdgeInfo
+    certain: EdgeVerdict
+    absent: EdgeVerdict
     iteration: int
 
 
-_UNDECIDED = EdgeInfo(EdgeClass.UNCERTAIN)
+_UNDECIDED = EdgeVerdict.bare(EdgeClass.UNCERTAIN)
 
 
 def _coerce_enum(enum_type: type[enum.Enum], value: object, name: str) -> Any:
@@ -239,7 +176,8 @@ class PredictiveGraph:
     planner must not rely on either verdict -- until the own model of its source decides it.
     Under ``combine="all"`` a CERTAIN edge proved by several references keeps the verdict
     with the smallest ``t0`` (any certificate serves, the fastest is the best weight), ties
-    to the earliest.
+    to the earliest. The rule is :func:`prts_verify.verdict.combine`, the one
+    ``reach.predict.combine_verdicts`` uses too.
 
     Examples
     --------
@@ -305,11 +243,11 @@ class PredictiveGraph:
         self._edge_set = set(self._edges)
 
         self._explored: list[CellId] = []
-        self._info: dict[tuple[CellId, CellId], EdgeInfo] = {e: _UNDECIDED for e in self._edges}
-        self._own: dict[tuple[CellId, CellId], EdgeInfo] = {}
+        self._info: dict[tuple[CellId, CellId], EdgeVerdict] = {e: _UNDECIDED for e in self._edges}
+        self._own: dict[tuple[CellId, CellId], EdgeVerdict] = {}
         # Every prediction ever received per edge, one per reference (a re-identified
         # reference replaces its earlier verdict), in arrival order.
-        self._pred: dict[tuple[CellId, CellId], dict[CellId, EdgeInfo]] = {}
+        self._pred: dict[tuple[CellId, CellId], dict[CellId, EdgeVerdict]] = {}
         self._flips: list[Flip] = []
         self._conflicts: list[Conflict] = []
         self._weights: dict[tuple[CellId, CellId], float] | None = None
@@ -350,8 +288,8 @@ class PredictiveGraph:
         """The ``gamma`` of the uncertain-edge weight (eq. (unknown weight))."""
         return self._gamma
 
-    def edge_info(self, s: CellId, t: CellId) -> EdgeInfo:
-        """The current verdict on ``s -> t`` with its provenance."""
+    def edge_info(self, s: CellId, t: CellId) -> EdgeVerdict:
+        """The current verdict on ``s -> t`` (its ``reason`` says where it comes from)."""
         return self._info[self._check_edge(s, t)]
 
     def edge_class(self, s: CellId, t: CellId) -> EdgeClass:
@@ -398,10 +336,11 @@ class PredictiveGraph:
         ----------
         cell : CellId
             The explored source cell.
-        verdicts : mapping t -> EdgeInfo-like
-            An :class:`EdgeInfo`, a bare :class:`EdgeClass`, or any object with an
-            ``edge_class`` attribute (and optionally ``provenance``/``reason``, ``bounds``,
-            ``margin``, ``certificate``, ``t0``), such as the reach module's verdicts.
+        verdicts : mapping t -> EdgeVerdict or EdgeClass
+            The reach module's :class:`EdgeVerdict` on ``cell -> t`` (its ``source``/``target``
+            either ``None`` or this edge), or a bare :class:`EdgeClass`
+            (:meth:`EdgeVerdict.bare`). Stored with ``reference=cell``, the iteration and, if
+            it has none, the reason ``"own model"``.
         iteration : int, optional
             Stamped on the verdicts; defaults to :attr:`iteration` after marking ``cell``.
 
@@ -412,14 +351,14 @@ class PredictiveGraph:
             verdict without a finite ``t0 >= 0`` when ``certain_weight="t0"``.
         """
         self._check_cell(cell, "cell")
-        edges = self._parse(cell, verdicts, default_provenance="own model", reference=cell, iteration=None)
+        # the iteration after marking ``cell``: validation comes first (all or nothing)
+        it = self.iteration + (cell not in self._explored) if iteration is None else int(iteration)
+        edges = self._parse(cell, verdicts, default_reason="own model", reference=cell, iteration=it)
         self.mark_explored(cell)
-        it = self.iteration if iteration is None else int(iteration)
         for e, info in edges:
-            info = replace(info, iteration=it)
             old = self._info[e]
             self._own[e] = info
-            if {old.edge_class, info.edge_class} == {EdgeClass.CERTAIN, EdgeClass.ABSENT}:
+            if old.edge_class.contradicts(info.edge_class):
                 self._flips.append(Flip(edge=e, old=old, new=info, iteration=it))
             self._info[e] = info
         self._weights = None
@@ -441,8 +380,9 @@ class PredictiveGraph:
             force and the prediction is only kept for the record.
         reference : CellId
             An explored cell other than ``source`` (Prop. 1-2 roles, SPEC erratum 6).
-        verdicts : mapping t -> EdgeInfo-like
-            As in :meth:`update_own`; the default provenance reads ``"Prop. 1/2 from r"``.
+        verdicts : mapping t -> EdgeVerdict or EdgeClass
+            As in :meth:`update_own`, stored with ``reference``; the default reason reads
+            ``"Prop. 1/2 from r"``.
         iteration : int, optional
             Stamped on the verdicts; defaults to :attr:`iteration`.
 
@@ -461,14 +401,15 @@ class PredictiveGraph:
                 f"update_predicted: reference {reference!r} is not explored (its model is unknown)"
             )
         it = self.iteration if iteration is None else int(iteration)
-        edges = self._parse(source, verdicts, default_provenance=None, reference=reference, iteration=it)
+        edges = self._parse(source, verdicts, default_reason=None, reference=reference, iteration=it)
         for e, info in edges:
             preds = self._pred.setdefault(e, {})
             preds.pop(reference, None)  # re-insert so arrival order is kept for LATEST
             preds[reference] = info
-            self._record_conflict(e, info, it)
+            combined = combine(tuple(preds.values()), self._combine)
+            self._record_conflicts(e, info, combined, it)
             if e not in self._own:
-                self._info[e] = self._resolve(e)
+                self._info[e] = combined.verdict
         self._weights = None
 
     # ------------------------------------------------------------------ weights and paths
@@ -561,8 +502,8 @@ class PredictiveGraph:
         """The graph as a ``networkx.DiGraph``.
 
         Nodes carry ``center``; edges carry ``edge_class`` (class name), ``weight`` and
-        ``provenance``. ABSENT edges are left out unless ``include_absent`` (then with weight
-        ``inf``), so networkx path functions never use them.
+        ``provenance`` (the verdict's ``reason``). ABSENT edges are left out unless
+        ``include_absent`` (then with weight ``inf``), so networkx path functions never use them.
         """
         import networkx as nx  # only here: the graph itself needs no networkx
 
@@ -574,7 +515,7 @@ class PredictiveGraph:
             info = self._info[e]
             if info.edge_class is EdgeClass.ABSENT and not include_absent:
                 continue
-            G.add_edge(*e, edge_class=info.edge_class.name, weight=weights[e], provenance=info.provenance)
+            G.add_edge(*e, edge_class=info.edge_class.name, weight=weights[e], provenance=info.reason)
         return G
 
     # ------------------------------------------------------------------ display
@@ -627,10 +568,10 @@ class PredictiveGraph:
         source: CellId,
         verdicts: Mapping[CellId, Any],
         *,
-        default_provenance: str | None,
+        default_reason: str | None,
         reference: CellId,
-        iteration: int | None,
-    ) -> list[tuple[tuple[CellId, CellId], EdgeInfo]]:
+        iteration: int,
+    ) -> list[tuple[tuple[CellId, CellId], EdgeVerdict]]:
         """Validate all verdicts before touching any state (an update is all or nothing)."""
         if not isinstance(verdicts, Mapping):
             raise GraphError(f"verdicts: expected a mapping target -> verdict, got {type(verdicts).__name__}")
@@ -639,95 +580,59 @@ class PredictiveGraph:
             self._check_cell(t, "target")
             if (source, t) not in self._edge_set:
                 raise GraphError(f"verdict for {source!r} -> {t!r}: not a candidate edge")
-            info = self._as_info(v, default_provenance, reference, iteration, (source, t))
-            out.append(((source, t), info))
+            out.append(((source, t), self._stamp(v, default_reason, reference, iteration, (source, t))))
         return out
 
-    def _as_info(
+    def _stamp(
         self,
-        v: Any,
-        default_provenance: str | None,
+        v: EdgeVerdict | EdgeClass,
+        default_reason: str | None,
         reference: CellId,
-        iteration: int | None,
+        iteration: int,
         edge: tuple[CellId, CellId],
-    ) -> EdgeInfo:
+    ) -> EdgeVerdict:
+        """The verdict as the graph stores it: on ``edge``, from ``reference``, at ``iteration``."""
+        where = f"verdict for {edge[0]!r} -> {edge[1]!r}"
         if isinstance(v, EdgeClass):
-            v = EdgeInfo(v)
-        cls = getattr(v, "edge_class", None)
-        if not isinstance(cls, EdgeClass):
-            raise GraphError(
-                f"verdict for {edge[0]!r} -> {edge[1]!r}: expected an EdgeClass or an object "
-                f"with an edge_class attribute, got {v!r}"
-            )
-        provenance = getattr(v, "provenance", None) or getattr(v, "reason", None)
-        if not provenance or provenance == "none":
-            if default_provenance is not None:
-                provenance = default_provenance
-            elif cls is EdgeClass.CERTAIN:
-                provenance = f"Prop. 1 from {reference!r}"
-            elif cls is EdgeClass.ABSENT:
-                provenance = f"Prop. 2 from {reference!r}"
-            else:
-                provenance = f"undecided from {reference!r}"
-        bounds = getattr(v, "bounds", None)
-        if isinstance(bounds, enum.Enum):
-            bounds = bounds.value
-        margin = getattr(v, "margin", math.nan)
-        t0 = getattr(v, "t0", None)
+            v = EdgeVerdict.bare(v)
+        elif not isinstance(v, EdgeVerdict):
+            raise GraphError(f"{where}: expected an EdgeVerdict or a bare EdgeClass (its edge_class), got {v!r}")
+        if not isinstance(v.edge_class, EdgeClass):
+            raise GraphError(f"{where}: edge_class must be an EdgeClass, got {v.edge_class!r}")
+        if v.source is not None and (v.source, v.target) != edge:
+            raise GraphError(f"{where}: the verdict is on {v.source!r} -> {v.target!r}")
+        cls, t0, reason = v.edge_class, v.t0, v.reason
         if t0 is not None:
             t0 = float(t0)
             if not (math.isfinite(t0) and t0 >= 0):
-                raise GraphError(
-                    f"verdict for {edge[0]!r} -> {edge[1]!r}: t0 must be finite and >= 0, got {t0!r}"
-                )
+                raise GraphError(f"{where}: t0 must be finite and >= 0, got {t0!r}")
         if self._certain_weight is CertainWeight.T0 and cls is EdgeClass.CERTAIN and t0 is None:
-            raise GraphError(
-                f"verdict for {edge[0]!r} -> {edge[1]!r}: certain_weight='t0' needs a t0 bound "
-                "on every CERTAIN verdict"
-            )
-        return EdgeInfo(
-            edge_class=cls,
-            provenance=str(provenance),
-            reference=reference,
-            bounds=None if bounds is None else str(bounds),
-            margin=math.nan if margin is None else float(margin),
-            certificate=getattr(v, "certificate", None),
-            t0=t0,
-            iteration=iteration,
-        )
+            raise GraphError(f"{where}: certain_weight='t0' needs a t0 bound on every CERTAIN verdict")
+        if not reason or reason == "none":
+            if default_reason is not None:
+                reason = default_reason
+            elif cls is EdgeClass.CERTAIN:
+                reason = f"Prop. 1 from {reference!r}"
+            elif cls is EdgeClass.ABSENT:
+                reason = f"Prop. 2 from {reference!r}"
+            else:
+                reason = f"undecided from {reference!r}"
+        return v.replace(source=edge[0], target=edge[1], reason=str(reason), reference=reference,
+                         margin=float(v.margin), t0=t0, iteration=iteration)
 
-    def _record_conflict(self, e: tuple[CellId, CellId], new: EdgeInfo, it: int) -> None:
-        if new.edge_class is EdgeClass.UNCERTAIN:
-            return
-        opposite = EdgeClass.ABSENT if new.edge_class is EdgeClass.CERTAIN else EdgeClass.CERTAIN
-        for r, old in self._pred[e].items():
-            if r != new.reference and old.edge_class is opposite:
-                c, a = (new, old) if new.edge_class is EdgeClass.CERTAIN else (old, new)
-                self._conflicts.append(Conflict(edge=e, certain=c, absent=a, iteration=it))
+    def _record_conflicts(self, e: tuple[CellId, CellId], new: EdgeVerdict, combined: Combination, it: int) -> None:
+        """Record one :class:`Conflict` per earlier reference that proved the opposite of ``new``."""
+        if new.edge_class is EdgeClass.CERTAIN:
+            for old in combined.absent:
+                self._conflicts.append(Conflict(edge=e, certain=new, absent=old, iteration=it))
+        elif new.edge_class is EdgeClass.ABSENT:
+            for old in combined.certain:
+                self._conflicts.append(Conflict(edge=e, certain=old, absent=new, iteration=it))
 
-    def _resolve(self, e: tuple[CellId, CellId]) -> EdgeInfo:
-        preds = self._pred.get(e, {})
-        if not preds:
-            return _UNDECIDED
-        certain = [p for p in preds.values() if p.edge_class is EdgeClass.CERTAIN]
-        absent = [p for p in preds.values() if p.edge_class is EdgeClass.ABSENT]
-        if certain and absent:
-            # Both verdicts are "sound", so one model or bound is wrong: rely on neither.
-            refs = ", ".join(f"{p.provenance}" for p in certain + absent)
-            last = list(preds.values())[-1]
-            return EdgeInfo(EdgeClass.UNCERTAIN, provenance=f"conflict: {refs}", iteration=last.iteration)
-        if self._combine is Combine.LATEST:
-            return list(preds.values())[-1]
-        if certain:
-            return min(certain, key=lambda p: math.inf if p.t0 is None else p.t0)
-        if absent:
-            return absent[0]
-        return list(preds.values())[-1]
-
-    def _certain_w(self, info: EdgeInfo) -> float:
+    def _certain_w(self, info: EdgeVerdict) -> float:
         if self._certain_weight is CertainWeight.CONSTANT:
             return 1.0
-        # _as_info guarantees t0 on CERTAIN verdicts in this mode.
+        # _stamp guarantees t0 on CERTAIN verdicts in this mode.
         return float(info.t0)  # type: ignore[arg-type]
 
     def _uncertain_weights(self, w_bar: float) -> np.ndarray:

@@ -49,7 +49,7 @@ from prts_verify.errors import (
     OutsideDomainError,
     SimulationDivergedError,
 )
-from prts_verify.graph import EdgeClass, EdgeInfo, PredictiveGraph
+from prts_verify.graph import EdgeClass, EdgeVerdict, PredictiveGraph
 from prts_verify.planning.log import IdentificationRecord, IterationRecord, MissionLog, cell_key
 from prts_verify.planning.planners import (
     Choice,
@@ -252,21 +252,10 @@ class MissionResult:
 Progress = Callable[[str], None]
 
 
-def _edge_info(v: Any, iteration: int, *, bounds: str | None = None) -> EdgeInfo:
-    """The graph's record of a reach verdict (with ``T0`` for CERTAIN edges, eq. (time bound))."""
-    t0 = None
-    if v.edge_class is EdgeClass.CERTAIN:
-        t0 = time_bound(v)
-    return EdgeInfo(
-        edge_class=v.edge_class,
-        provenance=v.reason,
-        reference=v.reference,
-        bounds=bounds,
-        margin=float(v.margin),
-        certificate=v.certificate,
-        t0=t0,
-        iteration=iteration,
-    )
+def _timed(v: EdgeVerdict, *, bounds: str | None = None) -> EdgeVerdict:
+    """The reach verdict with the ``T0`` bound of a CERTAIN edge (eq. (time bound)), the graph's
+    ``certain_weight="t0"`` weight; the graph stamps the reference and the iteration."""
+    return v.replace(t0=time_bound(v) if v.edge_class is EdgeClass.CERTAIN else None, bounds=bounds)
 
 
 class MissionStatus(enum.StrEnum):
@@ -672,7 +661,7 @@ class Mission:
         )
         st.own_verdicts[cell] = own
         self.slips[cell] = self._slip_neighbours(cell, ident.model)
-        graph.update_own(cell, {t: _edge_info(v, len(graph.explored)) for (_s, t), v in own.items()})
+        graph.update_own(cell, {t: _timed(v) for (_s, t), v in own.items()})
         # Predict only what can still change: unexplored sources near the new reference that
         # still have an uncertain edge (Prop. 1-2 weaken with the distance d to the reference).
         c_r = self.centers[cell]
@@ -697,9 +686,9 @@ class Mission:
                 soundness=cfg.soundness,
                 backend=cfg.lp_backend,
             )
-            by_source: dict[Any, dict[Any, EdgeInfo]] = {}
+            by_source: dict[Any, dict[Any, EdgeVerdict]] = {}
             for (_r, s, t), v in pred.items():
-                by_source.setdefault(s, {})[t] = _edge_info(v, len(graph.explored), bounds=cfg.bounds)
+                by_source.setdefault(s, {})[t] = _timed(v, bounds=cfg.bounds)
             for s, vs in by_source.items():
                 graph.update_predicted(s, cell, vs)
         if self.lookahead_radius > 0:
@@ -1108,5 +1097,5 @@ def _jsonable(rec: Any) -> dict[str, Any]:
     for name in ("old", "new", "certain", "absent"):
         info = getattr(rec, name, None)
         if info is not None:
-            out[name] = {"class": info.edge_class.name, "provenance": info.provenance, "margin": info.margin}
+            out[name] = {"class": info.edge_class.name, "provenance": info.reason, "margin": info.margin}
     return out

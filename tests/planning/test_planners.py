@@ -73,7 +73,7 @@ def test_every_certified_segment_used_a_certificate_that_reverifies(corridor_mis
         if it.certified:
             assert it.edge_class == "CERTAIN"
             info = res.graph.edge_info(it.cell, it.next_cell)
-            assert info.provenance.startswith("own model") and info.certificate is not None
+            assert info.reason.startswith("own model") and info.certificate is not None
             assert info.certificate.verify(exact=True)
 
 
@@ -238,4 +238,4 @@ def test_paper_planner_is_trapped_in_a_one_way_corridor_that_the_cautious_planne
     for it in cautious.log.iterations:
         if it.certified:
             info = cautious.graph.edge_info(it.cell, it.next_cell)
-            assert info.provenance.startswith("own model") and info.certificate.verify(exact=True)
+            assert info.reason.startswith("own model") and info.certificate.verify(exact=True)

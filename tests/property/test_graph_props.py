@@ -10,7 +10,7 @@ import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
 
-from prts_verify.graph import EdgeClass, EdgeInfo, PredictiveGraph
+from prts_verify.graph import EdgeClass, EdgeVerdict, PredictiveGraph
 
 CLASSES = list(EdgeClass)
 
@@ -35,7 +35,7 @@ def random_graphs(draw):
     explored = draw(st.lists(st.integers(0, n - 1), unique=True, max_size=n))
     for cell in explored:
         out = {t: draw(st.sampled_from(CLASSES)) for s, t in edges if s == cell}
-        g.update_own(cell, {t: EdgeInfo(c, t0=draw(st.sampled_from([0.0, 0.5, 2.0]))) for t, c in out.items()})
+        g.update_own(cell, {t: EdgeVerdict.bare(c, t0=draw(st.sampled_from([0.0, 0.5, 2.0]))) for t, c in out.items()})
     start, target = draw(st.integers(0, n - 1)), draw(st.integers(0, n - 1))
     return g, start, target
 

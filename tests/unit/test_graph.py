@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from prts_verify.errors import DimensionError, NonFiniteError, PrtsError
-from prts_verify.graph import EdgeClass, EdgeInfo, GraphError, PredictiveGraph
+from prts_verify.graph import EdgeClass, EdgeVerdict, GraphError, PredictiveGraph
+from prts_verify.verdict import deferred
 
 C, U, A = EdgeClass.CERTAIN, EdgeClass.UNCERTAIN, EdgeClass.ABSENT
 
@@ -40,7 +41,7 @@ def test_initially_all_uncertain():
     g = make()
     assert g.counts() == {"CERTAIN": 0, "UNCERTAIN": 24, "ABSENT": 0}
     assert g.explored == ()
-    assert g.edge_info((0, 0), (1, 0)).provenance == "none"
+    assert g.edge_info((0, 0), (1, 0)).reason == "none"
 
 
 def test_partition_style_triples_accepted():
@@ -104,13 +105,13 @@ def test_update_own_marks_explored_and_wins_over_predictions():
     g.mark_explored((1, 1))
     g.update_predicted((0, 1), (1, 1), {(0, 0): C, (0, 2): A})
     assert g.edge_class((0, 1), (0, 0)) is C
-    assert g.edge_info((0, 1), (0, 0)).provenance == "Prop. 1 from (1, 1)"
-    assert g.edge_info((0, 1), (0, 2)).provenance == "Prop. 2 from (1, 1)"
+    assert g.edge_info((0, 1), (0, 0)).reason == "Prop. 1 from (1, 1)"
+    assert g.edge_info((0, 1), (0, 2)).reason == "Prop. 2 from (1, 1)"
     g.update_own((0, 1), {(0, 0): U, (0, 2): A})
     assert g.explored == ((1, 1), (0, 1))
     assert g.edge_class((0, 1), (0, 0)) is U  # own model wins, even when it knows less
     info = g.edge_info((0, 1), (0, 2))
-    assert info.provenance == "own model" and info.reference == (0, 1) and info.iteration == 2
+    assert info.reason == "own model" and info.reference == (0, 1) and info.iteration == 2
     # a later prediction for an explored source never overrides its own verdict
     g.mark_explored((0, 0))
     g.update_predicted((0, 1), (0, 0), {(0, 0): C})
@@ -126,7 +127,7 @@ def test_flip_is_recorded_both_ways():
     flips = {f.edge: (f.old.edge_class, f.new.edge_class) for f in g.flips}
     assert flips == {((0, 1), (0, 0)): (C, A), ((0, 1), (0, 2)): (A, C)}
     f = g.flips[0]
-    assert f.iteration == 2 and f.old.reference == (1, 1) and f.new.provenance == "own model"
+    assert f.iteration == 2 and f.old.reference == (1, 1) and f.new.reason == "own model"
 
 
 def test_combine_all_any_reference_decides():
@@ -147,9 +148,9 @@ def test_combine_all_keeps_smallest_t0():
     g = make(certain_weight="t0")
     for r in [(1, 1), (0, 0)]:
         g.mark_explored(r)
-    g.update_predicted((1, 0), (1, 1), {(2, 0): EdgeInfo(C, t0=3.0)})
-    g.update_predicted((1, 0), (0, 0), {(2, 0): EdgeInfo(C, t0=2.0)})
-    g.update_predicted((1, 0), (1, 1), {(2, 0): EdgeInfo(C, t0=2.5)})
+    g.update_predicted((1, 0), (1, 1), {(2, 0): EdgeVerdict.bare(C, t0=3.0)})
+    g.update_predicted((1, 0), (0, 0), {(2, 0): EdgeVerdict.bare(C, t0=2.0)})
+    g.update_predicted((1, 0), (1, 1), {(2, 0): EdgeVerdict.bare(C, t0=2.5)})
     info = g.edge_info((1, 0), (2, 0))
     assert info.reference == (0, 0) and info.t0 == 2.0
     assert g.weight((1, 0), (2, 0)) == 2.0
@@ -178,7 +179,7 @@ def test_conflict_is_recorded_and_edge_held_uncertain(combine):
     assert conflict.edge == ((1, 0), (2, 0))
     assert conflict.certain.reference == (1, 1) and conflict.absent.reference == (0, 0)
     info = g.edge_info((1, 0), (2, 0))
-    assert info.edge_class is U and info.provenance.startswith("conflict")
+    assert info.edge_class is U and info.reason.startswith("conflict")
     assert "1 conflicts" in repr(g)
     # the own model of the source settles it
     g.update_own((1, 0), {(2, 0): C})
@@ -221,29 +222,52 @@ def test_t0_mode_requires_valid_t0():
     with pytest.raises(GraphError, match="t0"):
         g.update_own((0, 0), {(1, 0): C})
     with pytest.raises(GraphError, match="t0"):
-        g.update_own((0, 0), {(1, 0): EdgeInfo(C, t0=-1.0)})
+        g.update_own((0, 0), {(1, 0): EdgeVerdict.bare(C, t0=-1.0)})
     with pytest.raises(GraphError, match="t0"):
-        g.update_own((0, 0), {(1, 0): EdgeInfo(C, t0=math.nan)})
-    g.update_own((0, 0), {(1, 0): EdgeInfo(C, t0=0.5), (0, 1): A})  # ABSENT needs no t0
+        g.update_own((0, 0), {(1, 0): EdgeVerdict.bare(C, t0=math.nan)})
+    g.update_own((0, 0), {(1, 0): EdgeVerdict.bare(C, t0=0.5), (0, 1): A})  # ABSENT needs no t0
     assert g.weight((0, 0), (1, 0)) == 0.5
 
 
-def test_duck_typed_verdict_keeps_its_fields():
-    @dataclass(frozen=True)
-    class Verdict:  # the shape of the reach module's verdicts (STYLE.md)
-        edge_class: EdgeClass
-        certificate: object
-        margin: float
-        reason: str
-        bounds: str
+def test_reach_verdict_is_stored_with_its_fields_and_stamped():
+    built = []
 
-    cert = object()
+    def build(k):
+        built.append(k)
+        return ("certificate", k)
+
+    v = EdgeVerdict((1, 0), (2, 0), 1, C, deferred(build, 7), 0.25, "Prop. 1-2 from (1, 1): ok", None, 0.125,
+                    bounds="tight")
     g = make()
     g.mark_explored((1, 1))
-    g.update_predicted((1, 0), (1, 1), {(2, 0): Verdict(C, cert, 0.25, "Prop. 1 from (1, 1), tight", "tight")})
+    g.update_predicted((1, 0), (1, 1), {(2, 0): v})
     info = g.edge_info((1, 0), (2, 0))
-    assert info.certificate is cert and info.margin == 0.25 and info.bounds == "tight"
-    assert info.provenance == "Prop. 1 from (1, 1), tight" and info.iteration == 1
+    assert type(info) is EdgeVerdict and info is not v  # a stamped copy; the reach verdict is unchanged
+    assert built == []  # stamping does not build a deferred certificate
+    assert info.margin == 0.25 and info.bounds == "tight" and info.facet == 1 and info.slack_lower == 0.125
+    assert info.reason == "Prop. 1-2 from (1, 1): ok" and info.reference == (1, 1) and info.iteration == 1
+    assert v.reference is None and v.iteration is None
+    assert info.certificate == ("certificate", 7) and built == [7]
+    # a per-edge verdict (no source/target) is placed on the edge it is given for
+    bare_edge = EdgeVerdict(None, None, 0, A, object(), -1.0, "Prop. 1-2: x")
+    g.update_predicted((1, 0), (1, 1), {(0, 0): bare_edge})
+    assert g.edge_info((1, 0), (0, 0)).source == (1, 0) and g.edge_info((1, 0), (0, 0)).target == (0, 0)
+
+
+def test_only_verdicts_and_classes_are_accepted():
+    @dataclass(frozen=True)
+    class Lookalike:  # has the fields, is not the verdict type: no duck typing
+        edge_class: EdgeClass
+        reason: str
+
+    g = make()
+    g.mark_explored((1, 1))
+    with pytest.raises(GraphError, match="EdgeVerdict"):
+        g.update_predicted((1, 0), (1, 1), {(2, 0): Lookalike(C, "Prop. 1")})
+    wrong = EdgeVerdict((1, 0), (0, 0), 0, C, object(), 0.1, "Prop. 1-2: x")
+    with pytest.raises(GraphError, match=r"\(1, 0\) -> \(0, 0\)"):
+        g.update_predicted((1, 0), (1, 1), {(2, 0): wrong})
+    assert g.edge_class((1, 0), (2, 0)) is U
 
 
 # ---------------------------------------------------------------- weights
@@ -275,7 +299,7 @@ def test_uncertain_weight_is_gamma_wbar_mean_inverse_distance():
 
 def test_w_bar_with_t0_weights():
     g = make(certain_weight="t0")
-    g.update_own((0, 0), {(1, 0): EdgeInfo(C, t0=1.0), (0, 1): EdgeInfo(C, t0=3.0)})
+    g.update_own((0, 0), {(1, 0): EdgeVerdict.bare(C, t0=1.0), (0, 1): EdgeVerdict.bare(C, t0=3.0)})
     assert g.w_bar() == 2.0
 
 
