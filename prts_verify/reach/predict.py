@@ -19,7 +19,6 @@ it, ABSENT if any proves absence; both at once is a bug, reported as a conflict.
 
 from __future__ import annotations
 
-import dataclasses
 import json
 from collections import defaultdict
 from collections.abc import Callable, Iterable, Mapping
@@ -37,7 +36,7 @@ from prts_verify.reach.conditions import CellGeometry, ControlSet, Soundness, ed
 from prts_verify.reach.decide import _own_radii, _rho, _verdict, _verdicts, ground_truth
 from prts_verify.reach.engine import VerdictCode, decide
 from prts_verify.reach.structured import cell_table, run_jobs
-from prts_verify.reach.verdict import EdgeVerdict
+from prts_verify.verdict import EdgeVerdict, combine
 
 __all__ = ["PredictionReport", "combine_verdicts", "predict_all", "predict_edge", "predict_edges"]
 
@@ -303,9 +302,8 @@ def predict_edges(
             s, t, i = todo[k]
             v = decide_socp(res.problem(k))
             if v.edge_class is EdgeClass.CERTAIN:
-                out[(refs[k], s, t)] = dataclasses.replace(v, source=s, target=t, reference=refs[k],
-                                                           reason=f"Prop. 1 (SOCP) from {refs[k]}: "
-                                                                  f"{v.reason.split(': ', 1)[-1]}")
+                out[(refs[k], s, t)] = v.replace(source=s, target=t, reference=refs[k],
+                                                 reason=f"Prop. 1 (SOCP) from {refs[k]}: {v.reason.split(': ', 1)[-1]}")
     return out
 
 
@@ -316,23 +314,18 @@ def combine_verdicts(
 
     Returns ``(classes, conflicts)``: CERTAIN if any reference proves it, ABSENT if any proves
     absence; edges where both happen are listed in ``conflicts`` (a bug to report) and kept
-    UNCERTAIN in ``classes``.
+    UNCERTAIN in ``classes``. The rule is :func:`prts_verify.verdict.combine`, the graph's.
     """
-    seen: dict[tuple[CellId, CellId], set[EdgeClass]] = defaultdict(set)
+    per_edge: dict[tuple[CellId, CellId], list[EdgeVerdict]] = defaultdict(list)
     for (_r, s, t), v in verdicts.items():
-        seen[(s, t)].add(v.edge_class)
+        per_edge[(s, t)].append(v)
     classes: dict[tuple[CellId, CellId], EdgeClass] = {}
     conflicts = []
-    for k, cls in seen.items():
-        if EdgeClass.CERTAIN in cls and EdgeClass.ABSENT in cls:
+    for k, vs in per_edge.items():
+        c = combine(vs)
+        classes[k] = c.verdict.edge_class
+        if c.conflict:
             conflicts.append(k)
-            classes[k] = EdgeClass.UNCERTAIN
-        elif EdgeClass.CERTAIN in cls:
-            classes[k] = EdgeClass.CERTAIN
-        elif EdgeClass.ABSENT in cls:
-            classes[k] = EdgeClass.ABSENT
-        else:
-            classes[k] = EdgeClass.UNCERTAIN
     return classes, conflicts
 
 
@@ -341,11 +334,6 @@ def _counts(classes: Iterable[EdgeClass]) -> dict[str, int]:
     for c in classes:
         out[c.value] += 1
     return out
-
-
-def _unsound(cls: EdgeClass, truth: EdgeClass) -> bool:
-    return (cls is EdgeClass.CERTAIN and truth is EdgeClass.ABSENT) or (
-        cls is EdgeClass.ABSENT and truth is EdgeClass.CERTAIN)
 
 
 @dataclass(frozen=True, eq=False)
@@ -362,13 +350,13 @@ class PredictionReport:
     @property
     def unsound(self) -> list[tuple[CellId, CellId, CellId]]:
         """The (r, s, t) verdicts contradicted by the ground truth."""
-        return [k for k, v in self.verdicts.items() if _unsound(v.edge_class, self.truth[(k[1], k[2])])]
+        return [k for k, v in self.verdicts.items() if v.edge_class.contradicts(self.truth[(k[1], k[2])])]
 
     def to_json(self) -> dict[str, Any]:
         """The SPEC section 4 ``predict`` object."""
         c = _counts(v.edge_class for v in self.verdicts.values())
         cc = _counts(self.combined.values())
-        cu = sum(_unsound(v, self.truth[k]) for k, v in self.combined.items())
+        cu = sum(v.contradicts(self.truth[k]) for k, v in self.combined.items())
         n = max(1, len(self.combined))
         return {
             "bounds": self.bounds,
