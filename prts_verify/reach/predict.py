@@ -32,13 +32,13 @@ from prts_verify.dynamics.affine import AffineModel
 from prts_verify.errors import DimensionError, OptionError
 from prts_verify.graph import CellId, EdgeClass
 from prts_verify.numeric import round_up
-from prts_verify.reach.conditions import CellGeometry, ControlSet, Soundness, edge_problem
+from prts_verify.reach.conditions import CellGeometry, ControlSet, EdgeProblem, Soundness, edge_problem
 from prts_verify.reach.decide import _own_radii, _rho, _verdict, _verdicts, ground_truth
 from prts_verify.reach.engine import VerdictCode, decide
 from prts_verify.reach.structured import cell_table, run_jobs
 from prts_verify.verdict import EdgeVerdict, combine
 
-__all__ = ["PredictionReport", "combine_verdicts", "predict_all", "predict_edge", "predict_edges"]
+__all__ = ["PredictionReport", "combine_verdicts", "predict_all", "predict_edge", "predict_edges", "prediction_problem"]
 
 BoundFn = Callable[[CellId, CellId], Any]
 
@@ -103,16 +103,59 @@ def predict_edge(
     -------
     EdgeVerdict
 
+    Raises
+    ------
+    PartitionError, DimensionError, NonFiniteError
+        Bad input (:func:`prediction_problem`).
+
     Notes
     -----
     Paper: Prop. 1 eq. (narrow ineq), Prop. 2 eq. (expand ineq); SPEC errata 5, 6.
     """
-    geom = cell_s if isinstance(cell_s, CellGeometry) else CellGeometry(cell_s)
-    # edge_problem adds the reference model's enclosure radius (if any) to delta
-    delta = np.asarray(_delta(bound, geom), dtype=float)
-    prob = edge_problem(geom, exit_facet, model_r, P_u, eps_B=float(bound.eps_B), delta=delta, rho=rho)
+    prob = prediction_problem(cell_s, exit_facet, model_r, bound, P_u, rho=rho)
     dec = decide([prob], backend=backend, formulation=formulation)[0]
     return _verdict(dec, None, None, int(exit_facet), "Prop. 1-2")
+
+
+def prediction_problem(cell_s: Any, exit_facet: int, model_r: AffineModel, bound: Any, P_u: object, *,
+                       rho: float = 0.0) -> EdgeProblem:
+    """The vertex conditions of one exit of an unexplored cell under a reference model, with
+    the difference bound of the pair: the one problem Prop. 1-2 (:func:`predict_edge`) and its
+    SOCP form (:func:`prts_verify.reach.socp.predict_edge_socp`) decide.
+
+    .. math::
+
+        \\delta_j \\ge \\|(A_s v_j + c_s) - (A_r v_j + c_r)\\|, \\qquad
+        \\varepsilon_B \\ge \\|B_s - B_r\\|
+
+    Parameters
+    ----------
+    cell_s, exit_facet, model_r, bound, P_u, rho
+        As for :func:`predict_edge`.
+
+    Returns
+    -------
+    EdgeProblem
+        ``delta`` holds ``bound.delta`` at the vertices (covering their float rounding); the
+        reference model's enclosure radius, if any, is added by
+        :func:`~prts_verify.reach.conditions.edge_problem`.
+
+    Raises
+    ------
+    DimensionError
+        ``bound`` without ``eps_B`` and ``delta(v)``, or bad dimensions (``edge_problem``).
+    PartitionError, NonFiniteError
+        As for :func:`~prts_verify.reach.conditions.edge_problem`.
+
+    Notes
+    -----
+    Paper: Prop. 1 eq. (narrow ineq), Prop. 2 eq. (expand ineq), Appendix A; SPEC errata 4-6.
+    """
+    geom = cell_s if isinstance(cell_s, CellGeometry) else CellGeometry.of(cell_s)
+    if not hasattr(bound, "eps_B") or not hasattr(bound, "delta"):
+        raise DimensionError(f"bound: expected an object with eps_B and delta(v), got {type(bound).__name__}")
+    delta = np.asarray(_delta(bound, geom), dtype=float)
+    return edge_problem(geom, exit_facet, model_r, P_u, eps_B=float(bound.eps_B), delta=delta, rho=rho)
 
 
 def predict_edges(

@@ -74,14 +74,14 @@ from typing import Any
 import numpy as np
 
 from prts_verify.dynamics.affine import AffineModel
-from prts_verify.errors import CertificateError, DimensionError, MissingDependencyError, NonFiniteError
+from prts_verify.errors import CertificateError, MissingDependencyError
 from prts_verify.graph import EdgeClass
 from prts_verify.reach.certificates import CertificateKind
-from prts_verify.reach.conditions import CellGeometry, EdgeProblem, edge_problem
+from prts_verify.reach.conditions import EdgeProblem
 from prts_verify.reach.lp import LPStatus, clarabel_status
-from prts_verify.reach.predict import _delta
+from prts_verify.reach.predict import prediction_problem
 from prts_verify.reach.rigorous import sqrt_upper
-from prts_verify.reach.verdict import EdgeVerdict
+from prts_verify.verdict import EdgeVerdict
 
 __all__ = ["SocpCertificate", "decide_socp", "predict_edge_socp", "socp_vertex_value", "solve_socp"]
 
@@ -306,17 +306,9 @@ def predict_edge_socp(
     Raises
     ------
     PartitionError, DimensionError, NonFiniteError
-        Bad input, as for :func:`prts_verify.reach.conditions.edge_problem`.
+        Bad input, as for :func:`prts_verify.reach.predict.prediction_problem`.
     """
-    geom = cell_s if isinstance(cell_s, CellGeometry) else CellGeometry.of(cell_s)
-    if not hasattr(bound, "eps_B") or not hasattr(bound, "delta"):
-        raise DimensionError(f"bound: expected an object with eps_B and delta(v), got {type(bound).__name__}")
-    eps_B = float(bound.eps_B)
-    if not (math.isfinite(eps_B) and eps_B >= 0):
-        raise NonFiniteError(f"eps_B must be finite and non-negative, got {bound.eps_B!r}")
-    delta = np.asarray(_delta(bound, geom), dtype=float)
-    prob = edge_problem(geom, exit_facet, model_r, P_u, eps_B=eps_B, delta=delta, rho=rho)
-    return decide_socp(prob)
+    return decide_socp(prediction_problem(cell_s, exit_facet, model_r, bound, P_u, rho=rho))
 
 
 def decide_socp(prob: EdgeProblem) -> EdgeVerdict:
