@@ -19,7 +19,6 @@ it, ABSENT if any proves absence; both at once is a bug, reported as a conflict.
 
 from __future__ import annotations
 
-import dataclasses
 import json
 from collections import defaultdict
 from collections.abc import Callable, Iterable, Mapping
@@ -33,13 +32,13 @@ from prts_verify.dynamics.affine import AffineModel
 from prts_verify.errors import DimensionError, OptionError
 from prts_verify.graph import CellId, EdgeClass
 from prts_verify.numeric import round_up
-from prts_verify.reach.conditions import CellGeometry, ControlSet, Soundness, edge_problem
+from prts_verify.reach.conditions import CellGeometry, ControlSet, EdgeProblem, Soundness, edge_problem
 from prts_verify.reach.decide import _own_radii, _rho, _verdict, _verdicts, ground_truth
 from prts_verify.reach.engine import VerdictCode, decide
 from prts_verify.reach.structured import cell_table, run_jobs
-from prts_verify.reach.verdict import EdgeVerdict
+from prts_verify.verdict import EdgeVerdict, combine
 
-__all__ = ["PredictionReport", "combine_verdicts", "predict_all", "predict_edge", "predict_edges"]
+__all__ = ["PredictionReport", "combine_verdicts", "predict_all", "predict_edge", "predict_edges", "prediction_problem"]
 
 BoundFn = Callable[[CellId, CellId], Any]
 
@@ -104,16 +103,59 @@ def predict_edge(
     -------
     EdgeVerdict
 
+    Raises
+    ------
+    PartitionError, DimensionError, NonFiniteError
+        Bad input (:func:`prediction_problem`).
+
     Notes
     -----
     Paper: Prop. 1 eq. (narrow ineq), Prop. 2 eq. (expand ineq); SPEC errata 5, 6.
     """
-    geom = cell_s if isinstance(cell_s, CellGeometry) else CellGeometry(cell_s)
-    # edge_problem adds the reference model's enclosure radius (if any) to delta
-    delta = np.asarray(_delta(bound, geom), dtype=float)
-    prob = edge_problem(geom, exit_facet, model_r, P_u, eps_B=float(bound.eps_B), delta=delta, rho=rho)
+    prob = prediction_problem(cell_s, exit_facet, model_r, bound, P_u, rho=rho)
     dec = decide([prob], backend=backend, formulation=formulation)[0]
     return _verdict(dec, None, None, int(exit_facet), "Prop. 1-2")
+
+
+def prediction_problem(cell_s: Any, exit_facet: int, model_r: AffineModel, bound: Any, P_u: object, *,
+                       rho: float = 0.0) -> EdgeProblem:
+    """The vertex conditions of one exit of an unexplored cell under a reference model, with
+    the difference bound of the pair: the one problem Prop. 1-2 (:func:`predict_edge`) and its
+    SOCP form (:func:`prts_verify.reach.socp.predict_edge_socp`) decide.
+
+    .. math::
+
+        \\delta_j \\ge \\|(A_s v_j + c_s) - (A_r v_j + c_r)\\|, \\qquad
+        \\varepsilon_B \\ge \\|B_s - B_r\\|
+
+    Parameters
+    ----------
+    cell_s, exit_facet, model_r, bound, P_u, rho
+        As for :func:`predict_edge`.
+
+    Returns
+    -------
+    EdgeProblem
+        ``delta`` holds ``bound.delta`` at the vertices (covering their float rounding); the
+        reference model's enclosure radius, if any, is added by
+        :func:`~prts_verify.reach.conditions.edge_problem`.
+
+    Raises
+    ------
+    DimensionError
+        ``bound`` without ``eps_B`` and ``delta(v)``, or bad dimensions (``edge_problem``).
+    PartitionError, NonFiniteError
+        As for :func:`~prts_verify.reach.conditions.edge_problem`.
+
+    Notes
+    -----
+    Paper: Prop. 1 eq. (narrow ineq), Prop. 2 eq. (expand ineq), Appendix A; SPEC errata 4-6.
+    """
+    geom = cell_s if isinstance(cell_s, CellGeometry) else CellGeometry.of(cell_s)
+    if not hasattr(bound, "eps_B") or not hasattr(bound, "delta"):
+        raise DimensionError(f"bound: expected an object with eps_B and delta(v), got {type(bound).__name__}")
+    delta = np.asarray(_delta(bound, geom), dtype=float)
+    return edge_problem(geom, exit_facet, model_r, P_u, eps_B=float(bound.eps_B), delta=delta, rho=rho)
 
 
 def predict_edges(
@@ -303,9 +345,8 @@ def predict_edges(
             s, t, i = todo[k]
             v = decide_socp(res.problem(k))
             if v.edge_class is EdgeClass.CERTAIN:
-                out[(refs[k], s, t)] = dataclasses.replace(v, source=s, target=t, reference=refs[k],
-                                                           reason=f"Prop. 1 (SOCP) from {refs[k]}: "
-                                                                  f"{v.reason.split(': ', 1)[-1]}")
+                out[(refs[k], s, t)] = v.replace(source=s, target=t, reference=refs[k],
+                                                 reason=f"Prop. 1 (SOCP) from {refs[k]}: {v.reason.split(': ', 1)[-1]}")
     return out
 
 
@@ -316,23 +357,18 @@ def combine_verdicts(
 
     Returns ``(classes, conflicts)``: CERTAIN if any reference proves it, ABSENT if any proves
     absence; edges where both happen are listed in ``conflicts`` (a bug to report) and kept
-    UNCERTAIN in ``classes``.
+    UNCERTAIN in ``classes``. The rule is :func:`prts_verify.verdict.combine`, the graph's.
     """
-    seen: dict[tuple[CellId, CellId], set[EdgeClass]] = defaultdict(set)
+    per_edge: dict[tuple[CellId, CellId], list[EdgeVerdict]] = defaultdict(list)
     for (_r, s, t), v in verdicts.items():
-        seen[(s, t)].add(v.edge_class)
+        per_edge[(s, t)].append(v)
     classes: dict[tuple[CellId, CellId], EdgeClass] = {}
     conflicts = []
-    for k, cls in seen.items():
-        if EdgeClass.CERTAIN in cls and EdgeClass.ABSENT in cls:
+    for k, vs in per_edge.items():
+        c = combine(vs)
+        classes[k] = c.verdict.edge_class
+        if c.conflict:
             conflicts.append(k)
-            classes[k] = EdgeClass.UNCERTAIN
-        elif EdgeClass.CERTAIN in cls:
-            classes[k] = EdgeClass.CERTAIN
-        elif EdgeClass.ABSENT in cls:
-            classes[k] = EdgeClass.ABSENT
-        else:
-            classes[k] = EdgeClass.UNCERTAIN
     return classes, conflicts
 
 
@@ -341,11 +377,6 @@ def _counts(classes: Iterable[EdgeClass]) -> dict[str, int]:
     for c in classes:
         out[c.value] += 1
     return out
-
-
-def _unsound(cls: EdgeClass, truth: EdgeClass) -> bool:
-    return (cls is EdgeClass.CERTAIN and truth is EdgeClass.ABSENT) or (
-        cls is EdgeClass.ABSENT and truth is EdgeClass.CERTAIN)
 
 
 @dataclass(frozen=True, eq=False)
@@ -362,13 +393,13 @@ class PredictionReport:
     @property
     def unsound(self) -> list[tuple[CellId, CellId, CellId]]:
         """The (r, s, t) verdicts contradicted by the ground truth."""
-        return [k for k, v in self.verdicts.items() if _unsound(v.edge_class, self.truth[(k[1], k[2])])]
+        return [k for k, v in self.verdicts.items() if v.edge_class.contradicts(self.truth[(k[1], k[2])])]
 
     def to_json(self) -> dict[str, Any]:
         """The SPEC section 4 ``predict`` object."""
         c = _counts(v.edge_class for v in self.verdicts.values())
         cc = _counts(self.combined.values())
-        cu = sum(_unsound(v, self.truth[k]) for k, v in self.combined.items())
+        cu = sum(v.contradicts(self.truth[k]) for k, v in self.combined.items())
         n = max(1, len(self.combined))
         return {
             "bounds": self.bounds,
