@@ -30,6 +30,17 @@ __all__ = ["DEFAULT_MAX_SPEED", "ODEWorld", "active_rows", "exit_row"]
 #: Default speed (max-norm of ``xdot``) above which the simulation counts as diverged.
 DEFAULT_MAX_SPEED: float = 1e8
 
+# Dormand-Prince 5(4) (the tableau of scipy's RK45): stages, 5th-order weights, error weights.
+_DP_A = (
+    (),
+    (1 / 5,),
+    (3 / 40, 9 / 40),
+    (44 / 45, -56 / 15, 32 / 9),
+    (19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729),
+    (9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656),
+)
+_DP_B = (35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84)
+_DP_E = (-71 / 57600, 0.0, 71 / 16695, -71 / 1920, 17253 / 339200, -22 / 525, 1 / 40)
 _METHODS = ("DOP853", "RK45", "Radau", "BDF", "LSODA")
 
 
@@ -259,13 +270,55 @@ class ODEWorld:
         self._require_reset()
         ua = _vector(u, self._m, "u")
         dt_f = _positive(dt, "dt")
-        sol = self._solve(lambda _t, x: self._velocity(x, ua), dt_f, events=None, t_eval=None)
-        x = self._checked_state(sol.y[:, -1])
+        done = self._dopri_step(ua, dt_f)
+        if done is None:
+            sol = self._solve(lambda _t, x: self._velocity(x, ua), dt_f, events=None, t_eval=None)
+            x = self._checked_state(sol.y[:, -1])
+            xdot = self._velocity(x, ua)
+        else:
+            x, xdot = done
         self._x = x
         self._t += dt_f
-        return StepResult(
-            t=self._t, x=self._frozen(x), xdot=self._measure(self._velocity(x, ua)), u=self._frozen(ua)
-        )
+        return StepResult(t=self._t, x=self._frozen(x), xdot=self._measure(xdot), u=self._frozen(ua))
+
+    def _dopri_step(self, u: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray] | None:
+        """``(x, xdot)`` after ``dt`` under constant ``u`` by one Dormand-Prince 5(4) step, or ``None``.
+
+        Algorithm 2 takes hundreds of steps of a millisecond: ``solve_ivp``'s set-up and its
+        initial step selection cost more than the integration (measured: 21 right-hand sides
+        and ~3.6 ms per step). One embedded 5(4) step whose error estimate meets the world's
+        ``rtol``/``atol`` (the same acceptance test as ``solve_ivp``'s) is as accurate for
+        such steps; ``None`` (the error test failed) sends the step to ``solve_ivp``.
+        """
+        x0 = self._x
+        fast = getattr(self._system, "velocity_point", None)
+        if fast is None:
+            return None
+        k1 = self._velocity(x0, u)  # checked; the inner stages are checked through x1 and k7
+        with np.errstate(over="ignore", invalid="ignore"):
+            try:
+                return self._dopri_rest(fast, x0, u, dt, k1)
+            except (NonFiniteError, OverflowError, FloatingPointError):
+                return None
+
+    def _dopri_rest(self, f: Any, x0: np.ndarray, u: np.ndarray, dt: float, k1: np.ndarray) -> Any:
+        k2 = f(x0 + dt * (_DP_A[1][0] * k1), u)
+        k3 = f(x0 + dt * (_DP_A[2][0] * k1 + _DP_A[2][1] * k2), u)
+        k4 = f(x0 + dt * (_DP_A[3][0] * k1 + _DP_A[3][1] * k2 + _DP_A[3][2] * k3), u)
+        k5 = f(x0 + dt * (_DP_A[4][0] * k1 + _DP_A[4][1] * k2 + _DP_A[4][2] * k3 + _DP_A[4][3] * k4), u)
+        k6 = f(x0 + dt * (_DP_A[5][0] * k1 + _DP_A[5][1] * k2 + _DP_A[5][2] * k3 + _DP_A[5][3] * k4
+                          + _DP_A[5][4] * k5), u)
+        b = _DP_B
+        x1 = x0 + dt * (b[0] * k1 + b[2] * k3 + b[3] * k4 + b[4] * k5 + b[5] * k6)
+        if not np.all(np.isfinite(x1)):
+            return None
+        k7 = self._velocity(x1, u)
+        e = _DP_E
+        err = dt * (e[0] * k1 + e[2] * k3 + e[3] * k4 + e[4] * k5 + e[5] * k6 + e[6] * k7)
+        scale = self._atol + self._rtol * np.maximum(np.abs(x0), np.abs(x1))
+        if float(np.sqrt(np.mean((err / scale) ** 2))) > 1.0:
+            return None
+        return x1, k7
 
     def run_feedback(
         self,
