@@ -31,6 +31,7 @@ from prts_verify.errors import DimensionError, InexactInputError, NonFiniteError
 
 __all__ = [
     "GEOM_TOL",
+    "LINPROG_ACCEPT_TOL",
     "LP_FEAS_TOL",
     "LP_MARGIN_TOL",
     "LP_TIGHTEN",
@@ -61,6 +62,12 @@ LP_FEAS_TOL: float = 1e-9
 #: A float LP margin within this distance of zero is undecided (UNCERTAIN) unless an
 #: exact certificate settles it.
 LP_MARGIN_TOL: float = 1e-7
+
+#: Largest row violation at which ``scipy.optimize.linprog`` still accepts a solution HiGHS
+#: calls optimal (``_check_result``: ``10 * sqrt(tol)`` with its default ``tol = 1e-9``); the
+#: campaign's direct HiGHS oracle accepts exactly what linprog accepts, so its answers are
+#: linprog's.
+LINPROG_ACCEPT_TOL: float = 10.0 * math.sqrt(1e-9)
 
 #: Non-strict rows are tightened by this much (relative to the row norm) in the float LP
 #: so that its proposal satisfies them exactly, not just to solver tolerance.

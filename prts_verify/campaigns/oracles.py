@@ -5,12 +5,14 @@ from __future__ import annotations
 
 import functools
 import math
+import threading
 from typing import Any
 
 import numpy as np
 
 from prts_verify.dynamics.affine import AffineModel
 from prts_verify.geometry import Polytope
+from prts_verify.numeric import LINPROG_ACCEPT_TOL
 from prts_verify.reach import (
     Certificate,
     ControlSet,
@@ -45,82 +47,96 @@ def _oracle_margin(obj: np.ndarray, x: np.ndarray, const: float) -> float:
 _INFEASIBLE = np.zeros(0)
 
 
-class _FastHighs:
+class _HighsOracle:
     """``scipy.optimize.linprog(method="highs")`` for the oracle LP without its per-call
-    option checking: the same HiGHS build (scipy's), the same options (presolve on, dual
-    simplex, no output), the same CSC model, a fresh solver per LP, and linprog's own
-    ``_check_result`` on the solution. Only an optimal, checked solution or HiGHS's
-    "infeasible" (linprog's status 2) is answered here; every other outcome returns None and
-    the caller asks ``linprog`` itself (so the rare statuses and NaN stay linprog's). ``tests/unit/test_campaign_speed.py`` compares the margins with
-    :func:`_oracle_vertex_margin` bit for bit."""
+    option checking, on the public ``highspy`` API (a dependency of cvxpy, so installed with
+    the package): linprog's options (presolve on, dual simplex, no output), the same
+    column-wise model, and linprog's acceptance test of an optimal solution. Only an optimal
+    accepted solution or HiGHS's "infeasible" (linprog's status 2) is answered here; every
+    other outcome returns None and the caller asks ``linprog`` itself (so the rare statuses and
+    NaN stay linprog's). One solver per thread, cleared before each LP, so no basis carries
+    over from one LP to the next. ``tests/unit/test_campaign_speed.py`` compares the margins
+    with :func:`_oracle_vertex_margin` bit for bit (highspy and scipy may bundle different
+    HiGHS releases; the test is what makes them interchangeable here)."""
 
     def __init__(self) -> None:
-        import scipy.optimize._highspy._core as h
-        from scipy.optimize._linprog_util import _check_result
+        import highspy
         from scipy.sparse import csc_array
 
-        self._h, self._check, self._csc = h, _check_result, csc_array
-        opts = h.HighsOptions()
-        opts.presolve = "on"
-        opts.highs_debug_level = h.HighsDebugLevel.kHighsDebugLevelNone
-        opts.log_to_console = False
-        opts.output_flag = False
-        opts.simplex_strategy = h.simplex_constants.SimplexStrategy.kSimplexStrategyDual
-        self._opts = opts
-        self._inf = float(h.kHighsInf)
+        class _QuietHighs(highspy.Highs):
+            def enableCallbacks(self) -> None:
+                # Highs() enables its callbacks while constructing, and HiGHS writes its
+                # banner to the C stdout then unless output is already off: the CLI's
+                # stdout (and a piped JSON) would carry it.
+                self.silent()
+                super().enableCallbacks()
+
+        self._hp, self._csc, self._new = highspy, csc_array, _QuietHighs
+        self._local = threading.local()
+
+    def _solver(self) -> Any:
+        hs = getattr(self._local, "highs", None)
+        if hs is None:
+            hs = self._new()
+            hs.setOptionValue("presolve", "on")
+            hs.setOptionValue("simplex_strategy", 1)  # kSimplexStrategyDual, as linprog asks
+            self._local.highs = hs
+        hs.clearSolver()
+        return hs
 
     def solve(self, obj: np.ndarray, A_ub: np.ndarray, b_ub: np.ndarray) -> np.ndarray | None:
         """The optimal ``x`` of ``max obj @ u`` s.t. ``A_ub u <= b_ub`` as linprog returns it,
         ``_INFEASIBLE`` where linprog reports status 2, else None (ask linprog)."""
-        h = self._h
-        c = -np.asarray(obj, dtype=np.float64)
+        hp = self._hp
+        inf = float(hp.kHighsInf)
         A = self._csc(np.asarray(A_ub, dtype=np.float64))
         rhs = np.asarray(b_ub, dtype=np.float64).copy()
-        n, mrows = c.size, rhs.size
-        rhs[np.isinf(rhs)] = np.sign(rhs[np.isinf(rhs)]) * self._inf
-        lp = h.HighsLp()
+        n, mrows = A.shape[1], rhs.size
+        rhs[np.isinf(rhs)] = np.sign(rhs[np.isinf(rhs)]) * inf
+        lp = hp.HighsLp()
         lp.num_col_ = n
         lp.num_row_ = mrows
         lp.a_matrix_.num_col_ = n
         lp.a_matrix_.num_row_ = mrows
-        lp.a_matrix_.format_ = h.MatrixFormat.kColwise
-        lp.col_cost_ = c
-        lp.col_lower_ = np.full(n, -self._inf)
-        lp.col_upper_ = np.full(n, self._inf)
-        lp.row_lower_ = np.full(mrows, -self._inf)
+        lp.a_matrix_.format_ = hp.MatrixFormat.kColwise
+        lp.col_cost_ = -np.asarray(obj, dtype=np.float64)
+        lp.col_lower_ = np.full(n, -inf)
+        lp.col_upper_ = np.full(n, inf)
+        lp.row_lower_ = np.full(mrows, -inf)
         lp.row_upper_ = rhs
         lp.a_matrix_.start_ = A.indptr
         lp.a_matrix_.index_ = A.indices
         lp.a_matrix_.value_ = A.data
-        hs = h._Highs()
-        if hs.passOptions(self._opts) == h.HighsStatus.kError or hs.passModel(lp) == h.HighsStatus.kError:
-            return None
-        if hs.run() == h.HighsStatus.kError:
+        hs = self._solver()
+        if hs.passModel(lp) == hp.HighsStatus.kError or hs.run() == hp.HighsStatus.kError:
             return None
         status = hs.getModelStatus()
-        if status == h.HighsModelStatus.kInfeasible:  # linprog: status 2, no x
+        if status == hp.HighsModelStatus.kInfeasible:  # linprog: status 2, no x
             return _INFEASIBLE
-        if status != h.HighsModelStatus.kOptimal:
+        if status != hp.HighsModelStatus.kOptimal:
             return None
         sol = hs.getSolution()
-        x = np.array(sol.col_value)
-        slack = rhs - sol.row_value
-        bounds = np.array([[-np.inf, np.inf]] * n)
-        status, _msg = self._check(x, hs.getInfo().objective_function_value, 0, slack, np.array([]), bounds, 1e-9,
-                                   "", None)
-        return x if status == 0 else None
+        x = np.array(sol.col_value, dtype=np.float64)
+        slack = rhs - np.asarray(sol.row_value, dtype=np.float64)
+        # linprog's _check_result turns an optimal solution with a NaN or a row violated by
+        # more than its tolerance into status 4; those go back to linprog
+        if np.isnan(x).any() or np.isnan(slack).any() or (slack < -LINPROG_ACCEPT_TOL).any():
+            return None
+        if math.isnan(hs.getInfo().objective_function_value):
+            return None
+        return x
 
 
 @functools.lru_cache(maxsize=1)
-def _fast_highs() -> _FastHighs | None:
+def _fast_highs() -> _HighsOracle | None:
     try:
-        return _FastHighs()
-    except (ImportError, AttributeError):  # another scipy layout: linprog answers every LP
+        return _HighsOracle()
+    except ImportError:  # no highspy: linprog answers every LP
         return None
 
 
 def _oracle_vertex_margin_fast(cell: Polytope, facet: int, model: AffineModel, U: ControlSet, j: int) -> float:
-    """:func:`_oracle_vertex_margin` with the optimal case through :class:`_FastHighs`."""
+    """:func:`_oracle_vertex_margin` with the optimal case through :class:`_HighsOracle`."""
     fast = _fast_highs()
     if fast is not None:
         obj, A_ub, b_ub, const = _oracle_lp(cell, facet, model, U, j)

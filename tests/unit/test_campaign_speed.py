@@ -47,3 +47,19 @@ def test_fast_oracle_answers_without_linprog_when_optimal_or_infeasible(monkeypa
     res = run_soundness_campaign(2, 1, seed=1, dims=(2,), soundness=("pwa",), pairs=12, oracle_checks=-1,
                                  progress=False)
     assert res.checks["absent_oracle"] > 0 and not calls
+
+
+def test_fast_oracle_keeps_stdout_clean():
+    # highspy.Highs() writes HiGHS's banner to the C stdout unless output is off before its
+    # callbacks start; a fresh process is the only place where the banner is still due
+    import os
+    import pathlib
+    import subprocess
+    import sys
+
+    code = ("import numpy as np; import prts_verify.campaigns.oracles as o; "
+            "x = o._fast_highs().solve(np.array([1.0]), np.array([[1.0]]), np.array([2.0])); print(x.tolist())")
+    root = str(pathlib.Path(oracles.__file__).resolve().parents[2])
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([root, os.environ.get("PYTHONPATH", "")])}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, env=env)
+    assert out.stdout == "[2.0]\n"
