@@ -14,8 +14,9 @@ from typing import Any
 
 import numpy as np
 
+from prts_verify.dynamics.sysid import fit_affine
 from prts_verify.errors import DimensionError, IdentificationError, NonFiniteError
-from prts_verify.numeric import SYSID_RANK_TOL, readonly
+from prts_verify.numeric import readonly
 
 __all__ = [
     "Authority",
@@ -82,7 +83,9 @@ def identify_local(
     measures the displacement ``D`` from a target point ``p_s`` (uniform in the box of
     half-width ``radius`` about ``x0``) and the sample restarts at ``p_s - D`` (clipped to
     ``clip``) -- the physics is deterministic, so the end point lands close to ``p_s``.
-    Regressing in local coordinates and scaling columns keeps the problem well conditioned.
+    The fit is :func:`prts_verify.dynamics.sysid.fit_affine` (Algorithm 2 in local coordinates,
+    column-scaled, by SVD) with centre ``x0``, so the probe and the planner's identification
+    share one least-squares path.
 
     Raises
     ------
@@ -106,7 +109,7 @@ def identify_local(
     dur = float(world.settling_time) if duration is None else float(duration)
     dur = dtp * max(1, round(dur / dtp))
     rng = np.random.default_rng(seed)
-    rows, ys = [], []
+    X, Us, Y = [], [], []
     for _ in range(int(samples)):
         p = x0 + rng.uniform(-rad, rad)
         u = u_nom + rng.uniform(-u_spread, u_spread, size=m)
@@ -117,29 +120,25 @@ def identify_local(
             start = np.clip(start, clip[0], clip[1])
         world.reset(start)
         r = world.step(u, dur)
-        rows.append(np.concatenate([r.x - x0, u, [1.0]]))
-        ys.append(r.xdot)
-    Phi = np.array(rows)
-    Y = np.array(ys)
-    scale = np.linalg.norm(Phi, axis=0)
-    scale[scale == 0] = 1.0
-    Phis = Phi / scale
-    sv = np.linalg.svd(Phis, compute_uv=False)
-    if sv[-1] <= SYSID_RANK_TOL * sv[0]:
+        X.append(r.x)
+        Us.append(u)
+        Y.append(r.xdot)
+    try:
+        model, diag = fit_affine(np.array(X), np.array(Us), np.array(Y), x0)
+    except IdentificationError as e:
+        # fit_affine knows the regressor, not how the samples were drawn: say which knob helps
         raise IdentificationError(
-            f"identify_local: regressor [x - x0, u, 1] is rank deficient at x0={x0.tolist()} "
-            f"(singular values {sv.tolist()}); increase radius or u_spread"
-        )
-    theta, *_ = np.linalg.lstsq(Phis, Y, rcond=None)
-    theta = theta / scale[:, None]
-    res = Y - Phi @ theta
+            f"identify_local: regressor [x - x0, u, 1] is rank deficient at x0={x0.tolist()}; "
+            f"increase radius or u_spread ({e})"
+        ) from e
+    A = np.asarray(model.A)
     return LocalFit(
         x0=readonly(x0.copy()),
-        A=readonly(theta[0:n].T.copy()),
-        B=readonly(theta[n : n + m].T.copy()),
-        c0=readonly(theta[n + m].copy()),
-        residual_rms=float(np.sqrt(np.mean(res**2))),
-        condition=float(sv[0] / sv[-1]),
+        A=readonly(A.copy()),
+        B=readonly(np.asarray(model.B).copy()),
+        c0=readonly(np.asarray(model.c) + A @ x0),
+        residual_rms=float(diag["residual_norm"] / math.sqrt(int(samples) * n)),
+        condition=float(diag["condition_number"]),
         samples=int(samples),
     )
 
