@@ -333,6 +333,47 @@ SIM_EVENT_TOL: float = 1e-8
 
 __all__ += ["SIM_EVENT_TOL"]
 
+#: Relative tolerance for deciding that a duration is a whole number of physics steps
+#: (``0.1 / 0.002`` is 50.000000000000004 in binary floating point); the rollout loop, the
+#: terrain world and the MJCF world all use it.
+STEP_RTOL: float = 1e-9
+
+#: Default agreement of two affine models (:meth:`AffineModel.allclose`): the same model
+#: reached by different float routes (a linearization, an exact fit) agrees far better.
+MODEL_RTOL: float = 1e-9
+MODEL_ATOL: float = 1e-12
+
+#: Slack when flooring a float that should be a whole number: ``4096 ** (1 / 3)`` is
+#: 15.999999999999998, whose floor would lose a division.
+FLOOR_SLACK: float = 1e-9
+
+#: Interval sine: an extremum within this distance (times ``1 + |end|``) of an interval end
+#: counts as inside, so rounding of the end points can only widen the enclosure (sound).
+TRIG_EXTREMUM_WIDEN: float = 1e-9
+#: Interval cosine as ``sin(t + pi/2)``: the float ``pi/2`` and the float addition are off by
+#: less than 2 u (times ``1 + |t|``); the argument interval is widened by this (about 3.6 u).
+PI_HALF_SHIFT_ROUND: float = 4e-16
+
+#: Directed rounding of the rigorous Lipschitz lower bound (``lipschitz._proved_lower``): the
+#: relative error allowed per summand of a float sum (about 9 u; a sum of ``c`` terms is off
+#: by at most ``(c - 1) u`` times the sum of magnitudes) ...
+ROUND_PER_TERM: float = 1e-15
+#: ... and per short chain of float operations (a norm of a few entries, a quotient; about 90 u).
+ROUND_CHAIN_REL: float = 1e-14
+
+#: The campaign's independent LP oracle calls a vertex system clearly feasible above this
+#: margin (relative to the row size); between 0 and it the oracle is inconclusive (never a
+#: violation, counted).
+ORACLE_MARGIN_TOL: float = 1e-7
+#: Relative slack on ``T0`` for the integrator's event location in the campaign's closed loops
+#: (SIM_RTOL-level errors, with a wide margin) ...
+T0_REL_TOL: float = 1e-6
+#: ... and absolute slack in seconds (a ``T0`` of 0 still allows the exit step itself).
+T0_ABS_TOL: float = 1e-9
+
+__all__ += ["FLOOR_SLACK", "MODEL_ATOL", "MODEL_RTOL", "ORACLE_MARGIN_TOL", "PI_HALF_SHIFT_ROUND", "ROUND_CHAIN_REL",
+            "ROUND_PER_TERM", "STEP_RTOL", "T0_ABS_TOL", "T0_REL_TOL", "TRIG_EXTREMUM_WIDEN"]
+
 #: Relative slack when comparing a stated Lipschitz constant with a sampled lower estimate
 #: (the estimate is a float ratio of float differences, accurate to far better than this).
 LIPSCHITZ_SAMPLE_RTOL: float = 1e-9

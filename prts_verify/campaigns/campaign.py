@@ -53,8 +53,6 @@ from typing import Any
 from prts_verify.campaigns.checks import run_case, run_chunk
 from prts_verify.campaigns.settings import (
     _CHECKPOINT_VERSION,
-    ORACLE_MARGIN_TOL,
-    T0_REL_TOL,
     CampaignSettings,
 )
 from prts_verify.campaigns.storage import (
@@ -65,6 +63,7 @@ from prts_verify.campaigns.storage import (
     replay_reproducer,
     write_reproducers,
 )
+from prts_verify.numeric import ORACLE_MARGIN_TOL, T0_REL_TOL
 
 __all__ = [
     "ORACLE_MARGIN_TOL",

@@ -14,9 +14,10 @@ from prts_verify.campaigns.oracles import (
     _verify_controls_float_batch,
 )
 from prts_verify.campaigns.sampling import _cell_box, _cell_key, _draw_case, _draw_system
-from prts_verify.campaigns.settings import ORACLE_MARGIN_TOL, CampaignSettings, _empty_counts
+from prts_verify.campaigns.settings import CampaignSettings, _empty_counts
 from prts_verify.campaigns.simulation import _sim_verdict, _World
 from prts_verify.graph import EdgeClass
+from prts_verify.numeric import ORACLE_MARGIN_TOL
 from prts_verify.reach import (
     Certificate,
     CertificateKind,

@@ -1,4 +1,5 @@
-"""Campaign settings: everything that determines a campaign's result, and its tolerances."""
+"""Campaign settings: everything that determines a campaign's result (its tolerances are named in
+:mod:`prts_verify.numeric`: ``ORACLE_MARGIN_TOL``, ``T0_REL_TOL``, ``T0_ABS_TOL``)."""
 
 from __future__ import annotations
 
@@ -11,11 +12,6 @@ from typing import Any
 from prts_verify.errors import DimensionError, OptionError
 from prts_verify.graph import EdgeClass
 
-#: The independent LP oracle calls a vertex system clearly feasible above this margin (relative
-#: to the row size); between 0 and it the oracle is inconclusive (never a violation, counted).
-ORACLE_MARGIN_TOL: float = 1e-7
-#: Relative slack on ``T0`` for the integrator's event location (SIM_RTOL-level errors).
-T0_REL_TOL: float = 1e-6
 #: Dyadic grid of every random geometry number, so that cells and ``P_u`` are float-exact.
 _GRID = 2.0**-8
 _CHECKPOINT_VERSION = 1

@@ -7,16 +7,20 @@ from typing import Any
 
 import numpy as np
 
-from prts_verify.campaigns.settings import T0_REL_TOL, CampaignSettings
+from prts_verify.campaigns.settings import CampaignSettings
 from prts_verify.envs.ode_world import ODEWorld
 from prts_verify.errors import PrtsError
 from prts_verify.geometry import Polytope
-from prts_verify.numeric import SIM_EVENT_TOL
+from prts_verify.numeric import SIM_EVENT_TOL, T0_ABS_TOL, T0_REL_TOL
 from prts_verify.partition import GridPartition
 from prts_verify.reach import (
     synthesize_feedback,
     time_bound,
 )
+
+#: Recording step floor (seconds) of a closed loop, so a tiny ``T0`` does not ask for
+#: millions of samples.
+_MIN_RECORD_DT = 1e-6
 
 
 class _World:
@@ -33,11 +37,11 @@ def _simulate(world: _World, verdict: Any, P: Polytope, x0: np.ndarray, t_cap: f
     """One closed loop from ``x0``: returns {"ok", "inconclusive", details}."""
     law = synthesize_feedback(verdict.certificate)
     T0 = time_bound(verdict, x0)
-    horizon = min(T0 * (1.0 + T0_REL_TOL) + 1e-9, t_cap)
+    horizon = min(T0 * (1.0 + T0_REL_TOL) + T0_ABS_TOL, t_cap)
     env = world.env
     env.reset(x0, seed=0)
     region = (P.A_float, P.b_float)
-    rec = max(horizon / 40.0, 1e-6)
+    rec = max(horizon / 40.0, _MIN_RECORD_DT)
     try:
         roll = env.run_feedback(law, t_max=horizon, region=region, record_dt=rec)
     except PrtsError as e:
@@ -48,7 +52,7 @@ def _simulate(world: _World, verdict: Any, P: Polytope, x0: np.ndarray, t_cap: f
     t_exit = float(roll.duration)
     info = {"T0": T0, "t_exit": t_exit, "exit_row": roll.exit_row, "reason": roll.reason, "x0": x0.tolist(),
             "x_final": xf.tolist()}
-    if roll.exited and (roll.exit_row == e or on_e) and t_exit <= T0 * (1.0 + T0_REL_TOL) + 1e-9:
+    if roll.exited and (roll.exit_row == e or on_e) and t_exit <= T0 * (1.0 + T0_REL_TOL) + T0_ABS_TOL:
         return {"ok": True, "inconclusive": False, **info}
     if roll.reason == "time" and T0 > t_cap:
         return {"ok": True, "inconclusive": True, **info}

@@ -27,6 +27,9 @@ from prts_verify.reach import (
     predict_edges,
 )
 
+#: Wall-time floor (seconds) of the throughput figures: an empty campaign divides by it.
+_MIN_WALL_TIME = 1e-12
+
 
 @dataclass(frozen=True, eq=False)
 class CampaignResult:
@@ -94,7 +97,7 @@ class CampaignResult:
         d = self.deterministic_json()
         for vc, f in zip(d["violation_cases"], self.reproducer_files or [None] * len(self.violations)):
             vc["file"] = f
-        t = max(self.wall_time, 1e-12)
+        t = max(self.wall_time, _MIN_WALL_TIME)
         d["throughput"] = {
             "verdicts_per_s": self.total_verdicts / t,
             "trajectories_per_s": self.checks.get("trajectories", 0) / t,
@@ -115,7 +118,7 @@ class CampaignResult:
         return (f"{self.cases} cases, {sum(v.values())} verdicts (certain {v['certain']}, absent {v['absent']}, "
                 f"uncertain {v['uncertain']}; decided {self.decided_fraction:.1%}), {c.get('trajectories', 0)} "
                 f"closed-loop trajectories, {len(self.violations)} violations; "
-                f"{self.total_verdicts / max(self.wall_time, 1e-12):.0f} verdicts/s over {self.wall_time:.1f} s"
+                f"{self.total_verdicts / max(self.wall_time, _MIN_WALL_TIME):.0f} verdicts/s over {self.wall_time:.1f} s"
                 + ("" if self.complete else f" [partial: {self.chunks_done}/{self.settings.chunks} chunks]"))
 
 

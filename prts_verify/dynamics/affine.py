@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from prts_verify.errors import DimensionError, NonFiniteError
-from prts_verify.numeric import readonly
+from prts_verify.numeric import MODEL_ATOL, MODEL_RTOL, readonly
 
 __all__ = ["AffineModel"]
 
@@ -95,7 +95,7 @@ class AffineModel:
             )
         return x @ self.A.T + u @ self.B.T + self.c
 
-    def allclose(self, other: AffineModel, *, rtol: float = 1e-9, atol: float = 1e-12) -> bool:
+    def allclose(self, other: AffineModel, *, rtol: float = MODEL_RTOL, atol: float = MODEL_ATOL) -> bool:
         """Whether two models agree entrywise to the given tolerances."""
         return (
             self.A.shape == other.A.shape

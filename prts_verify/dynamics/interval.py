@@ -22,6 +22,7 @@ import numpy as np
 import sympy as sp
 
 from prts_verify.errors import UnsupportedExpressionError
+from prts_verify.numeric import PI_HALF_SHIFT_ROUND, TRIG_EXTREMUM_WIDEN
 
 __all__ = ["UnsupportedExpressionError", "Interval", "evaluate_interval", "evaluate_intervals"]
 
@@ -126,7 +127,7 @@ def _sin(x: Interval, *, shift: float = 0.0) -> Interval:
     hi_v = np.maximum(s_lo, s_hi)
     two_pi = 2.0 * np.pi
     # widen a little so that a maximum/minimum point within rounding of an end is counted
-    w = 1e-9 * (1.0 + np.maximum(np.abs(lo), np.abs(hi)))
+    w = TRIG_EXTREMUM_WIDEN * (1.0 + np.maximum(np.abs(lo), np.abs(hi)))
     a, b = lo - w, hi + w
     has_max = np.floor((b - np.pi / 2) / two_pi) >= np.ceil((a - np.pi / 2) / two_pi)
     has_min = np.floor((b + np.pi / 2) / two_pi) >= np.ceil((a + np.pi / 2) / two_pi)
@@ -139,7 +140,7 @@ def _sin(x: Interval, *, shift: float = 0.0) -> Interval:
 def _cos(x: Interval) -> Interval:
     # cos t = sin(t + pi/2); the float addition of pi/2 is covered by evaluating on a slightly
     # widened argument interval
-    eps = 4e-16 * (1.0 + np.maximum(np.abs(x.lo), np.abs(x.hi)))
+    eps = PI_HALF_SHIFT_ROUND * (1.0 + np.maximum(np.abs(x.lo), np.abs(x.hi)))
     return _sin(Interval(x.lo - eps, x.hi + eps), shift=np.pi / 2)
 
 

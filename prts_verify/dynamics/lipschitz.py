@@ -45,7 +45,16 @@ import sympy as sp
 from prts_verify.dynamics.interval import Interval, UnsupportedExpressionError, evaluate_interval
 from prts_verify.dynamics.system import ControlAffineSystem
 from prts_verify.errors import DimensionError, NonFiniteError
-from prts_verify.numeric import LIPSCHITZ_SAMPLE_RTOL, gamma_bound, nonnegative_constant, readonly, round_up
+from prts_verify.numeric import (
+    FLOOR_SLACK,
+    LIPSCHITZ_SAMPLE_RTOL,
+    ROUND_CHAIN_REL,
+    ROUND_PER_TERM,
+    gamma_bound,
+    nonnegative_constant,
+    readonly,
+    round_up,
+)
 
 __all__ = [
     "UnsupportedExpressionError",
@@ -150,7 +159,7 @@ def _sampled_with_witnesses(system: ControlAffineSystem, lower: object, upper: o
     n = system.n
     x1 = rng.uniform(lo, hi, size=(N, n))
     x2 = rng.uniform(lo, hi, size=(N, n))
-    step = 1e-3 * float(np.linalg.norm(hi - lo))
+    step = _NEAR_PAIR_STEP * float(np.linalg.norm(hi - lo))
     dirs = rng.normal(size=(N, n))
     dirs /= np.linalg.norm(dirs, axis=-1, keepdims=True)
     x3 = np.clip(x1 + step * dirs, lo, hi)
@@ -178,6 +187,12 @@ def _sampled_with_witnesses(system: ControlAffineSystem, lower: object, upper: o
     return est_df, est_g, wit
 
 
+#: Near pairs of the sampled estimate are this fraction of the box diagonal apart (local
+#: curvature, which far pairs average out).
+_NEAR_PAIR_STEP = 1e-3
+#: Floor of the Perron vector relative to its largest entry: any positive vector gives a valid
+#: bound, the floor only keeps the ratios finite where the float eigenvector has zeros.
+_PERRON_FLOOR = 1e-8
 #: Sampled pairs per constant whose difference quotients are bounded from below rigorously.
 _WITNESSES = 16
 
@@ -221,17 +236,17 @@ def _proved_lower(system: ControlAffineSystem, exprs: list, shape: tuple[int, in
                 continue
             _u, _s, vt = np.linalg.svd(mid[k])
             h = vt[0]
-            hn_up = np.nextafter(float(np.sqrt(np.sum(h * h))) * (1 + 1e-15), np.inf)
+            hn_up = np.nextafter(float(np.sqrt(np.sum(h * h))) * (1 + ROUND_PER_TERM), np.inf)
             # interval of D h, entrywise; its smallest magnitude bounds |(D h)_i| below
             plo = np.minimum(dlo[k] * h, dhi[k] * h)
             phi = np.maximum(dlo[k] * h, dhi[k] * h)
-            slo = np.nextafter(plo.sum(axis=1) - np.abs(plo).sum(axis=1) * 1e-15 * c, -np.inf)
-            shi = np.nextafter(phi.sum(axis=1) + np.abs(phi).sum(axis=1) * 1e-15 * c, np.inf)
+            slo = np.nextafter(plo.sum(axis=1) - np.abs(plo).sum(axis=1) * ROUND_PER_TERM * c, -np.inf)
+            shi = np.nextafter(phi.sum(axis=1) + np.abs(phi).sum(axis=1) * ROUND_PER_TERM * c, np.inf)
             mig = np.where((slo <= 0) & (shi >= 0), 0.0, np.minimum(np.abs(slo), np.abs(shi)))
-            num = float(np.sqrt(np.sum(mig * mig))) * (1 - 1e-14)
-            dist_up = float(np.linalg.norm(xa[k] - xb[k])) * (1 + 1e-14)
+            num = float(np.sqrt(np.sum(mig * mig))) * (1 - ROUND_CHAIN_REL)
+            dist_up = float(np.linalg.norm(xa[k] - xb[k])) * (1 + ROUND_CHAIN_REL)
             if dist_up > 0:
-                best = max(best, num / hn_up / dist_up * (1 - 1e-14))
+                best = max(best, num / hn_up / dist_up * (1 - ROUND_CHAIN_REL))
     return float(best)
 
 
@@ -255,7 +270,7 @@ def _perron_upper(Qbar: np.ndarray) -> np.ndarray:
     sym = 0.5 * (Qbar + np.swapaxes(Qbar, -1, -2))
     _, vecs = np.linalg.eigh(sym)
     w = np.abs(vecs[..., -1])
-    floor = 1e-8 * np.max(w, axis=-1, keepdims=True)
+    floor = _PERRON_FLOOR * np.max(w, axis=-1, keepdims=True)
     w = np.maximum(w, np.where(floor > 0, floor, 1.0))
     y = np.einsum("bkl,bl->bk", Qbar, w) * (1.0 + gamma_bound(n + 2))
     ratio = np.nextafter(y / w, np.inf)
@@ -324,7 +339,7 @@ def rigorous_lipschitz(
     lo, hi = _box(system, lower, upper)
     n, m = system.n, system.m
     if divisions is None:
-        divisions = max(1, min(64, math.floor(_MAX_BOXES ** (1.0 / n) + 1e-9)))
+        divisions = max(1, min(64, math.floor(_MAX_BOXES ** (1.0 / n) + FLOOR_SLACK)))
     if int(divisions) != divisions or divisions < 1:
         raise DimensionError(f"rigorous_lipschitz: divisions must be a positive integer, got {divisions!r}")
     blo, bhi = _sub_boxes(lo, hi, int(divisions))

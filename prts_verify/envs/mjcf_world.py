@@ -35,6 +35,7 @@ from prts_verify.errors import (
     SimulationDivergedError,
     WorldError,
 )
+from prts_verify.numeric import STEP_RTOL
 from prts_verify.problems.world_table import MuJoCoModelSpec, StateKind
 
 __all__ = ["MJCFWorld"]
@@ -86,7 +87,7 @@ class MJCFWorld:
         self._data = mujoco.MjData(m)
         self._dt = float(m.opt.timestep)
         k = round(spec.control_period / self._dt)
-        if k < 1 or abs(k * self._dt - spec.control_period) > 1e-9 * spec.control_period:
+        if k < 1 or abs(k * self._dt - spec.control_period) > STEP_RTOL * spec.control_period:
             raise WorldError(
                 f"world.mujoco.control_period = {spec.control_period!r} is not a positive multiple of the "
                 f"model's timestep {self._dt!r}"
@@ -228,7 +229,7 @@ class MJCFWorld:
         if not math.isfinite(d):
             raise NonFiniteError(f"MJCFWorld.step: dt must be finite, got {d!r}")
         k = round(d / self._dt)
-        if d <= 0 or k < 1 or abs(k * self._dt - d) > 1e-9 * max(d, self._dt):
+        if d <= 0 or k < 1 or abs(k * self._dt - d) > STEP_RTOL * max(d, self._dt):
             raise DimensionError(f"MJCFWorld.step: dt={d!r} is not a positive multiple of the physics step {self._dt!r}")
         self._apply(u)
         self._advance(int(k))

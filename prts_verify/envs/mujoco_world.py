@@ -45,6 +45,7 @@ from prts_verify.envs.render import RenderResult, render_mjcf
 from prts_verify.envs.settings import DEFAULT_TERRAIN, ROVER, RobotKind, RobotSettings, TerrainSettings
 from prts_verify.envs.terrain import FrictionPatch, generate_terrain
 from prts_verify.errors import DimensionError, NonFiniteError, SimulationDivergedError
+from prts_verify.numeric import STEP_RTOL
 
 __all__ = [
     "MuJoCoWorld",
@@ -84,9 +85,9 @@ if mujoco.get_mju_user_warning() is None:
 # Everything mj_step reads: replaying from it reproduces the steps bitwise.
 _SNAPSHOT = int(mujoco.mjtState.mjSTATE_INTEGRATION)
 
-#: Relative tolerance for deciding that a duration is a whole number of physics steps
-#: (``0.1 / 0.002`` is 50.000000000000004 in binary floating point).
-STEP_RTOL: float = 1e-9
+#: Friction colour scale of the MJCF terrain texture never below this, so a frictionless
+#: world still gets a finite shade.
+_MIN_FRICTION_SHADE = 1e-3
 
 # Public lower-case names -> MJCF spellings.
 _INTEGRATORS = {"euler": "Euler", "implicit": "implicit", "implicitfast": "implicitfast", "rk4": "RK4"}
@@ -290,7 +291,7 @@ class MuJoCoWorld:
         T = self._terrain
         ex = T.tile_edges_x
         ey = T.tile_edges_y
-        fmax = max(float(T.friction.max()), 1e-3)
+        fmax = max(float(T.friction.max()), _MIN_FRICTION_SHADE)
         assets: list[str] = []
         geoms: list[str] = []
         for i in range(len(ey) - 1):

@@ -30,6 +30,11 @@ __all__ = [
 ]
 
 
+#: Finite differences divide by the measured end-point spread, floored at this fraction of
+#: ``delta_x`` so a world that barely moves (stuck against a wall) gives no division by ~0.
+_MIN_SPREAD = 1e-3
+
+
 def _vector(value: object, n: int, name: str) -> np.ndarray:
     arr = np.asarray(value, dtype=np.float64).reshape(-1)
     if arr.shape != (n,):
@@ -346,7 +351,7 @@ def finite_difference_model(
         e[k] = delta_x
         xp, vp = _placed_velocity(world, x0 + e, u0, dur)
         xm, vm = _placed_velocity(world, x0 - e, u0, dur)
-        A[:, k] = (vp - vm) / max(xp[k] - xm[k], 1e-3 * delta_x)
+        A[:, k] = (vp - vm) / max(xp[k] - xm[k], _MIN_SPREAD * delta_x)
     B = np.empty((n, m))
     for k in range(m):
         e = np.zeros(m)

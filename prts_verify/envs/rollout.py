@@ -19,12 +19,9 @@ import numpy as np
 
 from prts_verify.envs.base import Policy, Rollout, RolloutReason
 from prts_verify.errors import DimensionError, NonFiniteError
-from prts_verify.numeric import readonly
+from prts_verify.numeric import STEP_RTOL, readonly
 
 __all__ = ["Stepper", "StuckRule", "run_feedback", "check_region"]
-
-#: Relative tolerance for deciding that a duration is a whole number of physics steps.
-STEP_RTOL: float = 1e-9
 
 
 class Stepper(Protocol):

@@ -24,6 +24,11 @@ START_COLOR = "tab:green"
 TARGET_COLOR = "tab:purple"
 
 
+#: Colour-scale floor (m/s) of the control-authority panels: a panel of zeros still gets a
+#: valid symmetric norm.
+_MIN_SPEED_SCALE = 1e-9
+
+
 @dataclass(frozen=True)
 class FrameResult:
     """Outcome of :func:`render_frame`: ``path`` is ``None`` when rendering was unavailable."""
@@ -215,7 +220,7 @@ def plot_authority(authority: object, shape: tuple[int, int], lower: object, upp
     axes = fig.subplots(1, 4)
     for ax, (name, _), v in zip(axes, dirs, vals):
         # one symmetric scale per panel: margins of a few tenths matter next to speeds of ten
-        vmax = max(float(np.max(np.abs(v))), 1e-9)
+        vmax = max(float(np.max(np.abs(v))), _MIN_SPEED_SCALE)
         im = ax.imshow(v, origin="lower", extent=(lo[0], hi[0], lo[1], hi[1]), cmap="RdBu", norm=Normalize(-vmax, vmax))
         ax.set_title(f"{name}: {int(np.sum(v < 0))} cells < 0", fontsize=9)
         ax.set_xlabel("x1 [m]")
