@@ -90,6 +90,11 @@ def matrix_norm_upper(M: np.ndarray) -> float:
 
     The SVD's largest singular value raised by :data:`~prts_verify.numeric.NORM_ROUND_REL`,
     capped by the rounded-up Frobenius norm (which always bounds the 2-norm).
+
+    Parameters
+    ----------
+    M : (r, c) float array
+        The matrix.
     """
     M = np.asarray(M, dtype=np.float64)
     if M.size == 0:

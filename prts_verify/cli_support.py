@@ -41,7 +41,13 @@ JSON_SCHEMA = "prts-verify/1"
 
 # ----------------------------------------------------------------------------- argument types
 def positive_int(value: str) -> int:
-    """argparse type: an integer >= 1 (``--pairs 0`` would run nothing and report success)."""
+    """argparse type: an integer >= 1 (``--pairs 0`` would run nothing and report success).
+
+    Parameters
+    ----------
+    value : str
+        The command-line text.
+    """
     try:
         k = int(value)
     except ValueError as e:
@@ -52,7 +58,13 @@ def positive_int(value: str) -> int:
 
 
 def non_negative_int(value: str) -> int:
-    """argparse type: an integer >= 0 (seeds of numpy's generators are non-negative)."""
+    """argparse type: an integer >= 0 (seeds of numpy's generators are non-negative).
+
+    Parameters
+    ----------
+    value : str
+        The command-line text.
+    """
     try:
         k = int(value)
     except ValueError as e:
@@ -63,7 +75,15 @@ def non_negative_int(value: str) -> int:
 
 
 def add_gate_flags(p: argparse.ArgumentParser, *, constants: bool = True) -> None:
-    """``--force`` (run beyond the cost budget) and ``--allow-unproved`` (run on refuted constants)."""
+    """``--force`` (run beyond the cost budget) and ``--allow-unproved`` (run on refuted constants).
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The subcommand's parser.
+    constants : bool
+        Also add ``--allow-unproved`` (commands that rely on ``L_df``, ``L_g``).
+    """
     p.add_argument("--force", action="store_true", help="run even when the cost estimate exceeds the budget")
     if constants:
         p.add_argument("--allow-unproved", action="store_true",
@@ -85,7 +105,13 @@ def _writable_ancestor(p: Path) -> None:
 
 
 def check_output_file(path: str | os.PathLike | None, *, flag: str = "--json") -> Path | None:
-    """Check, before any work, that a file can be written at ``path`` (``None``: no output)."""
+    """Check, before any work, that a file can be written at ``path`` (``None``: no output).
+
+    Parameters
+    ----------
+    flag : str
+        The option that named it, for the error message.
+    """
     if path is None:
         return None
     p = Path(path)
@@ -101,7 +127,15 @@ def check_output_file(path: str | os.PathLike | None, *, flag: str = "--json") -
 
 
 def check_output_dir(path: str | os.PathLike | None, *, flag: str = "--out") -> Path | None:
-    """Check, before any work, that ``path`` is (or can be created as) a writable directory."""
+    """Check, before any work, that ``path`` is (or can be created as) a writable directory.
+
+    Parameters
+    ----------
+    path : path or None
+        The directory (``None``: no output, nothing to check).
+    flag : str
+        The option that named it, for the error message.
+    """
     if path is None:
         return None
     p = Path(path)
@@ -135,6 +169,17 @@ def gate_constants(problem: Any, *, allow: bool, say: Any = print, samples: int 
 
     Refuted (a rigorous lower bound above a stated constant): :class:`AssumptionRefutedError`
     unless ``allow``; not proved: one warning line. Returns what the result should record.
+
+    Parameters
+    ----------
+    problem : Problem
+        The problem whose stated constants are checked.
+    allow : bool
+        Run on even when a constant is refuted (``--allow-unproved``).
+    say : callable
+        Where the warning line goes (``print`` by default).
+    samples : int
+        Random samples of the sampled lower estimate.
     """
     from prts_verify.dynamics.lipschitz import check_lipschitz
 
@@ -164,6 +209,17 @@ def heartbeat(label: str, estimate_s: float | None = None, *, every: float = 5.0
     For the batch computations that have no progress hook of their own (the whole ground truth is
     one vectorized call); on a terminal and in a log file alike, to stderr so that ``--json``-less
     stdout stays the result.
+
+    Parameters
+    ----------
+    label : str
+        What is running.
+    estimate_s : float, optional
+        Expected duration in seconds (adds the "about M s left" part).
+    every : float
+        Seconds between lines.
+    stream : file, optional
+        Where to print (default ``sys.stderr``).
     """
     out = stream if stream is not None else sys.stderr
     stop = threading.Event()

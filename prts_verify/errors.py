@@ -132,7 +132,17 @@ class AssumptionRefutedError(PrtsError, ValueError):
 
 
 class MissingDependencyError(PrtsError, ImportError):
-    """An optional dependency that is not installed; the message gives the install hint."""
+    """An optional dependency that is not installed; the message gives the install hint.
+
+    Parameters
+    ----------
+    package : str
+        The missing distribution.
+    extra : str, optional
+        The extra of ``prts_verify`` that installs it.
+    purpose : str
+        What it is needed for (in the message).
+    """
 
     def __init__(self, package: str, extra: str | None = None, purpose: str = "") -> None:
         hint = f"pip install 'prts_verify[{extra}]'" if extra else f"pip install {package}"

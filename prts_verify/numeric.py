@@ -205,7 +205,17 @@ def to_fraction(value: object, *, name: str = "value", allow_inexact: bool = Tru
 
 
 def to_exact_fraction(value: object, *, name: str = "value", hint: str = "") -> Fraction:
-    """:func:`to_fraction` for exact data: floating-point numbers raise InexactInputError."""
+    """:func:`to_fraction` for exact data: floating-point numbers raise InexactInputError.
+
+    Parameters
+    ----------
+    value : exact number
+        The scalar.
+    name : str
+        What to call it in error messages.
+    hint : str
+        Appended to the InexactInputError message (where the float entry is).
+    """
     return to_fraction(value, name=name, allow_inexact=False, hint=hint)
 
 
@@ -215,6 +225,13 @@ def from_float_exact(value: object, *, name: str = "value") -> Fraction:
     Accepts every binary floating-point type at its exact value (``numpy.longdouble``,
     ``sympy.Float`` and ``gmpy2.mpfr`` included, without a detour through binary64), and
     exact numbers as they are.
+
+    Parameters
+    ----------
+    value : float or exact number
+        The scalar.
+    name : str
+        What to call it in error messages.
     """
     return to_fraction(value, name=name, allow_inexact=True)
 
@@ -223,7 +240,19 @@ def to_fraction_vector(
     values: object, *, name: str = "vector", length: int | None = None, allow_inexact: bool = True
 ) -> tuple[Fraction, ...]:
     """Convert a 1-D sequence (or 1-D array) to a tuple of Fractions, checking its length
-    (entries by the rule of :func:`to_fraction`)."""
+    (entries by the rule of :func:`to_fraction`).
+
+    Parameters
+    ----------
+    values : 1-D sequence or array
+        The vector.
+    name : str
+        What to call it in error messages.
+    length : int, optional
+        Required length.
+    allow_inexact : bool
+        Whether floating-point entries are accepted (at their exact binary value).
+    """
     if isinstance(values, np.ndarray):
         if values.ndim != 1:
             raise DimensionError(f"{name}: expected a 1-D array, got shape {values.shape}")
@@ -241,7 +270,17 @@ def to_fraction_vector(
 def to_fraction_matrix(
     rows: object, *, name: str = "matrix", ncols: int | None = None, allow_inexact: bool = True
 ) -> tuple[tuple[Fraction, ...], ...]:
-    """Convert a 2-D sequence (or 2-D array) to a tuple of Fraction rows of equal length."""
+    """Convert a 2-D sequence (or 2-D array) to a tuple of Fraction rows of equal length.
+
+    Parameters
+    ----------
+    rows : 2-D sequence or array
+        The matrix.
+    ncols : int, optional
+        Required number of columns.
+    name, allow_inexact
+        As in :func:`to_fraction_vector`.
+    """
     if isinstance(rows, np.ndarray):
         if rows.ndim != 2:
             raise DimensionError(f"{name}: expected a 2-D array, got shape {rows.shape}")
@@ -258,7 +297,15 @@ def to_fraction_matrix(
 
 
 def nonnegative_constant(value: object, name: str) -> float:
-    """A finite real ``>= 0`` (a Lipschitz constant, a norm) as a float, else a typed error."""
+    """A finite real ``>= 0`` (a Lipschitz constant, a norm) as a float, else a typed error.
+
+    Parameters
+    ----------
+    value : real
+        The constant.
+    name : str
+        What to call it in error messages.
+    """
     try:
         val = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError) as e:
@@ -271,7 +318,13 @@ def nonnegative_constant(value: object, name: str) -> float:
 
 
 def fractions_to_float(values: object) -> np.ndarray:
-    """Round nested Fractions to a read-only float64 array (nearest float per entry)."""
+    """Round nested Fractions to a read-only float64 array (nearest float per entry).
+
+    Parameters
+    ----------
+    values : nested sequences of Fraction
+        The exact values.
+    """
     arr = np.array(values, dtype=object)
     out = np.vectorize(float, otypes=[np.float64])(arr) if arr.size else np.zeros(arr.shape)
     return readonly(out)
@@ -451,6 +504,15 @@ def decimal_digits(k: int) -> int:
 def format_fraction(q: Fraction, *, max_digits: int = DISPLAY_MAX_DIGITS, sig: int = 6) -> str:
     """``str(q)`` when it is short; otherwise ``q`` rounded to ``sig`` significant digits with
     the digit counts of its numerator and denominator (for displays, never for data).
+
+    Parameters
+    ----------
+    q : Fraction
+        The number.
+    max_digits : int
+        Longest ``str(q)`` shown as it is.
+    sig : int
+        Significant digits otherwise.
 
     Examples
     --------

@@ -38,7 +38,15 @@ def _is_index(v: object) -> bool:
 
 
 def direction_name(facet: int, n: int) -> str:
-    """Grid facet name of SPEC section 1: ``+k``/``-k`` (``E``/``W``/``N``/``S`` in 2-D)."""
+    """Grid facet name of SPEC section 1: ``+k``/``-k`` (``E``/``W``/``N``/``S`` in 2-D).
+
+    Parameters
+    ----------
+    facet : int
+        Facet index of a grid cell (``2k``: ``-k``, ``2k + 1``: ``+k``).
+    n : int
+        State dimension (compass names only when it is 2).
+    """
     if not _is_index(facet) or not 0 <= facet < 2 * n:
         raise PartitionError(f"facet index {facet!r} out of range for a grid cell in R^{n} (it has {2 * n} facets)")
     k, side = divmod(int(facet), 2)
@@ -59,7 +67,13 @@ class Partition:
         raise NotImplementedError
 
     def cell(self, cid: CellId) -> Polytope:
-        """The exact polytope of a cell."""
+        """The exact polytope of a cell.
+
+        Parameters
+        ----------
+        cid : CellId
+            The cell's id.
+        """
         raise NotImplementedError
 
     def neighbor(self, cid: CellId, facet: int) -> CellId | None:
@@ -78,11 +92,23 @@ class Partition:
         return iter(self.cells)
 
     def center(self, cid: CellId) -> tuple[Fraction, ...]:
-        """Linearization centre ``x_e`` of a cell: the vertex centroid (SPEC section 1)."""
+        """Linearization centre ``x_e`` of a cell: the vertex centroid (SPEC section 1).
+
+        Parameters
+        ----------
+        cid : CellId
+            The cell's id.
+        """
         return self.cell(cid).centroid
 
     def center_float(self, cid: CellId) -> np.ndarray:
-        """The float of the cell's linearization centre."""
+        """The float of the cell's linearization centre.
+
+        Parameters
+        ----------
+        cid : CellId
+            The cell's id.
+        """
         return self.cell(cid).centroid_float
 
     def neighbors(self, cid: CellId) -> dict[int, CellId]:
@@ -200,7 +226,13 @@ class GridPartition(Partition):
             raise PartitionError(f"{cid!r} is not a cell of the {'x'.join(map(str, self.shape))} grid")
 
     def cell(self, cid: CellId) -> Polytope:
-        """The cell's polytope (built in closed form and cached)."""
+        """The cell's polytope (built in closed form and cached).
+
+        Parameters
+        ----------
+        cid : CellId
+            The cell's index tuple.
+        """
         # Check first: an unhashable id (a list) must be a PartitionError, not a TypeError.
         self._check_cell(cid)
         P = self._cache.get(cid)
@@ -212,12 +244,24 @@ class GridPartition(Partition):
         return P
 
     def center(self, cid: CellId) -> tuple[Fraction, ...]:
-        """The exact centre of a grid cell (SPEC section 1)."""
+        """The exact centre of a grid cell (SPEC section 1).
+
+        Parameters
+        ----------
+        cid : CellId
+            The cell's index tuple.
+        """
         self._check_cell(cid)
         return tuple(a + (i + Fraction(1, 2)) * h for a, i, h in zip(self.lower, cid, self.h))
 
     def center_float(self, cid: CellId) -> np.ndarray:
-        """The float of the exact centre (cached, read-only)."""
+        """The float of the exact centre (cached, read-only).
+
+        Parameters
+        ----------
+        cid : CellId
+            The cell's index tuple.
+        """
         c = self._center_cache.get(cid)
         if c is None:
             c = readonly(np.array([float(v) for v in self.center(cid)]))
@@ -236,7 +280,13 @@ class GridPartition(Partition):
         return (*(int(c) for c in cid[:k]), j, *(int(c) for c in cid[k + 1 :]))
 
     def neighbors(self, cid: CellId) -> dict[int, CellId]:
-        """``{facet index: neighbour}`` over the facets of a cell that are not on the boundary."""
+        """``{facet index: neighbour}`` over the facets of a cell that are not on the boundary.
+
+        Parameters
+        ----------
+        cid : CellId
+            The cell's index tuple.
+        """
         out = {}
         for i in range(2 * self.n):
             t = self.neighbor(cid, i)
@@ -265,7 +315,13 @@ class GridPartition(Partition):
 
     def locate_float(self, X: np.ndarray) -> np.ndarray:
         """Vectorized float ``locate`` for many points (N, n) -> (N, n) int indices (plots,
-        trajectories). Points outside the box are clipped to the nearest cell."""
+        trajectories). Points outside the box are clipped to the nearest cell.
+
+        Parameters
+        ----------
+        X : (N, n) array
+            The points.
+        """
         X = np.asarray(X, dtype=float)
         lo = np.array([float(a) for a in self.lower])
         h = np.array([float(a) for a in self.h])

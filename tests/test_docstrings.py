@@ -1,13 +1,22 @@
-"""Every public function, class and method of the package has a docstring (issue 16).
+"""Every public function, class and method of the package has a docstring, and every one of
+their parameters is mentioned in it (issue 16; python-control's parameter check).
 
 Public: a name without a leading underscore, in a module without one, at module or class
 level. ``UNDOCUMENTED`` lists what is known to lack one; the test fails on any other
 undocumented name AND on a listed name that has gained its docstring (so the list only shrinks).
+
+A parameter is documented when its name appears as a word in the docstring -- a numpydoc
+``Parameters`` entry (``a, b : int``) or the prose (``seed`` seeds ...); ``self``, ``cls``
+and underscore names are exempt, and the parameters of a class's ``__init__`` belong in the
+class docstring (or ``__init__``'s). ``UNDOCUMENTED_PARAMETERS`` lists the known gaps, as
+``"module.qualname:parameter"``, under the same only-shrinks rule.
 """
 
 from __future__ import annotations
 
 import ast
+import re
+from collections.abc import Iterator
 from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parents[1] / "prts_verify"
@@ -15,14 +24,185 @@ PACKAGE = Path(__file__).resolve().parents[1] / "prts_verify"
 #: Known gaps, to be documented (remove a line when its docstring is written).
 UNDOCUMENTED: frozenset[str] = frozenset()
 
+#: Known parameter gaps (issue 16: 316 at the start, in 57 modules). The ones left are in the
+#: modules other engineers were rewriting at the time (reach engine/structured/decide/rows/lp/
+#: verdict/predict/socp/conditions, planning/, graph.py); remove a line when its parameter is
+#: documented.
+UNDOCUMENTED_PARAMETERS: frozenset[str] = frozenset({
+    "prts_verify.graph.PredictiveGraph.edges:edge_class",
+    "prts_verify.planning.algorithm1.Mission.identify_step:it",
+    "prts_verify.planning.algorithm1.Mission.run_segment:it",
+    "prts_verify.planning.algorithm1.Mission.run_segment:t_it",
+    "prts_verify.planning.algorithm1.Mission.run_segment:t_search",
+    "prts_verify.planning.algorithm1.Mission.run_segment:t_upd",
+    "prts_verify.planning.algorithm1.Mission:config",
+    "prts_verify.planning.algorithm1.Mission:env",
+    "prts_verify.planning.algorithm1.Mission:env_name",
+    "prts_verify.planning.algorithm1.Mission:goal",
+    "prts_verify.planning.algorithm1.Mission:ground_truth_edges",
+    "prts_verify.planning.algorithm1.Mission:problem",
+    "prts_verify.planning.algorithm1.Mission:progress",
+    "prts_verify.planning.algorithm1.Mission:start",
+    "prts_verify.planning.algorithm1.Mission:target",
+    "prts_verify.planning.algorithm1.Mission:true_system",
+    "prts_verify.planning.algorithm1.MissionState.end:details",
+    "prts_verify.planning.log.IdentificationRecord.from_json:d",
+    "prts_verify.planning.log.IterationRecord.from_json:d",
+    "prts_verify.planning.log.cell_key:cid",
+    "prts_verify.planning.log.load_log:path",
+    "prts_verify.planning.log.parse_cell:obj",
+    "prts_verify.planning.planners.CautiousPlanner.choose:view",
+    "prts_verify.planning.planners.PaperPlanner.choose:view",
+    "prts_verify.planning.planners.Planner.choose:view",
+    "prts_verify.planning.planners.RecoverablePlanner.choose:view",
+    "prts_verify.planning.planners.TargetCellGoal.forbidden:cell",
+    "prts_verify.planning.planners.TargetCellGoal.on_enter:cell",
+    "prts_verify.planning.planners.distances_to:targets",
+    "prts_verify.planning.planners.distances_to:weights",
+    "prts_verify.planning.worlds.WorldSetup.ground_truth:problem",
+    "prts_verify.planning.worlds.identification_errors:identifications",
+    "prts_verify.planning.worlds.identification_errors:problem",
+    "prts_verify.planning.worlds.identified_ground_truth:dt",
+    "prts_verify.planning.worlds.identified_ground_truth:problem",
+    "prts_verify.planning.worlds.identified_ground_truth:ridge",
+    "prts_verify.planning.worlds.identified_ground_truth:samples",
+    "prts_verify.planning.worlds.identified_ground_truth:seed",
+    "prts_verify.planning.worlds.identified_ground_truth:u_scale",
+    "prts_verify.planning.worlds.make_world:drift",
+    "prts_verify.planning.worlds.make_world:probe_grid",
+    "prts_verify.planning.worlds.make_world:safety",
+    "prts_verify.planning.worlds.make_world:seed",
+    "prts_verify.planning.worlds.probe_world:name",
+    "prts_verify.planning.worlds.probe_world:u_spread",
+    "prts_verify.planning.worlds.true_ground_truth:L_df",
+    "prts_verify.planning.worlds.true_ground_truth:L_g",
+    "prts_verify.planning.worlds.true_ground_truth:system",
+    "prts_verify.reach.conditions.ControlSet.from_polytope:P",
+    "prts_verify.reach.conditions.ControlSet.parse:value",
+    "prts_verify.reach.conditions.ControlSet.piece_box:sigma",
+    "prts_verify.reach.conditions.ControlSet.piece_vertices:sigma",
+    "prts_verify.reach.conditions.EdgeProblem.nonstrict_facets:j",
+    "prts_verify.reach.conditions.Soundness.parse:value",
+    "prts_verify.reach.conditions.nonlinear_rho:L_df",
+    "prts_verify.reach.decide.ground_truth:backend",
+    "prts_verify.reach.engine.decide_rows:Ms",
+    "prts_verify.reach.engine.decide_rows:P_u",
+    "prts_verify.reach.engine.decide_rows:absent",
+    "prts_verify.reach.engine.decide_rows:backend",
+    "prts_verify.reach.engine.decide_rows:blocks",
+    "prts_verify.reach.engine.decide_rows:exact_fallback",
+    "prts_verify.reach.engine.decide_rows:formulation",
+    "prts_verify.reach.engine.decide_rows:tighten",
+    "prts_verify.reach.lp.ClarabelBackend.solve:batch",
+    "prts_verify.reach.lp.CvxpyBackend.solve:batch",
+    "prts_verify.reach.lp.CvxpyBackend:solver",
+    "prts_verify.reach.lp.clarabel_status:status",
+    "prts_verify.reach.predict.predict_all:backend",
+    "prts_verify.reach.predict.predict_edge:backend",
+    "prts_verify.reach.predict.predict_edge:formulation",
+    "prts_verify.reach.rows.VertexRows.coefficients:side",
+    "prts_verify.reach.rows.row_terms:eps",
+    "prts_verify.reach.rows.row_terms:nb",
+    "prts_verify.reach.rows.row_terms:nrm",
+    "prts_verify.reach.rows.row_terms:sgn",
+    "prts_verify.reach.rows.row_terms:wt",
+    "prts_verify.reach.rows.row_terms_planar:A",
+    "prts_verify.reach.rows.row_terms_planar:B",
+    "prts_verify.reach.rows.row_terms_planar:c",
+    "prts_verify.reach.rows.row_terms_planar:extras",
+    "prts_verify.reach.rows.row_terms_planar:nb",
+    "prts_verify.reach.rows.row_terms_planar:nrm",
+    "prts_verify.reach.rows.row_terms_planar:u",
+    "prts_verify.reach.rows.row_terms_planar:v",
+    "prts_verify.reach.rows.row_terms_planar:wt",
+    "prts_verify.reach.socp.decide_socp:prob",
+    "prts_verify.reach.socp.socp_vertex_value:j",
+    "prts_verify.reach.socp.socp_vertex_value:problem",
+    "prts_verify.reach.socp.solve_socp:soc_dims",
+    "prts_verify.reach.structured.JobResults:P_u",
+    "prts_verify.reach.structured.JobResults:cells",
+    "prts_verify.reach.structured.JobResults:delta",
+    "prts_verify.reach.structured.JobResults:eps",
+    "prts_verify.reach.structured.JobResults:facet",
+    "prts_verify.reach.structured.JobResults:model_idx",
+    "prts_verify.reach.structured.JobResults:models",
+    "prts_verify.reach.structured.JobResults:rho",
+    "prts_verify.reach.structured.LinearizedModels.of:X",
+    "prts_verify.reach.structured.LinearizedModels.of:X_err",
+    "prts_verify.reach.structured.LinearizedModels.of:cells",
+    "prts_verify.reach.structured.LinearizedModels.radii:u_bar",
+    "prts_verify.reach.structured.LinearizedModels:X",
+    "prts_verify.reach.structured.LinearizedModels:X_err",
+    "prts_verify.reach.structured.LinearizedModels:enclosure",
+    "prts_verify.reach.structured.run_jobs:P_u",
+    "prts_verify.reach.structured.run_jobs:backend",
+    "prts_verify.reach.structured.run_jobs:chunk",
+    "prts_verify.reach.structured.run_jobs:eps",
+    "prts_verify.reach.structured.run_jobs:formulation",
+    "prts_verify.reach.structured.run_jobs:model_arrays",
+    "prts_verify.reach.structured.run_jobs:partition",
+    "prts_verify.reach.structured.run_jobs:rho",
+    "prts_verify.reach.verdict.deferred:args",
+    "prts_verify.reach.verdict.deferred:fn",
+    "prts_verify.reach.verdict.new_verdict:edge_class",
+    "prts_verify.reach.verdict.new_verdict:facet",
+    "prts_verify.reach.verdict.new_verdict:margin",
+    "prts_verify.reach.verdict.new_verdict:reason",
+    "prts_verify.reach.verdict.new_verdict:reference",
+    "prts_verify.reach.verdict.new_verdict:target",
+})
 
-def _public_definitions() -> dict[str, bool]:
-    out: dict[str, bool] = {}
+
+def _parameters(fn: ast.FunctionDef | ast.AsyncFunctionDef) -> list[str]:
+    a = fn.args
+    names = [x.arg for x in (*a.posonlyargs, *a.args, *a.kwonlyargs)]
+    names += [x.arg for x in (a.vararg, a.kwarg) if x is not None]
+    return [p for p in names if p not in ("self", "cls") and not p.startswith("_")]
+
+
+def _mentions(doc: str, name: str) -> bool:
+    # a word of its own: ``x`` must not count as mentioned by ``x_e`` or ``max``
+    return re.search(rf"(?<![A-Za-z0-9_]){re.escape(name)}(?![A-Za-z0-9_])", doc) is not None
+
+
+def _undocumented_parameters() -> tuple[set[str], int]:
+    """``"module.qualname:parameter"`` of every public parameter its docstring never names,
+    and how many public parameters there are."""
+    out: set[str] = set()
+    total = 0
+
+    def visit(node: ast.AST, prefix: str, cls: ast.ClassDef | None) -> None:
+        nonlocal total
+        for ch in ast.iter_child_nodes(node):
+            if isinstance(ch, ast.ClassDef) and not ch.name.startswith("_"):
+                visit(ch, f"{prefix}{ch.name}.", ch)
+            elif isinstance(ch, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                if ch.name == "__init__" and cls is not None:
+                    where, doc = prefix[:-1], f"{ast.get_docstring(cls) or ''}\n{ast.get_docstring(ch) or ''}"
+                elif not ch.name.startswith("_"):
+                    where, doc = f"{prefix}{ch.name}", ast.get_docstring(ch) or ""
+                else:
+                    continue
+                for p in _parameters(ch):
+                    total += 1
+                    if not _mentions(doc, p):
+                        out.add(f"{where}:{p}")
+
+    for mod, tree in _modules():
+        visit(tree, f"{mod}.", None)
+    return out, total
+
+
+def _modules() -> Iterator[tuple[str, ast.Module]]:
     for path in sorted(PACKAGE.rglob("*.py")):
         if path.name.startswith("_") and path.name != "__init__.py":
             continue
-        mod = ".".join(path.relative_to(PACKAGE.parent).with_suffix("").parts)
-        tree = ast.parse(path.read_text())
+        yield ".".join(path.relative_to(PACKAGE.parent).with_suffix("").parts), ast.parse(path.read_text())
+
+
+def _public_definitions() -> dict[str, bool]:
+    out: dict[str, bool] = {}
+    for mod, tree in _modules():
 
         def visit(node: ast.AST, prefix: str) -> None:
             for ch in ast.iter_child_nodes(node):
@@ -45,3 +225,21 @@ def test_every_public_definition_has_a_docstring():
     assert not new, f"public definitions without a docstring: {new}"
     fixed = sorted(UNDOCUMENTED - missing)
     assert not fixed, f"documented now, remove from UNDOCUMENTED: {fixed}"
+
+
+def test_every_public_parameter_is_documented():
+    missing, total = _undocumented_parameters()
+    assert total > 800, "the scan found too few parameters: is the package path right?"
+    new = sorted(missing - UNDOCUMENTED_PARAMETERS)
+    assert not new, f"parameters their docstring does not mention (numpydoc Parameters or prose): {new}"
+    fixed = sorted(UNDOCUMENTED_PARAMETERS - missing)
+    assert not fixed, f"documented now (or gone), remove from UNDOCUMENTED_PARAMETERS: {fixed}"
+
+
+def test_parameter_check_can_fail():
+    # the matcher itself: a parameter named only inside a longer word is not documented
+    tree = ast.parse('''def f(x, seed, *args, _private=1, **kw):\n    """Use ``x_e``, max and seed; kw."""\n''')
+    fn = tree.body[0]
+    doc = ast.get_docstring(fn)
+    assert _parameters(fn) == ["x", "seed", "args", "kw"]
+    assert [p for p in _parameters(fn) if not _mentions(doc, p)] == ["x", "args"]

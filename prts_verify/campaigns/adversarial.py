@@ -106,7 +106,13 @@ def _small(rng: np.random.Generator, den: int = 9) -> Q:
 
 
 def draw_adversarial(rng: np.random.Generator) -> tuple[AdversarialSystem, tuple[Q, Q], Q, tuple[int, int], Any]:
-    """One adversarial case: ``(system, grid lower corner, width, shape, P_u box)``."""
+    """One adversarial case: ``(system, grid lower corner, width, shape, P_u box)``.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+        Source of every random choice of the case.
+    """
     o = (Q(int(rng.choice(_OFFSETS))), Q(int(rng.choice(_OFFSETS))))
     h = _WIDTHS[int(rng.integers(len(_WIDTHS)))]
     shape = (int(rng.integers(3, 5)), int(rng.integers(3, 5)))
@@ -181,7 +187,13 @@ def _max_over(a: list[Q], r: Q, rows: list[tuple[list[Q], Q]], lb: tuple[Q, ...]
 def exact_edge_exists(A: list[list[Q]], B: list[list[Q]], c: list[Q], lo: tuple[Q, Q], hi: tuple[Q, Q],
                       axis: int, sign: int, lb: tuple[Q, ...], ub: tuple[Q, ...]) -> bool:
     """Whether the box ``[lo, hi]`` has a vertex-control certificate for its exit through the facet
-    ``x_axis = (hi if sign > 0 else lo)`` under ``xdot = A x + B u + c`` with ``lb <= u <= ub``."""
+    ``x_axis = (hi if sign > 0 else lo)`` under ``xdot = A x + B u + c`` with ``lb <= u <= ub``.
+
+    Parameters
+    ----------
+    axis : int
+        Coordinate ``k`` of the exit facet ``x_k = const``; ``sign`` picks its side.
+    """
     m = len(lb)
     for v0 in (lo[0], hi[0]):
         for v1 in (lo[1], hi[1]):
@@ -203,7 +215,15 @@ def exact_edge_exists(A: list[list[Q]], B: list[list[Q]], c: list[Q], lo: tuple[
 # ----------------------------------------------------------------------------- one case
 def run_adversarial_case(settings: Any, j: int, k: int) -> dict[str, Any]:
     """Case ``k`` of adversarial system ``j``: every verdict against :func:`exact_edge_exists`
-    (same output shape as :func:`prts_verify.campaigns.campaign.run_case`)."""
+    (same output shape as :func:`prts_verify.campaigns.campaign.run_case`).
+
+    Parameters
+    ----------
+    settings : CampaignSettings
+        The campaign's settings (seed, tolerances, checks).
+    j, k : int
+        System and case indices (the case depends only on ``(seed, j, k)``).
+    """
     from prts_verify.graph import EdgeClass
     from prts_verify.partition import GridPartition
     from prts_verify.reach import ControlSet, classify_edges, ground_truth, predict_edges

@@ -32,6 +32,13 @@ def run_case(settings: CampaignSettings, j: int, k: int) -> dict[str, Any]:
 
     Returns a JSON-able dict: ``counts`` per "bounds/soundness" setting, ``checks`` (numbers
     of checks done, per kind) and ``violations`` (each with everything a reproducer needs).
+
+    Parameters
+    ----------
+    settings : CampaignSettings
+        The campaign's settings (bounds, soundness levels, pairs, checks).
+    j, k : int
+        System and case indices (the case depends only on ``(seed, j, k)``).
     """
     sysm = _draw_system(settings.seed, j, settings.dims, settings.problems, settings.problem_fraction)
     rng = np.random.default_rng(np.random.SeedSequence([settings.seed, j, k]))
@@ -150,7 +157,15 @@ def run_case(settings: CampaignSettings, j: int, k: int) -> dict[str, Any]:
 
 
 def run_chunk(settings_json: dict[str, Any], chunk: int) -> dict[str, Any]:
-    """Task entry point (picklable): every case of the systems of one chunk."""
+    """Task entry point (picklable): every case of the systems of one chunk.
+
+    Parameters
+    ----------
+    settings_json : dict
+        ``CampaignSettings.to_json()`` (a plain dict, so the task pickles cheaply).
+    chunk : int
+        Index of the chunk of systems to run.
+    """
     settings = CampaignSettings.from_json(settings_json)
     t0 = time.perf_counter()
     first = chunk * settings.chunk_size

@@ -25,7 +25,15 @@ class InProcessExecutor:
     workers = 1
 
     def imap_unordered(self, fn: Callable[..., Any], tasks: Sequence[tuple]) -> Iterator[Any]:
-        """Run ``fn`` on every item here, in order, yielding each result."""
+        """Run ``fn`` on every item here, in order, yielding each result.
+
+        Parameters
+        ----------
+        fn : callable
+            The task function.
+        tasks : sequence of tuple
+            Argument tuples, one call ``fn(*task)`` each.
+        """
         for args in tasks:
             yield fn(*args)
 
@@ -75,7 +83,15 @@ class DaskExecutor:
         self.workers = max(1, len(self._client.scheduler_info().get("workers", {})) or int(workers or 1))
 
     def imap_unordered(self, fn: Callable[..., Any], tasks: Sequence[tuple]) -> Iterator[Any]:
-        """Submit ``fn`` on every item to the cluster and yield results as they complete."""
+        """Submit ``fn`` on every item to the cluster and yield results as they complete.
+
+        Parameters
+        ----------
+        fn : callable
+            The task function (picklable).
+        tasks : sequence of tuple
+            Argument tuples, one call ``fn(*task)`` each.
+        """
         from dask.distributed import as_completed
 
         if not tasks:
@@ -104,6 +120,11 @@ def make_executor(workers: int | None = None, scheduler: str | None = None, *, p
 
     ``workers`` of ``None``, 0 or 1 without a scheduler runs in-process; ``workers >= 2`` starts
     a LocalCluster; a ``scheduler`` address connects to an existing cluster.
+
+    Parameters
+    ----------
+    processes : bool
+        LocalCluster workers as processes (default) or threads in this process.
     """
     if scheduler:
         return DaskExecutor(scheduler=scheduler)

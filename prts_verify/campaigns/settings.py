@@ -108,7 +108,13 @@ class CampaignSettings:
 
     @classmethod
     def from_json(cls, d: dict[str, Any]) -> CampaignSettings:
-        """Settings from :meth:`to_json` (unknown keys are ignored)."""
+        """Settings from :meth:`to_json` (unknown keys are ignored).
+
+        Parameters
+        ----------
+        d : dict
+            A JSON object written by :meth:`to_json`.
+        """
         names = {f.name for f in dataclasses.fields(cls)}
         return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in d.items() if k in names})
 

@@ -185,7 +185,15 @@ def checkpoint_path(out: str | Path) -> Path:
 
 
 def write_reproducers(violations: list[dict[str, Any]], directory: str | Path) -> list[str]:
-    """Write one JSON reproducer per violation; returns the paths."""
+    """Write one JSON reproducer per violation; returns the paths.
+
+    Parameters
+    ----------
+    violations : list of dict
+        The violations of a campaign result.
+    directory : str or Path
+        Where to write them (created if missing).
+    """
     d = Path(directory)
     d.mkdir(parents=True, exist_ok=True)
     out = []
@@ -204,6 +212,11 @@ def replay_reproducer(path: str | Path) -> dict[str, Any]:
     parameters, cell, facet, reference and verdict stored beside it document the violation
     without the toolbox. The replay uses the stored system parameters (so it also works after
     the random family changes) with the campaign defaults for everything else.
+
+    Parameters
+    ----------
+    path : str or Path
+        A reproducer file written by :func:`write_reproducers`.
     """
     rec = json.loads(Path(path).read_text(encoding="utf-8"))
     sysm = _system_from_params(rec["system_params"])

@@ -66,6 +66,13 @@ def reachable_pairs(problem: Any, edges: list, *, kind: str | PairsKind = "rando
     """Every (start cell, target cell, ground-truth hops) with the target reachable, in cell order.
 
     ``kind="detour"`` keeps the detour pairs: hops >= Manhattan distance + :data:`DETOUR_EXTRA`.
+
+    Parameters
+    ----------
+    problem : Problem
+        The problem whose partition the pairs are cells of.
+    edges : list
+        The ground-truth edges ``(source, target)``.
     """
     import networkx as nx
 
@@ -143,6 +150,11 @@ def choose_pairs(problem: Any, k: int, seed: int = 0, *, edges: list | None = No
     "manhattan", "detour"}`` (``hops``: the ground-truth shortest path length in cells, with
     ``spec`` the length of the shortest accepting run; ``detour``: a detour pair of SPEC
     section 4), plus ``"formula"`` with ``spec``.
+
+    Parameters
+    ----------
+    seed : int
+        Seeds the draw of the pairs.
 
     Raises
     ------
@@ -265,6 +277,21 @@ def run_mission_task(source: str, pair_index: int, pair: dict[str, Any], seed: i
 
     Under a specification (the problem's, or ``formula`` over its labels: :func:`sweep_specification`)
     the goal is a :class:`~prts_verify.specs.SpecGoal` whose ``target`` is the pair's target cell.
+
+    Parameters
+    ----------
+    source : str
+        A problem file path or a shipped problem name.
+    pair_index : int
+        Index of the pair in the sweep (names the row file).
+    seed : int
+        Planner seed.
+    bounds, soundness : str
+        The setting of this mission (``"paper"``/``"tight"``, ``"pwa"``/``"nonlinear"``).
+    planner : str
+        Planner name (``"cautious"`` by default).
+    env_name : str
+        World of the mission (``"ode"`` or ``"mujoco"``).
     """
     from prts_verify.planning import PlannerConfig, run_mission
     from prts_verify.planning.worlds import make_world
@@ -439,6 +466,8 @@ def run_sweep(
     workers, scheduler, executor : see :func:`prts_verify.campaigns.run_soundness_campaign`.
     out : path, optional
         Directory: ``sweep.json``, ``rows/*.json`` and ``missions/*/mission.json`` are written there.
+    progress : bool, optional
+        Show a progress bar (default: when stderr is a terminal).
 
     Returns
     -------

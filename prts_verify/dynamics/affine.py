@@ -96,7 +96,16 @@ class AffineModel:
         return x @ self.A.T + u @ self.B.T + self.c
 
     def allclose(self, other: AffineModel, *, rtol: float = MODEL_RTOL, atol: float = MODEL_ATOL) -> bool:
-        """Whether two models agree entrywise to the given tolerances."""
+        """Whether two models agree entrywise to the given tolerances.
+
+        Parameters
+        ----------
+        other : AffineModel
+            The model to compare with.
+        rtol, atol : float
+            Relative and absolute tolerances of ``numpy.allclose`` (defaults
+            :data:`~prts_verify.numeric.MODEL_RTOL`, :data:`~prts_verify.numeric.MODEL_ATOL`).
+        """
         return (
             self.A.shape == other.A.shape
             and self.B.shape == other.B.shape
@@ -106,7 +115,13 @@ class AffineModel:
         )
 
     def equals(self, other: AffineModel) -> bool:
-        """Exact (bitwise) equality of A, B, c."""
+        """Exact (bitwise) equality of A, B, c.
+
+        Parameters
+        ----------
+        other : AffineModel
+            The model to compare with.
+        """
         return self.allclose(other, rtol=0.0, atol=0.0)
 
     def __repr__(self) -> str:

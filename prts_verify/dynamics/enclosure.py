@@ -105,6 +105,13 @@ def enclosure_radii(E_A: np.ndarray, E_B: np.ndarray, E_c: np.ndarray, x_c: np.n
     ``x_c``, ``x_err`` (..., n)) broadcast against those of ``V`` (..., n). Every stage is
     rounded up (:func:`prts_verify.numeric.round_up`): each takes at most ``n + 2`` float
     operations on non-negative numbers.
+
+    Parameters
+    ----------
+    v_err : (..., n) array
+        Bound on the error of the float vertices ``V`` (0 for float-exact vertices).
+    u_bar : (m,) array
+        Upper bounds of ``|u|`` over ``P_u``, entrywise.
     """
     n = V.shape[-1]
     k = 2 * (n + E_B.shape[-1]) + 4  # operations per entry of s and per norm
@@ -189,7 +196,17 @@ def enclose_linearizations(system: Any, X: np.ndarray, A: np.ndarray, B: np.ndar
 
 def model_enclosure(E_A: np.ndarray, E_B: np.ndarray, E_c: np.ndarray, x_c: np.ndarray,
                     x_err: np.ndarray | None = None) -> ModelEnclosure:
-    """Wrap the radii of one model (read-only views, no copies)."""
+    """Wrap the radii of one model (read-only views, no copies).
+
+    Parameters
+    ----------
+    E_A, E_B, E_c : arrays
+        Entrywise error bounds of ``A`` (n, n), ``B`` (n, m) and ``c`` (n,).
+    x_c : (n,) array
+        The centre the model's error bounds refer to.
+    x_err : (n,) array, optional
+        Bound on the error of ``x_c`` itself (default 0).
+    """
     xe = np.zeros_like(np.asarray(x_c, dtype=np.float64)) if x_err is None else x_err
     return ModelEnclosure(readonly(np.asarray(E_A)), readonly(np.asarray(E_B)), readonly(np.asarray(E_c)),
                           readonly(np.asarray(x_c, dtype=np.float64)), readonly(np.asarray(xe, dtype=np.float64)))

@@ -205,7 +205,15 @@ def evaluate_interval(expr: sp.Expr, env: Mapping[sp.Symbol, Interval]) -> Inter
 
 def evaluate_intervals(exprs: Sequence[sp.Expr], env: Mapping[sp.Symbol, Interval]) -> list[Interval]:
     """:func:`evaluate_interval` of several expressions on the same boxes, with common
-    subexpressions evaluated once (a Jacobian shares most of its tree with ``f``)."""
+    subexpressions evaluated once (a Jacobian shares most of its tree with ``f``).
+
+    Parameters
+    ----------
+    exprs : sequence of sympy expressions
+        The expressions.
+    env : mapping Symbol -> Interval
+        The interval value of every free symbol.
+    """
     cache: dict[sp.Expr, Interval] = {}
 
     def ev(e: sp.Expr) -> Interval:

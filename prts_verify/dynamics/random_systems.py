@@ -141,7 +141,15 @@ class RandomSystemBatch:
         return self.f(x) + np.einsum("spab,spb->spa", self.g(x), u)
 
     def system(self, index: int, *, name: str = "") -> ControlAffineSystem:
-        """The sympy :class:`ControlAffineSystem` of member ``index`` (the same function)."""
+        """The sympy :class:`ControlAffineSystem` of member ``index`` (the same function).
+
+        Parameters
+        ----------
+        index : int
+            Member of the batch.
+        name : str
+            Name of the system (for reports).
+        """
         if not 0 <= index < self.count:
             raise DimensionError(f"RandomSystemBatch.system: index {index} outside 0..{self.count - 1}")
         i = index

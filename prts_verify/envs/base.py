@@ -129,5 +129,11 @@ class Environment(Protocol):
     ) -> Rollout:
         """Run ``u = policy(x)`` until the state leaves ``region = (H, h)`` (``H x <= h``) or
         ``t_max`` seconds pass. Raises :class:`~prts_verify.errors.SimulationDivergedError`
-        when the simulation blows up."""
+        when the simulation blows up.
+
+        Parameters
+        ----------
+        record_dt : float
+            Interval in seconds between recorded samples of the rollout.
+        """
         ...

@@ -198,7 +198,13 @@ class MJCFWorld:
         return out
 
     def reset(self, x0: np.ndarray, *, seed: int | None = None) -> Observation:
-        """Put the model at rest in ``qpos0`` with the mapped coordinates set to ``x0``; time 0."""
+        """Put the model at rest in ``qpos0`` with the mapped coordinates set to ``x0``; time 0.
+
+        Parameters
+        ----------
+        seed : int, optional
+            Reseeds the optional velocity noise (``None``: keep the current generator).
+        """
         x0 = np.asarray(x0, dtype=np.float64).reshape(-1)
         if x0.shape != (self._n,):
             raise DimensionError(f"MJCFWorld.reset: x0 must have shape ({self._n},), got {x0.shape}")
@@ -238,14 +244,26 @@ class MJCFWorld:
     def run_feedback(self, policy: Policy, *, t_max: float, region: tuple[np.ndarray, np.ndarray],
                      record_dt: float = 0.05) -> Rollout:
         """Run ``u = policy(x)`` every control period until the state leaves ``region`` or the
-        box, or ``t_max`` passes (:func:`prts_verify.envs.rollout.run_feedback`)."""
+        box, or ``t_max`` passes (:func:`prts_verify.envs.rollout.run_feedback`).
+
+        Parameters
+        ----------
+        record_dt : float
+            Interval in seconds between recorded samples of the rollout.
+        """
         if not self._is_reset:
             raise ResetNeededError("MJCFWorld.run_feedback: call reset(x0) first")
         return rollout.run_feedback(_Stepper(self), policy, t_max=t_max, region=region, domain=(self._lo, self._hi),
                                     m=self._m, record_dt=record_dt)
 
     def render(self, *, width: int = 640, height: int = 480, backends=("egl", "osmesa")) -> RenderResult:
-        """Render the current scene offscreen (the model's first camera, else the free camera)."""
+        """Render the current scene offscreen (the model's first camera, else the free camera).
+
+        Parameters
+        ----------
+        width, height, backends
+            As in :func:`prts_verify.envs.render.render_mjcf`.
+        """
         return render_mjcf(self._spec.model, np.array(self._data.qpos), width=width, height=height,
                            camera=self.camera, backends=backends)
 

@@ -562,7 +562,13 @@ class MuJoCoWorld:
         return np.array([x[0], x[1], self._terrain.height_at(float(x[0]), float(x[1])) + self._radius])
 
     def render(self, *, width: int = 640, height: int = 480, backends: Sequence[str] = ("egl", "osmesa")) -> RenderResult:
-        """Render the current scene offscreen (:func:`prts_verify.envs.render.render_mjcf`)."""
+        """Render the current scene offscreen (:func:`prts_verify.envs.render.render_mjcf`).
+
+        Parameters
+        ----------
+        width, height, backends
+            As in :func:`prts_verify.envs.render.render_mjcf`.
+        """
         return render_mjcf(self._xml, np.array(self._data.qpos), width=width, height=height, backends=backends)
 
     # ------------------------------------------------------------------ internals
@@ -674,7 +680,13 @@ class MuJoCoStepper:
         return self._buf
 
     def restore(self, snap: np.ndarray) -> None:
-        """Restore a :meth:`snapshot`."""
+        """Restore a :meth:`snapshot`.
+
+        Parameters
+        ----------
+        snap : array
+            A state returned by :meth:`snapshot`.
+        """
         mujoco.mj_setState(self._w._model, self._w._data, snap, _SNAPSHOT)
 
     def ended(self) -> RolloutReason | None:

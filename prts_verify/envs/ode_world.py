@@ -226,6 +226,11 @@ class ODEWorld:
 
         ``xdot`` of the observation is the velocity under ``u = 0`` (plus noise).
 
+        Parameters
+        ----------
+        seed : int, optional
+            Seed of the measurement noise (``None``: fresh entropy).
+
         Raises
         ------
         DimensionError, NonFiniteError

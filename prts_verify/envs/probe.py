@@ -92,6 +92,13 @@ def identify_local(
     column-scaled, by SVD) with centre ``x0``, so the probe and the planner's identification
     share one least-squares path.
 
+    Parameters
+    ----------
+    samples : int
+        Number of samples ``N`` (>= n + m + 2).
+    seed : int
+        Seeds the sample points and commands.
+
     Raises
     ------
     IdentificationError
@@ -276,13 +283,33 @@ class Authority:
     hold: float
 
     def best(self, n: object) -> np.ndarray:
-        """The largest speed reachable in each direction (the control-authority figure's value)."""
+        """The largest speed reachable in each direction (the control-authority figure's value).
+
+        Parameters
+        ----------
+        n : (n,) array_like
+            The direction.
+        """
         nv = np.asarray(n, dtype=np.float64).reshape(-1)
         return np.max(self.velocity @ nv, axis=1)
 
 
 def control_authority(world: Any, points: object, commands: object, *, hold: float = 1.0, average: float = 0.2) -> Authority:
-    """Measure :class:`Authority`: reset at every point, hold every command, record the velocity."""
+    """Measure :class:`Authority`: reset at every point, hold every command, record the velocity.
+
+    Parameters
+    ----------
+    world : world
+        Any world with ``reset`` and ``step``.
+    points : (k, n) array_like
+        Where to measure.
+    commands : (c, m) array_like
+        The commands to hold (e.g. the corners of ``P_u``).
+    hold : float
+        Seconds each command is held.
+    average : float
+        Seconds at the end of the hold over which the velocity is averaged.
+    """
     P = np.atleast_2d(np.asarray(points, dtype=np.float64))
     U = np.atleast_2d(np.asarray(commands, dtype=np.float64))
     dtp = float(world.control_dt) if hasattr(world, "control_dt") else float(world.dt_physics)
@@ -337,6 +364,13 @@ def finite_difference_model(
     (the denominators use the measured end points), ``B`` likewise in ``u``, and ``c`` so that
     the model reproduces the velocity at ``(x0, u0)``. The reference against which
     identification errors are reported (``prts-verify mission --env mujoco``).
+
+    Parameters
+    ----------
+    delta_x, delta_u : float
+        Half-widths of the state and input differences.
+    duration : float, optional
+        Length of each run (default ``world.settling_time``).
     """
     n, m = int(world.state_dim), int(world.control_dim)
     x0 = _vector(x0, n, "finite_difference_model: x0")

@@ -70,6 +70,17 @@ def render_frames(
 ) -> RenderResult:
     """Render one frame per row of ``qpos`` (k, nq); ``model`` is MJCF text or a file path.
 
+    Parameters
+    ----------
+    width, height : int
+        Image size in pixels.
+    camera : str
+        Name of the MJCF camera (the free camera when the model has none of that name).
+    backends : sequence of str
+        OpenGL backends (``MUJOCO_GL``) to try, in order, each in a subprocess.
+    timeout : float
+        Seconds a backend's subprocess may take before the next one is tried.
+
     Returns
     -------
     RenderResult
@@ -114,6 +125,12 @@ def render_mjcf(
     camera: str = "overview",
     backends: Sequence[str] = ("egl", "osmesa"),
 ) -> RenderResult:
-    """Render one frame of ``model`` at ``qpos`` (see :func:`render_frames`)."""
+    """Render one frame of ``model`` at ``qpos`` (see :func:`render_frames`).
+
+    Parameters
+    ----------
+    width, height, camera, backends
+        As in :func:`render_frames`.
+    """
     res = render_frames(model, np.asarray(qpos)[None, :], width=width, height=height, camera=camera, backends=backends)
     return RenderResult(image=res.image, backend=res.backend, reason=res.reason)

@@ -53,7 +53,13 @@ class Stepper(Protocol):
         ...
 
     def restore(self, snap: Any) -> None:
-        """Restore a :meth:`snapshot` (physics state and time)."""
+        """Restore a :meth:`snapshot` (physics state and time).
+
+        Parameters
+        ----------
+        snap : object
+            A state returned by :meth:`snapshot`.
+        """
         ...
 
     def ended(self) -> RolloutReason | None:
@@ -103,6 +109,12 @@ def run_feedback(
     region or the domain is replayed one physics step at a time, so the run stops within one
     physics step of the boundary. Samples are recorded at the first control instant past
     every multiple of ``record_dt``, plus the start and the final instant.
+
+    Parameters
+    ----------
+    call_policy : callable, optional
+        ``call_policy(policy, x) -> u``, the world's own way of evaluating the policy; default:
+        ``policy(x)`` with its shape and finiteness checked.
 
     Raises
     ------

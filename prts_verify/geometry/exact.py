@@ -11,7 +11,13 @@ __all__ = ["det", "dot", "rank", "spans"]
 
 
 def dot(a: Sequence[Fraction], b: Sequence[Fraction]) -> Fraction:
-    """Exact inner product."""
+    """Exact inner product.
+
+    Parameters
+    ----------
+    a, b : sequences of Fraction
+        Vectors of equal length.
+    """
     return sum((x * y for x, y in zip(a, b)), Fraction(0))
 
 
@@ -49,7 +55,13 @@ def rank(rows: Sequence[Sequence[Fraction]]) -> int:
 
 
 def det(rows: Sequence[Sequence[Fraction]]) -> Fraction:
-    """Exact determinant of a square matrix."""
+    """Exact determinant of a square matrix.
+
+    Parameters
+    ----------
+    rows : sequence of sequences of Fraction
+        The rows of the square matrix.
+    """
     n = len(rows)
     if any(len(r) != n for r in rows):
         raise ValueError("det: the matrix is not square")

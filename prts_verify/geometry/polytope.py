@@ -196,7 +196,15 @@ class Polytope:
 
     @classmethod
     def from_float_hrep(cls, A: object, b: object) -> Polytope:
-        """Like :meth:`from_hrep`, converting floating-point entries to their exact binary value."""
+        """Like :meth:`from_hrep`, converting floating-point entries to their exact binary value.
+
+        Parameters
+        ----------
+        A : (K, n) array_like
+            Row normals of ``A x <= b``.
+        b : (K,) array_like
+            Right-hand sides.
+        """
         return cls._hrep(A, b, allow_float=True)
 
     @classmethod
@@ -221,7 +229,13 @@ class Polytope:
 
     @classmethod
     def from_float_vrep(cls, V: object) -> Polytope:
-        """Like :meth:`from_vrep`, converting floating-point entries to their exact binary value."""
+        """Like :meth:`from_vrep`, converting floating-point entries to their exact binary value.
+
+        Parameters
+        ----------
+        V : (M, n) array_like
+            Points whose hull is the polytope.
+        """
         return cls._vrep(V, allow_float=True)
 
     @classmethod
@@ -277,6 +291,11 @@ class Polytope:
 
         Facet ``2k`` is the ``-x_k`` side (paper/SPEC name ``-k``), facet ``2k + 1`` the
         ``+x_k`` side. Built in closed form, without calling cdd, so large grids are cheap.
+
+        Parameters
+        ----------
+        lower, upper : (n,) exact numbers
+            The corners, ``lower < upper`` entrywise.
         """
         lo = _exact_vector(lower, "lower", allow_float=False)
         hi = _exact_vector(upper, "upper", allow_float=False)
@@ -374,7 +393,13 @@ class Polytope:
     def is_equivalent(self, other: Polytope) -> bool:
         """Whether both describe the same set (exact). Minimal H-reps of full-dimensional
         polytopes are unique up to row order and positive scaling, which the canonical
-        row scaling removes."""
+        row scaling removes.
+
+        Parameters
+        ----------
+        other : Polytope
+            The polytope to compare with.
+        """
         if not isinstance(other, Polytope):
             raise DimensionError(f"is_equivalent: expected a Polytope, got {type(other).__name__}")
         if other.n != self.n:
@@ -388,7 +413,13 @@ class Polytope:
         return _cdd.interior_radius(list(self.A) + list(other.A), list(self.b) + list(other.b)) > 0
 
     def translate(self, offset: object) -> Polytope:
-        """The polytope shifted by an exact vector (structure and facet order kept)."""
+        """The polytope shifted by an exact vector (structure and facet order kept).
+
+        Parameters
+        ----------
+        offset : (n,) exact numbers
+            The shift.
+        """
         d = _exact_vector(offset, "offset", allow_float=False)
         if len(d) != self.n:
             raise DimensionError(f"translate: offset has {len(d)} entries, expected {self.n}")

@@ -45,7 +45,13 @@ class Command(enum.Enum):
 
 
 def grid_counts(shape: tuple[int, ...]) -> tuple[int, int]:
-    """Cells and candidate edges (ordered pairs of face neighbours) of a grid, in closed form."""
+    """Cells and candidate edges (ordered pairs of face neighbours) of a grid, in closed form.
+
+    Parameters
+    ----------
+    shape : tuple of int
+        Cells per axis.
+    """
     cells = math.prod(shape)
     edges = sum(2 * (s - 1) * (cells // s) for s in shape)
     return cells, edges
@@ -140,6 +146,15 @@ def check_budget(problem: Any, command: Command | str, *, force: bool = False, r
     """Raise :class:`BudgetExceededError` when ``command`` (``repeat`` times) would exceed the budget.
 
     Returns the estimate either way (``force=True`` never raises).
+
+    Parameters
+    ----------
+    problem : Problem
+        The problem the command runs on.
+    time_budget : float
+        Seconds allowed.
+    memory_budget : float
+        Megabytes allowed.
     """
     cmd = Command(command)
     est = estimate_cost(problem)

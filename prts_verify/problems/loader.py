@@ -231,7 +231,15 @@ def _symbols(value: object, key: str) -> tuple[sp.Symbol, ...]:
 
 # ---------------------------------------------------------------------------- parsing
 def parse_problem(doc: Mapping[str, Any], *, source: str = "") -> Problem:
-    """Validate a parsed TOML document (a dict) into a :class:`Problem`."""
+    """Validate a parsed TOML document (a dict) into a :class:`Problem`.
+
+    Parameters
+    ----------
+    doc : mapping
+        The parsed TOML document.
+    source : str
+        Where it came from, for error messages.
+    """
     if not isinstance(doc, Mapping):
         raise ProblemFileError("a problem must be a TOML table")
     unknown = sorted(set(doc) - _TOP_KEYS)
@@ -392,6 +400,11 @@ def parse_problem(doc: Mapping[str, Any], *, source: str = "") -> Problem:
 def load_problem(path: str | Path) -> Problem:
     """Read and validate a problem file (SPEC section 3).
 
+    Parameters
+    ----------
+    path : str or Path
+        The problem file (TOML).
+
     Raises
     ------
     ProblemFileError
@@ -420,5 +433,11 @@ def load_problem(path: str | Path) -> Problem:
 
 
 def builtin_problem(name: str = "paper") -> Problem:
-    """A problem shipped in ``prts_verify/problems/`` (``"paper"``: the paper's Sec. V)."""
+    """A problem shipped in ``prts_verify/problems/`` (``"paper"``: the paper's Sec. V).
+
+    Parameters
+    ----------
+    name : str
+        Stem of a shipped problem file.
+    """
     return load_problem(BUILTIN_DIR / f"{name}.toml")

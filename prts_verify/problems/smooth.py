@@ -60,6 +60,15 @@ def check_smooth_on_box(exprs: Sequence[tuple[str, sp.Expr]], symbols: Sequence[
                         lower: Sequence[float], upper: Sequence[float]) -> None:
     """Prove every guard of every ``(key, expr)`` on the box ``[lower, upper]``.
 
+    Parameters
+    ----------
+    exprs : sequence of (str, sympy expression)
+        Each formula with the problem-file key it came from.
+    symbols : sequence of sympy symbols
+        The state variables, in box order.
+    lower, upper : sequences of float
+        The box.
+
     Raises
     ------
     ProblemFileError

@@ -77,6 +77,13 @@ def parse_world_table(value: object, *, source: str, n: int, m: int) -> MuJoCoMo
 
     Returns ``None`` when the table has no ``mujoco`` entry.
 
+    Parameters
+    ----------
+    value : object
+        The ``[world]`` table as parsed from TOML (``None`` when absent).
+    source : str
+        Where it came from, for error messages.
+
     Raises
     ------
     ProblemFileError

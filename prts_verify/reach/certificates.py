@@ -221,7 +221,15 @@ def _frac_vec(x: np.ndarray) -> tuple[Fraction, ...]:
 
 
 def verify_controls_exact(problem: EdgeProblem, controls: np.ndarray) -> bool:
-    """Exact check of the CERTAIN certificate (see module docstring)."""
+    """Exact check of the CERTAIN certificate (see module docstring).
+
+    Parameters
+    ----------
+    problem : EdgeProblem
+        The edge's vertex conditions.
+    controls : (M, m) array
+        One control per vertex.
+    """
     U = np.asarray(controls, dtype=np.float64)
     if U.shape != (problem.cell.M, problem.model.m) or not np.all(np.isfinite(U)):
         return False
@@ -229,14 +237,36 @@ def verify_controls_exact(problem: EdgeProblem, controls: np.ndarray) -> bool:
 
 
 def verify_farkas_exact(problem: EdgeProblem, vertex: int, pieces: tuple) -> bool:
-    """Exact check of the ABSENT certificate at ``vertex`` (see module docstring)."""
+    """Exact check of the ABSENT certificate at ``vertex`` (see module docstring).
+
+    Parameters
+    ----------
+    problem : EdgeProblem
+        The edge's vertex conditions.
+    vertex : int
+        The refuting vertex ``j``.
+    pieces : tuple
+        One ``(sigma, y)`` per piece of ``P_u``.
+    """
     if not _covers(problem, pieces):
         return False
     return all(farkas_piece_exact(problem, vertex, sigma, y) for sigma, y in pieces)
 
 
 def farkas_piece_exact(problem: EdgeProblem, vertex: int, sigma: tuple[int, ...] | None, y: object) -> bool:
-    """Exact check that multipliers ``y`` refute the expanded strict row on one piece."""
+    """Exact check that multipliers ``y`` refute the expanded strict row on one piece.
+
+    Parameters
+    ----------
+    problem : EdgeProblem
+        The edge's vertex conditions.
+    vertex : int
+        The refuting vertex ``j``.
+    sigma : tuple of int or None
+        The sign orthant of the piece of ``P_u`` (``None``: all of ``P_u``).
+    y : array_like
+        The multipliers.
+    """
     if problem.P_u.piece_vertices(sigma) is None:
         return True  # an empty / lower-dimensional piece needs no multiplier
     bound = farkas_piece_bound_exact(problem, vertex, sigma, y)
@@ -247,7 +277,13 @@ def farkas_piece_bound_exact(problem: EdgeProblem, vertex: int, sigma: tuple[int
                              y: object) -> Fraction | None:
     """The exact ABSENT bound :math:`\\max_w (a - G^\\top y)^\\top w - y^\\top r_G + r` of
     multipliers ``y`` on one (full-dimensional) piece, or None where ``y`` is not admissible
-    (wrong shape, negative, non-finite, a whole-``P_u`` piece with a B-term, an empty piece)."""
+    (wrong shape, negative, non-finite, a whole-``P_u`` piece with a B-term, an empty piece).
+
+    Parameters
+    ----------
+    problem, vertex, sigma, y
+        As in :func:`farkas_piece_exact`.
+    """
     W = problem.P_u.piece_vertices(sigma)
     if W is None:
         return None
@@ -269,7 +305,17 @@ def farkas_piece_bound_exact(problem: EdgeProblem, vertex: int, sigma: tuple[int
 
 
 def vertex_control_exact(problem: EdgeProblem, j: int, u: object) -> Fraction | None:
-    """Exact check of one vertex control: the exact strict-row value if all rows hold, else None."""
+    """Exact check of one vertex control: the exact strict-row value if all rows hold, else None.
+
+    Parameters
+    ----------
+    problem : EdgeProblem
+        The edge's vertex conditions.
+    j : int
+        The vertex.
+    u : array_like
+        Its control.
+    """
     ua = np.asarray(u, dtype=np.float64).reshape(-1)
     if ua.shape != (problem.model.m,) or not np.all(np.isfinite(ua)):
         return None

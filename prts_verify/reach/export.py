@@ -50,7 +50,13 @@ def certificate_kind(v: EdgeVerdict) -> str | None:
 def edge_records(verdicts: Mapping[tuple, EdgeVerdict], *, truth: Mapping | None = None) -> list[dict[str, Any]]:
     """One JSON object per verdict: ``source``, ``target``, ``facet``, ``class``, ``reason``,
     ``margin`` (``null`` when infinite or undefined), ``reference``, ``certificate`` (its kind or
-    ``null``), and ``truth`` (the ground-truth class) when ``truth`` is given."""
+    ``null``), and ``truth`` (the ground-truth class) when ``truth`` is given.
+
+    Parameters
+    ----------
+    verdicts : mapping (source, target) -> EdgeVerdict
+        The verdicts.
+    """
     out = []
     for v in verdicts.values():
         d = v.to_json()
@@ -71,7 +77,15 @@ def _qvec(xs: Iterable[object]) -> list[str]:
 
 
 def certificate_record(v: EdgeVerdict, *, problem_name: str = "") -> dict[str, Any] | None:
-    """The exact, self-contained record of ``v``'s certificate (``None`` for UNCERTAIN)."""
+    """The exact, self-contained record of ``v``'s certificate (``None`` for UNCERTAIN).
+
+    Parameters
+    ----------
+    v : EdgeVerdict
+        The verdict.
+    problem_name : str
+        Recorded in the record (which problem it belongs to).
+    """
     cert: Certificate | None = v.certificate
     if cert is None:
         return None

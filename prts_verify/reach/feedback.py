@@ -65,7 +65,13 @@ class FeedbackLaw:
         return self.controls.shape[1]
 
     def barycentric(self, x: np.ndarray) -> np.ndarray:
-        """Barycentric coordinates of points (..., n) in every simplex: (..., S, n+1)."""
+        """Barycentric coordinates of points (..., n) in every simplex: (..., S, n+1).
+
+        Parameters
+        ----------
+        x : (..., n) array
+            The points.
+        """
         lam = np.einsum("sij,...sj->...si", self._Tinv, x[..., None, :] - self._base)
         lam0 = 1.0 - lam.sum(axis=-1, keepdims=True)
         return np.concatenate([lam0, lam], axis=-1)
@@ -220,6 +226,8 @@ def synthesize_affine_feedback(certificate_or_problem: object, *, backend: objec
     ----------
     certificate_or_problem : Certificate or EdgeProblem
     backend : LP backend name or object (the LP has ``m (n + 1 + M) + 1`` variables)
+    tighten : float, optional
+        Margin ``tau`` of the non-strict rows (default :data:`~prts_verify.numeric.LP_TIGHTEN`).
 
     Returns
     -------

@@ -159,7 +159,13 @@ def _sqrt_upper(q: Fraction) -> Fraction:
 
 
 def check_record(rec: Any) -> CheckResult:
-    """Re-verify one exported certificate record (see the module docstring)."""
+    """Re-verify one exported certificate record (see the module docstring).
+
+    Parameters
+    ----------
+    rec : dict
+        A record of :func:`prts_verify.reach.export.certificate_record`.
+    """
     try:
         _check(rec)
     except _RejectedError as e:

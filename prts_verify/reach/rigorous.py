@@ -62,14 +62,26 @@ def float_up(q: Fraction) -> float:
 
 def norm_upper(vec: Sequence[Fraction]) -> float:
     """Return a float that is a rigorous upper bound of the Euclidean norm of an exact vector
-    (exact for axis-aligned vectors, e.g. grid facet normals)."""
+    (exact for axis-aligned vectors, e.g. grid facet normals).
+
+    Parameters
+    ----------
+    vec : sequence of Fraction
+        The vector.
+    """
     s = sum((x * x for x in vec), Fraction(0))
     return float_up(sqrt_upper(s))
 
 
 def is_float_exact(values: object) -> bool:
     """Whether every Fraction in a nested sequence is exactly a float (so the float path
-    sees the very numbers of the exact check)."""
+    sees the very numbers of the exact check).
+
+    Parameters
+    ----------
+    values : nested sequences of Fraction
+        The exact values.
+    """
     if isinstance(values, Fraction):
         return Fraction(float(values)) == values
     return all(is_float_exact(v) for v in values)  # type: ignore[union-attr]

@@ -45,6 +45,12 @@ _S_CAP = 1e6
 def balanced_certificate(certificate: Certificate, *, backend: LPBackend | None = None) -> tuple[Certificate, Fraction]:
     """Re-centre the vertex controls of a CERTAIN own-model certificate (see module doc).
 
+    Parameters
+    ----------
+    backend : LPBackend, optional
+        The LP backend of the re-centring LP (default: exact vertex enumeration,
+        ``EnumerationBackend``).
+
     Returns
     -------
     (Certificate, Fraction)
@@ -104,7 +110,16 @@ def _c1(cert: Certificate) -> Fraction | None:
 
 def balanced_verdict(verdict: EdgeVerdict, *, backend: LPBackend | None = None) -> EdgeVerdict:
     """The same CERTAIN verdict with balanced (re-centred, exactly verified) vertex controls;
-    its ``slack_lower`` is the exact ``c1`` of the new controls (for the time bound)."""
+    its ``slack_lower`` is the exact ``c1`` of the new controls (for the time bound).
+
+    Parameters
+    ----------
+    verdict : EdgeVerdict
+        A CERTAIN verdict.
+    backend : LPBackend, optional
+        The LP backend of the re-centring LP (default: exact vertex enumeration,
+        ``EnumerationBackend``).
+    """
     if verdict.edge_class is not EdgeClass.CERTAIN or verdict.certificate is None:
         return verdict
     cert, c1 = balanced_certificate(verdict.certificate, backend=backend)

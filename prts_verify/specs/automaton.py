@@ -36,7 +36,17 @@ _MONA_TIMEOUT = 120.0  # seconds; formulas of a few labels take milliseconds
 
 
 class MissingToolError(MissingDependencyError):
-    """A command-line tool (MONA) that is not installed; the message gives the install hint."""
+    """A command-line tool (MONA) that is not installed; the message gives the install hint.
+
+    Parameters
+    ----------
+    tool : str
+        The missing program.
+    hint : str
+        How to install it.
+    purpose : str
+        What it is needed for (in the message).
+    """
 
     def __init__(self, tool: str, hint: str, purpose: str = "") -> None:
         why = f" (needed for {purpose})" if purpose else ""

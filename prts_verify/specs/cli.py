@@ -12,7 +12,17 @@ __all__ = ["add_spec_command"]
 
 def add_spec_command(sub: argparse._SubParsersAction, write_json: Callable[[str | None, dict], None],
                      load_problem: Callable[[str], Any]) -> None:
-    """Add the ``spec`` subcommand: the labelled cells and the automaton of a problem's specification."""
+    """Add the ``spec`` subcommand: the labelled cells and the automaton of a problem's specification.
+
+    Parameters
+    ----------
+    sub : argparse subparsers
+        Where to add the subcommand.
+    write_json : callable
+        ``write_json(path, obj)``, the CLI's JSON writer (``--json``).
+    load_problem : callable
+        ``load_problem(source) -> Problem``, the CLI's problem loader.
+    """
     p = sub.add_parser("spec", help="print a problem's labelled cells and the automaton of its formula (SPEC section 5)")
     p.add_argument("file", help="problem file or shipped problem name (e.g. 'paper_reach_avoid')")
     p.add_argument("--formula", default=None, help="check this LTLf formula against the file's labels instead")

@@ -45,6 +45,9 @@ class SpecGoal:
         Formula, automaton and labelling.
     cells : iterable of cell ids
         The partition's cells: their letters are the alphabet the trace can use.
+    product_search : bool
+        Let :meth:`observe` prefer the first cell of the cheapest accepting run of the product
+        (default); ``False``: :meth:`goal_cells` offers every closer cell.
     """
 
     def __init__(self, spec: Specification, cells: Iterable[CellId], *, product_search: bool = True) -> None:
@@ -119,6 +122,13 @@ class SpecGoal:
         strictly closer to acceptance: a subgoal from which the later stages are still
         reachable, rather than the nearest one. Without a run (or with ``product_search``
         off) :meth:`goal_cells` offers every closer cell, as before.
+
+        Parameters
+        ----------
+        edges : mapping (source, target) -> weight
+            The optimistic graph.
+        current : CellId
+            The cell the robot is in.
         """
         self.preferred = None
         d = self.distance.get(self.q)

@@ -51,7 +51,13 @@ def spec_report(spec: Specification, partition: Any, start: Any = None) -> dict[
 
 
 def format_spec_report(rep: dict[str, Any]) -> str:
-    """Readable lines of :func:`spec_report`."""
+    """Readable lines of :func:`spec_report`.
+
+    Parameters
+    ----------
+    rep : dict
+        A report of :func:`spec_report`.
+    """
     a = rep["automaton"]
     lines = [f"formula   {rep['formula']}" + ("" if rep["explicit"] else "   (default: no [specification])"),
              f"  as read {rep['normalized']}", "labels"]

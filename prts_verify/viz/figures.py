@@ -94,7 +94,23 @@ def _polygons(partition) -> tuple[list[Any], list[np.ndarray]]:
 
 def draw_partition(ax, partition, *, start_cell=None, target_cell=None, face="none", lw=0.4,
                    axis_names: tuple[str, str] = ("$x_1$", "$x_2$")) -> None:
-    """Draw the cells (outlines), the start and target cells tinted in their role colours."""
+    """Draw the cells (outlines), the start and target cells tinted in their role colours.
+
+    Parameters
+    ----------
+    ax : matplotlib Axes
+        Where to draw.
+    partition : Partition
+        The cells.
+    start_cell, target_cell : CellId, optional
+        Cells to tint in the start and target colours.
+    face : str
+        Face colour of the other cells.
+    lw : float
+        Outline width.
+    axis_names : (str, str)
+        Axis labels.
+    """
     cells, polys = _polygons(partition)
     faces = []
     for c in cells:
@@ -115,7 +131,21 @@ def draw_partition(ax, partition, *, start_cell=None, target_cell=None, face="no
 
 
 def draw_edges(ax, partition, edges: Iterable[tuple[Any, Any]], *, color: str, scale: float = 0.42, width: float = 0.004) -> int:
-    """Draw an arrow from each source centre toward the shared facet; returns the count."""
+    """Draw an arrow from each source centre toward the shared facet; returns the count.
+
+    Parameters
+    ----------
+    ax, partition
+        As in :func:`draw_partition`.
+    edges : iterable of (source, target)
+        The edges.
+    color : str
+        Arrow colour.
+    scale : float
+        Arrow length as a fraction of the distance between the two cell centres.
+    width : float
+        Arrow shaft width (axes fraction).
+    """
     starts, vecs = [], []
     for s, t in edges:
         P = partition.cell(s)
@@ -143,7 +173,17 @@ def _legend(ax, handles) -> None:
 def figure1(log: MissionLog, *, iteration: int = -1, ground_truth_caption: str | None = None, problem=None):
     """Fig. 1: ground truth (left), predictive graph and planned path (centre), trajectory (right).
 
-    ``problem`` defaults to the log's saved copy (pass it to avoid reparsing)."""
+    ``problem`` defaults to the log's saved copy (pass it to avoid reparsing).
+
+    Parameters
+    ----------
+    log : MissionLog
+        The mission.
+    iteration : int
+        Planning step whose graph is shown (default: the last).
+    ground_truth_caption : str, optional
+        Title of the left panel (default: names the ground truth).
+    """
     problem = problem or log.problem()
     part = problem.partition
     start_cell = part.locate(problem.mission.start) if problem.mission else None
@@ -207,7 +247,15 @@ def _trajectory(ax, log: MissionLog) -> None:
 
 
 def figure2(log: MissionLog, *, problem=None):
-    """Fig. 2: the trajectory of the robot, start (green) and target (purple) markers."""
+    """Fig. 2: the trajectory of the robot, start (green) and target (purple) markers.
+
+    Parameters
+    ----------
+    log : MissionLog
+        The mission.
+    problem : Problem, optional
+        Defaults to the log's saved copy.
+    """
     problem = problem or log.problem()
     fig, ax = plt.subplots(figsize=(4.2, 4.2), constrained_layout=True)
     draw_partition(ax, problem.partition, axis_names=_axis_names(problem))
@@ -242,7 +290,17 @@ def clean_figures(out_dir: str | Path) -> list[Path]:
 
 
 def save_figure(fig, out_dir: str | Path, stem: str) -> list[Path]:
-    """Save ``fig`` as PNG (200 dpi) and PDF; return the paths."""
+    """Save ``fig`` as PNG (200 dpi) and PDF; return the paths.
+
+    Parameters
+    ----------
+    fig : matplotlib Figure
+        The figure.
+    out_dir : str or Path
+        Directory to write into.
+    stem : str
+        File name without suffix.
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = [out / f"{stem}.png", out / f"{stem}.pdf"]

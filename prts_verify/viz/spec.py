@@ -30,7 +30,17 @@ def avoided_labels(formula: str) -> set[str]:
 
 
 def draw_labels(ax, spec, partition) -> list[Any]:
-    """Draw every labelled cell (avoided labels hatched, goals coloured); return the legend handles."""
+    """Draw every labelled cell (avoided labels hatched, goals coloured); return the legend handles.
+
+    Parameters
+    ----------
+    ax : matplotlib Axes
+        Where to draw.
+    spec : Specification
+        The labelling of the cells.
+    partition : Partition
+        The cells.
+    """
     cells, polys = _polygons(partition)
     poly_of = dict(zip(cells, polys))
     avoid = avoided_labels(spec.formula)

@@ -78,6 +78,8 @@ def plot_terrain(
         Show the terrain beyond the state box (default: the state box only).
     ax : matplotlib Axes, optional
         Draw into it; a new figure is created otherwise.
+    title : str, optional
+        Axes title.
 
     Returns
     -------
@@ -170,6 +172,17 @@ def save_terrain_figure(
 ) -> tuple[Path, Path]:
     """Draw :func:`plot_terrain` and write it as PNG and PDF next to ``path`` (suffix ignored).
 
+    Parameters
+    ----------
+    world_or_info : MuJoCoWorld or TerrainInfo
+        As in :func:`plot_terrain`.
+    path : str or Path
+        Output path (suffix replaced by .png and .pdf).
+    x : (k, 2) array_like, optional
+        Trajectory.
+    **kwargs
+        Passed to :func:`plot_terrain`.
+
     Returns
     -------
     (Path, Path)
@@ -190,6 +203,11 @@ def render_frame(world: object, path: str | Path, *, width: int = 640, height: i
 
     Tries ``MUJOCO_GL=egl`` then ``osmesa`` (see ``MuJoCoWorld.render``). Never raises
     because rendering is unavailable: the result then has ``path=None`` and the reason.
+
+    Parameters
+    ----------
+    width, height : int
+        Image size in pixels.
     """
     render = getattr(world, "render", None)
     if render is None:
@@ -211,6 +229,17 @@ def plot_authority(authority: object, shape: tuple[int, int], lower: object, upp
     along it that any corner command of ``P_u`` reaches from rest at each cell centre. Red
     cells (negative) are cells where no admissible command moves the state that way: there
     the state cannot be held, and every identification drifts out.
+
+    Parameters
+    ----------
+    authority : Authority
+        The measurement.
+    shape : (int, int)
+        Grid of the measured points (x1 count, x2 count).
+    lower, upper : (2,) array_like
+        The box the grid covers.
+    title : str
+        Figure title.
     """
     lo = np.asarray(lower, dtype=float)
     hi = np.asarray(upper, dtype=float)

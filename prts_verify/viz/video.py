@@ -40,6 +40,17 @@ def save_video_source(world: Any, t: np.ndarray, x: np.ndarray, out: str | Path)
     """Save what :func:`write_video` needs: the model, the pose of every state, the times.
 
     Returns False (and saves nothing) for a world without a MuJoCo model.
+
+    Parameters
+    ----------
+    world : world
+        The mission's world (a MuJoCo world, else nothing is saved).
+    t : (k,) array
+        Times of the trajectory.
+    x : (k, n) array
+        States of the trajectory.
+    out : str or Path
+        The mission's log directory.
     """
     if not hasattr(world, "qpos_of"):
         return False
@@ -89,6 +100,11 @@ def write_video(
     Frames are taken at equal steps of simulated time (at most ``seconds * fps`` of them).
     Returns a :class:`VideoResult` whose ``path`` is ``None`` (with the reason) when the log
     has no MuJoCo model or no offscreen OpenGL backend works; never raises for those.
+
+    Parameters
+    ----------
+    width, height : int
+        Frame size in pixels.
 
     Raises
     ------
