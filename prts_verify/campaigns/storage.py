@@ -27,6 +27,9 @@ from prts_verify.reach import (
     predict_edges,
 )
 
+#: Wall-time floor (seconds) of the throughput figures: an empty campaign divides by it.
+_MIN_WALL_TIME = 1e-12
+
 
 @dataclass(frozen=True, eq=False)
 class CampaignResult:
@@ -94,7 +97,7 @@ class CampaignResult:
         d = self.deterministic_json()
         for vc, f in zip(d["violation_cases"], self.reproducer_files or [None] * len(self.violations)):
             vc["file"] = f
-        t = max(self.wall_time, 1e-12)
+        t = max(self.wall_time, _MIN_WALL_TIME)
         d["throughput"] = {
             "verdicts_per_s": self.total_verdicts / t,
             "trajectories_per_s": self.checks.get("trajectories", 0) / t,
@@ -115,7 +118,7 @@ class CampaignResult:
         return (f"{self.cases} cases, {sum(v.values())} verdicts (certain {v['certain']}, absent {v['absent']}, "
                 f"uncertain {v['uncertain']}; decided {self.decided_fraction:.1%}), {c.get('trajectories', 0)} "
                 f"closed-loop trajectories, {len(self.violations)} violations; "
-                f"{self.total_verdicts / max(self.wall_time, 1e-12):.0f} verdicts/s over {self.wall_time:.1f} s"
+                f"{self.total_verdicts / max(self.wall_time, _MIN_WALL_TIME):.0f} verdicts/s over {self.wall_time:.1f} s"
                 + ("" if self.complete else f" [partial: {self.chunks_done}/{self.settings.chunks} chunks]"))
 
 
@@ -182,7 +185,15 @@ def checkpoint_path(out: str | Path) -> Path:
 
 
 def write_reproducers(violations: list[dict[str, Any]], directory: str | Path) -> list[str]:
-    """Write one JSON reproducer per violation; returns the paths."""
+    """Write one JSON reproducer per violation; returns the paths.
+
+    Parameters
+    ----------
+    violations : list of dict
+        The violations of a campaign result.
+    directory : str or Path
+        Where to write them (created if missing).
+    """
     d = Path(directory)
     d.mkdir(parents=True, exist_ok=True)
     out = []
@@ -201,6 +212,11 @@ def replay_reproducer(path: str | Path) -> dict[str, Any]:
     parameters, cell, facet, reference and verdict stored beside it document the violation
     without the toolbox. The replay uses the stored system parameters (so it also works after
     the random family changes) with the campaign defaults for everything else.
+
+    Parameters
+    ----------
+    path : str or Path
+        A reproducer file written by :func:`write_reproducers`.
     """
     rec = json.loads(Path(path).read_text(encoding="utf-8"))
     sysm = _system_from_params(rec["system_params"])

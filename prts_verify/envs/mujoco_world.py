@@ -45,6 +45,7 @@ from prts_verify.envs.render import RenderResult, render_mjcf
 from prts_verify.envs.settings import DEFAULT_TERRAIN, ROVER, RobotKind, RobotSettings, TerrainSettings
 from prts_verify.envs.terrain import FrictionPatch, generate_terrain
 from prts_verify.errors import DimensionError, NonFiniteError, SimulationDivergedError
+from prts_verify.numeric import STEP_RTOL
 
 __all__ = [
     "MuJoCoWorld",
@@ -84,9 +85,9 @@ if mujoco.get_mju_user_warning() is None:
 # Everything mj_step reads: replaying from it reproduces the steps bitwise.
 _SNAPSHOT = int(mujoco.mjtState.mjSTATE_INTEGRATION)
 
-#: Relative tolerance for deciding that a duration is a whole number of physics steps
-#: (``0.1 / 0.002`` is 50.000000000000004 in binary floating point).
-STEP_RTOL: float = 1e-9
+#: Friction colour scale of the MJCF terrain texture never below this, so a frictionless
+#: world still gets a finite shade.
+_MIN_FRICTION_SHADE = 1e-3
 
 # Public lower-case names -> MJCF spellings.
 _INTEGRATORS = {"euler": "Euler", "implicit": "implicit", "implicitfast": "implicitfast", "rk4": "RK4"}
@@ -290,7 +291,7 @@ class MuJoCoWorld:
         T = self._terrain
         ex = T.tile_edges_x
         ey = T.tile_edges_y
-        fmax = max(float(T.friction.max()), 1e-3)
+        fmax = max(float(T.friction.max()), _MIN_FRICTION_SHADE)
         assets: list[str] = []
         geoms: list[str] = []
         for i in range(len(ey) - 1):
@@ -561,7 +562,13 @@ class MuJoCoWorld:
         return np.array([x[0], x[1], self._terrain.height_at(float(x[0]), float(x[1])) + self._radius])
 
     def render(self, *, width: int = 640, height: int = 480, backends: Sequence[str] = ("egl", "osmesa")) -> RenderResult:
-        """Render the current scene offscreen (:func:`prts_verify.envs.render.render_mjcf`)."""
+        """Render the current scene offscreen (:func:`prts_verify.envs.render.render_mjcf`).
+
+        Parameters
+        ----------
+        width, height, backends
+            As in :func:`prts_verify.envs.render.render_mjcf`.
+        """
         return render_mjcf(self._xml, np.array(self._data.qpos), width=width, height=height, backends=backends)
 
     # ------------------------------------------------------------------ internals
@@ -673,7 +680,13 @@ class MuJoCoStepper:
         return self._buf
 
     def restore(self, snap: np.ndarray) -> None:
-        """Restore a :meth:`snapshot`."""
+        """Restore a :meth:`snapshot`.
+
+        Parameters
+        ----------
+        snap : array
+            A state returned by :meth:`snapshot`.
+        """
         mujoco.mj_setState(self._w._model, self._w._data, snap, _SNAPSHOT)
 
     def ended(self) -> RolloutReason | None:

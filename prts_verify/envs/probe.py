@@ -14,8 +14,9 @@ from typing import Any
 
 import numpy as np
 
+from prts_verify.dynamics.sysid import fit_affine
 from prts_verify.errors import DimensionError, IdentificationError, NonFiniteError
-from prts_verify.numeric import SYSID_RANK_TOL, readonly
+from prts_verify.numeric import readonly
 
 __all__ = [
     "Authority",
@@ -27,6 +28,11 @@ __all__ = [
     "finite_difference_model",
     "identify_local",
 ]
+
+
+#: Finite differences divide by the measured end-point spread, floored at this fraction of
+#: ``delta_x`` so a world that barely moves (stuck against a wall) gives no division by ~0.
+_MIN_SPREAD = 1e-3
 
 
 def _vector(value: object, n: int, name: str) -> np.ndarray:
@@ -82,7 +88,16 @@ def identify_local(
     measures the displacement ``D`` from a target point ``p_s`` (uniform in the box of
     half-width ``radius`` about ``x0``) and the sample restarts at ``p_s - D`` (clipped to
     ``clip``) -- the physics is deterministic, so the end point lands close to ``p_s``.
-    Regressing in local coordinates and scaling columns keeps the problem well conditioned.
+    The fit is :func:`prts_verify.dynamics.sysid.fit_affine` (Algorithm 2 in local coordinates,
+    column-scaled, by SVD) with centre ``x0``, so the probe and the planner's identification
+    share one least-squares path.
+
+    Parameters
+    ----------
+    samples : int
+        Number of samples ``N`` (>= n + m + 2).
+    seed : int
+        Seeds the sample points and commands.
 
     Raises
     ------
@@ -106,7 +121,7 @@ def identify_local(
     dur = float(world.settling_time) if duration is None else float(duration)
     dur = dtp * max(1, round(dur / dtp))
     rng = np.random.default_rng(seed)
-    rows, ys = [], []
+    X, Us, Y = [], [], []
     for _ in range(int(samples)):
         p = x0 + rng.uniform(-rad, rad)
         u = u_nom + rng.uniform(-u_spread, u_spread, size=m)
@@ -117,29 +132,25 @@ def identify_local(
             start = np.clip(start, clip[0], clip[1])
         world.reset(start)
         r = world.step(u, dur)
-        rows.append(np.concatenate([r.x - x0, u, [1.0]]))
-        ys.append(r.xdot)
-    Phi = np.array(rows)
-    Y = np.array(ys)
-    scale = np.linalg.norm(Phi, axis=0)
-    scale[scale == 0] = 1.0
-    Phis = Phi / scale
-    sv = np.linalg.svd(Phis, compute_uv=False)
-    if sv[-1] <= SYSID_RANK_TOL * sv[0]:
+        X.append(r.x)
+        Us.append(u)
+        Y.append(r.xdot)
+    try:
+        model, diag = fit_affine(np.array(X), np.array(Us), np.array(Y), x0)
+    except IdentificationError as e:
+        # fit_affine knows the regressor, not how the samples were drawn: say which knob helps
         raise IdentificationError(
-            f"identify_local: regressor [x - x0, u, 1] is rank deficient at x0={x0.tolist()} "
-            f"(singular values {sv.tolist()}); increase radius or u_spread"
-        )
-    theta, *_ = np.linalg.lstsq(Phis, Y, rcond=None)
-    theta = theta / scale[:, None]
-    res = Y - Phi @ theta
+            f"identify_local: regressor [x - x0, u, 1] is rank deficient at x0={x0.tolist()}; "
+            f"increase radius or u_spread ({e})"
+        ) from e
+    A = np.asarray(model.A)
     return LocalFit(
         x0=readonly(x0.copy()),
-        A=readonly(theta[0:n].T.copy()),
-        B=readonly(theta[n : n + m].T.copy()),
-        c0=readonly(theta[n + m].copy()),
-        residual_rms=float(np.sqrt(np.mean(res**2))),
-        condition=float(sv[0] / sv[-1]),
+        A=readonly(A.copy()),
+        B=readonly(np.asarray(model.B).copy()),
+        c0=readonly(np.asarray(model.c) + A @ x0),
+        residual_rms=float(diag["residual_norm"] / math.sqrt(int(samples) * n)),
+        condition=float(diag["condition_number"]),
         samples=int(samples),
     )
 
@@ -272,13 +283,33 @@ class Authority:
     hold: float
 
     def best(self, n: object) -> np.ndarray:
-        """The largest speed reachable in each direction (the control-authority figure's value)."""
+        """The largest speed reachable in each direction (the control-authority figure's value).
+
+        Parameters
+        ----------
+        n : (n,) array_like
+            The direction.
+        """
         nv = np.asarray(n, dtype=np.float64).reshape(-1)
         return np.max(self.velocity @ nv, axis=1)
 
 
 def control_authority(world: Any, points: object, commands: object, *, hold: float = 1.0, average: float = 0.2) -> Authority:
-    """Measure :class:`Authority`: reset at every point, hold every command, record the velocity."""
+    """Measure :class:`Authority`: reset at every point, hold every command, record the velocity.
+
+    Parameters
+    ----------
+    world : world
+        Any world with ``reset`` and ``step``.
+    points : (k, n) array_like
+        Where to measure.
+    commands : (c, m) array_like
+        The commands to hold (e.g. the corners of ``P_u``).
+    hold : float
+        Seconds each command is held.
+    average : float
+        Seconds at the end of the hold over which the velocity is averaged.
+    """
     P = np.atleast_2d(np.asarray(points, dtype=np.float64))
     U = np.atleast_2d(np.asarray(commands, dtype=np.float64))
     dtp = float(world.control_dt) if hasattr(world, "control_dt") else float(world.dt_physics)
@@ -333,6 +364,13 @@ def finite_difference_model(
     (the denominators use the measured end points), ``B`` likewise in ``u``, and ``c`` so that
     the model reproduces the velocity at ``(x0, u0)``. The reference against which
     identification errors are reported (``prts-verify mission --env mujoco``).
+
+    Parameters
+    ----------
+    delta_x, delta_u : float
+        Half-widths of the state and input differences.
+    duration : float, optional
+        Length of each run (default ``world.settling_time``).
     """
     n, m = int(world.state_dim), int(world.control_dim)
     x0 = _vector(x0, n, "finite_difference_model: x0")
@@ -347,7 +385,7 @@ def finite_difference_model(
         e[k] = delta_x
         xp, vp = _placed_velocity(world, x0 + e, u0, dur)
         xm, vm = _placed_velocity(world, x0 - e, u0, dur)
-        A[:, k] = (vp - vm) / max(xp[k] - xm[k], 1e-3 * delta_x)
+        A[:, k] = (vp - vm) / max(xp[k] - xm[k], _MIN_SPREAD * delta_x)
     B = np.empty((n, m))
     for k in range(m):
         e = np.zeros(m)
