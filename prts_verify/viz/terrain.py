@@ -24,6 +24,11 @@ START_COLOR = "tab:green"
 TARGET_COLOR = "tab:purple"
 
 
+#: Colour-scale floor (m/s) of the control-authority panels: a panel of zeros still gets a
+#: valid symmetric norm.
+_MIN_SPEED_SCALE = 1e-9
+
+
 @dataclass(frozen=True)
 class FrameResult:
     """Outcome of :func:`render_frame`: ``path`` is ``None`` when rendering was unavailable."""
@@ -73,6 +78,8 @@ def plot_terrain(
         Show the terrain beyond the state box (default: the state box only).
     ax : matplotlib Axes, optional
         Draw into it; a new figure is created otherwise.
+    title : str, optional
+        Axes title.
 
     Returns
     -------
@@ -165,6 +172,17 @@ def save_terrain_figure(
 ) -> tuple[Path, Path]:
     """Draw :func:`plot_terrain` and write it as PNG and PDF next to ``path`` (suffix ignored).
 
+    Parameters
+    ----------
+    world_or_info : MuJoCoWorld or TerrainInfo
+        As in :func:`plot_terrain`.
+    path : str or Path
+        Output path (suffix replaced by .png and .pdf).
+    x : (k, 2) array_like, optional
+        Trajectory.
+    **kwargs
+        Passed to :func:`plot_terrain`.
+
     Returns
     -------
     (Path, Path)
@@ -185,6 +203,11 @@ def render_frame(world: object, path: str | Path, *, width: int = 640, height: i
 
     Tries ``MUJOCO_GL=egl`` then ``osmesa`` (see ``MuJoCoWorld.render``). Never raises
     because rendering is unavailable: the result then has ``path=None`` and the reason.
+
+    Parameters
+    ----------
+    width, height : int
+        Image size in pixels.
     """
     render = getattr(world, "render", None)
     if render is None:
@@ -206,6 +229,17 @@ def plot_authority(authority: object, shape: tuple[int, int], lower: object, upp
     along it that any corner command of ``P_u`` reaches from rest at each cell centre. Red
     cells (negative) are cells where no admissible command moves the state that way: there
     the state cannot be held, and every identification drifts out.
+
+    Parameters
+    ----------
+    authority : Authority
+        The measurement.
+    shape : (int, int)
+        Grid of the measured points (x1 count, x2 count).
+    lower, upper : (2,) array_like
+        The box the grid covers.
+    title : str
+        Figure title.
     """
     lo = np.asarray(lower, dtype=float)
     hi = np.asarray(upper, dtype=float)
@@ -215,7 +249,7 @@ def plot_authority(authority: object, shape: tuple[int, int], lower: object, upp
     axes = fig.subplots(1, 4)
     for ax, (name, _), v in zip(axes, dirs, vals):
         # one symmetric scale per panel: margins of a few tenths matter next to speeds of ten
-        vmax = max(float(np.max(np.abs(v))), 1e-9)
+        vmax = max(float(np.max(np.abs(v))), _MIN_SPEED_SCALE)
         im = ax.imshow(v, origin="lower", extent=(lo[0], hi[0], lo[1], hi[1]), cmap="RdBu", norm=Normalize(-vmax, vmax))
         ax.set_title(f"{name}: {int(np.sum(v < 0))} cells < 0", fontsize=9)
         ax.set_xlabel("x1 [m]")
