@@ -83,7 +83,10 @@ class _Deferred:
 
 
 def deferred(fn: Any, *args: Any) -> Any:
-    """Pass as ``EdgeVerdict(certificate=...)`` to build the certificate on first access."""
+    """Pass as ``EdgeVerdict(certificate=...)`` to build the certificate on first access.
+
+    ``fn(*args)`` builds it: ``fn`` a callable, ``args`` its positional arguments (batch arrays).
+    """
     return _Deferred(fn, args)
 
 
@@ -164,12 +167,15 @@ class EdgeVerdict:
     def bare(cls, edge_class: EdgeClass, *, reason: str = "none", t0: float | None = None,
              bounds: str | None = None) -> EdgeVerdict:
         """A verdict that is only a class (no certificate, no facet, no margin): what the graph
-        records for an :class:`EdgeClass` given alone, and the undecided edge."""
+        records for an :class:`EdgeClass` given alone, and the undecided edge.
+
+        ``edge_class`` is the class; ``reason``, ``t0`` (time bound of a CERTAIN edge) and
+        ``bounds`` (the Appendix A bounds a prediction used) are recorded as given."""
         return cls(None, None, None, edge_class, None, math.nan, reason, t0=t0, bounds=bounds)
 
     def replace(self, **changes: Any) -> EdgeVerdict:
         """This verdict with some fields changed, as ``dataclasses.replace`` -- but a deferred
-        certificate stays deferred (it is moved, not built).
+        certificate stays deferred (it is moved, not built). ``changes``: field name -> value.
 
         Raises
         ------
@@ -214,7 +220,10 @@ def new_verdict(source: CellId, target: CellId, facet: int, edge_class: EdgeClas
     """``EdgeVerdict(source, ..., slack_lower)`` for bulk construction: the same instance dict
     (same entries, same order; the certificate under the descriptor's key) without the twelve
     ``object.__setattr__`` calls of the frozen ``__init__``. The arguments are taken as they are
-    (the batch callers pass plain ints, floats, strings and ``deferred`` values)."""
+    (the batch callers pass plain ints, floats, strings and ``deferred`` values): ``source``,
+    ``target``, ``facet`` (exit facet index), ``edge_class``, ``certificate``, ``margin``,
+    ``reason``, ``reference`` (the explored cell whose model decided, or ``None``) and
+    ``slack_lower`` mean what the fields of :class:`EdgeVerdict` mean."""
     v = _new(EdgeVerdict)
     v.__dict__.update(source=source, target=target, facet=facet, edge_class=edge_class, _certificate=certificate,
                       margin=margin, reason=reason, reference=reference, slack_lower=slack_lower,

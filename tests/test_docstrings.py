@@ -142,14 +142,6 @@ UNDOCUMENTED_PARAMETERS: frozenset[str] = frozenset({
     "prts_verify.reach.structured.run_jobs:model_arrays",
     "prts_verify.reach.structured.run_jobs:partition",
     "prts_verify.reach.structured.run_jobs:rho",
-    "prts_verify.reach.verdict.deferred:args",
-    "prts_verify.reach.verdict.deferred:fn",
-    "prts_verify.reach.verdict.new_verdict:edge_class",
-    "prts_verify.reach.verdict.new_verdict:facet",
-    "prts_verify.reach.verdict.new_verdict:margin",
-    "prts_verify.reach.verdict.new_verdict:reason",
-    "prts_verify.reach.verdict.new_verdict:reference",
-    "prts_verify.reach.verdict.new_verdict:target",
 })
 
 
