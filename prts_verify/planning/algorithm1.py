@@ -637,7 +637,10 @@ class Mission:
             self._enter(entered, planned=(entered == nxt), note=None)
 
     def identify_here(self, cell: Any, base: Any = None) -> None:
-        """Algorithm 2 in ``cell``, then "Update G_s": own-model edges and predictions near it."""
+        """Algorithm 2 in ``cell``, then "Update G_s": own-model edges and predictions near it.
+
+        ``base``: the transit law the excitation is added to (``PlannerConfig.transit``), or ``None``.
+        """
         st, cfg, part, problem = self.state, self.cfg, self.part, self.problem
         P = part.cell(cell)
         center = part.center_float(cell)
