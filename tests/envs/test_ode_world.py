@@ -203,3 +203,40 @@ def test_state_is_a_read_only_copy():
     r = w.step([0.0, 0.0], 0.1)
     with pytest.raises(ValueError):
         r.x[0] = 3.0
+
+
+def test_millisecond_steps_take_the_embedded_step_and_match_solve_ivp():
+    """Algorithm 2's 1 ms steps run one Dormand-Prince 5(4) step under the world's tolerances
+    (solve_ivp's set-up cost more than the integration): same states as DOP853 to ~1e-13."""
+    from prts_verify.problems import builtin_problem
+
+    system = builtin_problem("paper").system()
+    fast, ref = ODEWorld(system, domain=DOMAIN), ODEWorld(system, domain=DOMAIN)
+    ref._dopri_step = lambda u, dt: None  # the reference: solve_ivp for every step
+    rng = np.random.default_rng(3)
+    x0 = np.array([-3.3, 2.1])
+    fast.reset(x0)
+    ref.reset(x0)
+    for _ in range(200):
+        u = rng.uniform(-5, 5, size=2)
+        a, b = fast.step(u, 1e-3), ref.step(u, 1e-3)
+        np.testing.assert_allclose(a.x, b.x, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(a.xdot, b.xdot, rtol=0, atol=1e-10)
+    assert fast._dopri_step(np.zeros(2), 1e-3) is not None
+
+
+def test_a_long_step_fails_the_embedded_error_test_and_stays_accurate():
+    """A step too long for one 5(4) step goes to solve_ivp (the error test), not through."""
+    import sympy as sp
+
+    from prts_verify.dynamics.system import ControlAffineSystem
+
+    x1, x2, u1, u2 = sp.symbols("x1 x2 u1 u2", real=True)
+    A, B = np.array(LIN.A), np.array(LIN.B)
+    f = [sum(sp.nsimplify(A[i, j]) * s for j, s in enumerate((x1, x2))) for i in range(2)]
+    g = [[sp.nsimplify(B[i, j]) for j in range(2)] for i in range(2)]
+    w = ODEWorld(ControlAffineSystem([x1, x2], [u1, u2], f, g, name="lin"), domain=DOMAIN)
+    x0, u = np.array([1.0, -2.0]), np.array([0.3, -0.7])
+    w.reset(x0)
+    assert w._dopri_step(u, 0.37) is None
+    np.testing.assert_allclose(w.step(u, 0.37).x, LIN.solution(x0, u, 0.37), rtol=1e-9, atol=1e-10)

@@ -233,3 +233,46 @@ def test_velocity_error_bound_is_exact_zero_for_affine_worlds_and_validates() ->
         velocity_error_bound(ident, V, -1.0, 0.0, controls=U_VERTICES)
     with pytest.raises(DimensionError, match="controls must have shape"):
         velocity_error_bound(ident, V, 0.0, 0.0, controls=np.zeros((2, 3)))
+
+
+def _crossing(dt: float, anchor_ridge: float) -> tuple:
+    """Cross a west cell of the paper's example southward under a constant push (the transit of
+    a mission), from just inside its north facet; the neighbour's true model is the prior."""
+    center = np.array([-4.5, -6.5])
+    world = NonlinearWorld(PAPER)
+    world.reset(center + np.array([0.0, 0.45]))
+    prior = PAPER.linearize(center + np.array([0.0, 1.0]))
+    ident = identify(world, center=center, samples=100, dt=dt, cell=square_cell(center), u_bounds=P_U,
+                     base=lambda x: np.array([5.0, -5.0]), prior=prior, anchor_ridge=anchor_ridge)
+    return ident, PAPER.linearize(center), world
+
+
+def test_a_transit_identification_stops_at_the_cell_boundary() -> None:
+    """With a base law the samples end where the state leaves the cell: the ones beyond it
+    would belong to another cell's model."""
+    ident, _true, world = _crossing(0.002, 1.0)
+    assert 9 <= ident.samples < 100
+    assert np.all(np.abs(ident.X - np.array([-4.5, -6.5])) <= 0.5 + 1e-12)
+    assert not np.all(np.abs(world.state - np.array([-4.5, -6.5])) <= 0.5)  # the world went on out
+
+
+def test_anchoring_A_to_the_neighbour_repairs_a_crossing_fit() -> None:
+    """Samples along one line barely determine A across it (measured: errors of 1.4-4 where A
+    is 0.07); the ridge toward the neighbour's A (within L_df d of this cell's) fixes it, and B
+    stays as well determined as before."""
+    for dt in (0.001, 0.002):
+        plain, true, _ = _crossing(dt, 0.0)
+        anchored, _, _ = _crossing(dt, 1.0)
+        assert np.linalg.norm(plain.model.A - true.A, 2) > 1.0
+        assert np.linalg.norm(anchored.model.A - true.A, 2) < 0.05
+        assert np.linalg.norm(anchored.model.B - true.B, 2) < 0.05
+        assert anchored.model.diagnostics["anchor_ridge"] == 1.0
+
+
+def test_a_crossing_too_fast_to_determine_the_model_raises() -> None:
+    center = np.array([-4.5, -6.5])
+    world = NonlinearWorld(PAPER)
+    world.reset(center + np.array([0.0, 0.45]))
+    with pytest.raises(IdentificationError, match="left the cell after 1 samples"):
+        identify(world, center=center, samples=100, dt=0.05, cell=square_cell(center), u_bounds=P_U,
+                 base=lambda x: np.array([5.0, -5.0]))
