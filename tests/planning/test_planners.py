@@ -239,3 +239,34 @@ def test_paper_planner_is_trapped_in_a_one_way_corridor_that_the_cautious_planne
         if it.certified:
             info = cautious.graph.edge_info(it.cell, it.next_cell)
             assert info.reason.startswith("own model") and info.certificate.verify(exact=True)
+
+
+@pytest.mark.slow
+def test_transit_identification_keeps_the_state_out_of_the_west_sinks():
+    # Known answer on the paper's system at "nonlinear", (8, 14) -> (3, 0): west of x1 ~ -5 the
+    # controls can barely resist the drift in x1 (g_11 = 1 + 0.02 x1 against -4.5). Settling
+    # and identifying at a cell's centre there let the state slide west into the sink columns
+    # (measured: two unplanned sink entries, no_path); identifying on the way out, under the
+    # nominal model's certified law toward the next cell of the plan, reaches without any.
+    from prts_verify.planning.worlds import make_world
+
+    p = load_problem("paper")
+    out = {}
+    for transit in (False, True):
+        w = make_world(p, "ode", seed=0)
+        cfg = PlannerConfig.from_problem(p, soundness="nonlinear", sysid_dt=w.sysid_dt, transit=transit)
+        out[transit] = run_mission(p, w.env, cfg, true_system=w.true_system,
+                                   start=[-1.6896295854587475, 4.4617236491096275],
+                                   target=[-6.311957192076252, -9.566544505676642])
+    held, transit = out[False], out[True]
+    assert held.status is MissionStatus.NO_PATH and held.log.sink_entries >= 1
+    assert not any(r["planned"] for r in held.log.sink_entry_records)  # slips, not plans
+    assert transit.status is MissionStatus.REACHED and transit.log.sink_entries == 0
+    assert any("a transit" in n for n in transit.log.notes)
+    # Every step of the visited sequence crosses one shared facet (a transit stops at the boundary).
+    for a, b in zip(transit.log.cells, transit.log.cells[1:]):
+        p.partition.shared_facet(a, b)
+    for it in transit.log.iterations:
+        if it.certified:
+            info = transit.graph.edge_info(it.cell, it.next_cell)
+            assert info.reason.startswith("own model") and info.certificate.verify(exact=True)
