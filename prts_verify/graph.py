@@ -311,10 +311,11 @@ class PredictiveGraph:
 
     def snapshot(self) -> dict[str, str]:
         """Plain JSON-able ``{"[s, t]": class name}`` of every candidate edge (cell ids as lists)."""
-        return {
-            json.dumps([_jsonable(s), _jsonable(t)]): self._info[(s, t)].edge_class.name
-            for s, t in self._edges
-        }
+        keys = self.__dict__.get("_snapshot_keys")
+        if keys is None:  # a mission logs one snapshot per iteration: encode the edges once
+            keys = self.__dict__["_snapshot_keys"] = [json.dumps([_jsonable(s), _jsonable(t)]) for s, t in self._edges]
+        info = self._info
+        return {k: info[e].edge_class.name for k, e in zip(keys, self._edges)}
 
     # ------------------------------------------------------------------ updates
     def mark_explored(self, cell: CellId) -> None:

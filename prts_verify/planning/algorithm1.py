@@ -708,9 +708,8 @@ class Mission:
         sources = list(
             dict.fromkeys(
                 s
-                for (s, t) in graph.candidate_edges
+                for (s, t) in graph.edges(EdgeClass.UNCERTAIN)
                 if s not in st.models
-                and graph.edge_class(s, t) is EdgeClass.UNCERTAIN
                 and (cfg.predict_radius is None or np.linalg.norm(self.centers[s] - c_r) <= cfg.predict_radius)
             )
         )

@@ -81,15 +81,28 @@ class FeedbackLaw:
         xa = np.asarray(x, dtype=np.float64)
         if xa.ndim == 0 or xa.shape[-1] != self.n:
             raise DimensionError(f"FeedbackLaw: x must have shape (..., {self.n}), got {xa.shape}")
-        lam = self.barycentric(xa)
-        s = np.argmax(lam.min(axis=-1), axis=-1)  # the simplex that contains x (most robustly)
-        F = self.F[s]
-        u = np.einsum("...ij,...j->...i", F, xa) + self.g[s]
-        if self.P_u.is_box:
-            lo = np.array([float(v) for v in self.P_u.lo])
-            hi = np.array([float(v) for v in self.P_u.hi])
-            u = np.clip(u, lo, hi)
-        return u
+        box = self._box()
+        if xa.ndim == 1:
+            # One point (an integrator's right-hand side, thousands of calls a segment).
+            lam = self._Tinv @ (xa - self._base)[:, :, None]  # (S, n, 1)
+            lam_min = np.minimum(lam[:, :, 0].min(axis=1), 1.0 - lam[:, :, 0].sum(axis=1))
+            s = int(np.argmax(lam_min))
+            u = self.F[s] @ xa + self.g[s]
+        else:
+            lam = self.barycentric(xa)
+            s = np.argmax(lam.min(axis=-1), axis=-1)  # the simplex that contains x (most robustly)
+            u = np.einsum("...ij,...j->...i", self.F[s], xa) + self.g[s]
+        return u if box is None else np.clip(u, box[0], box[1])
+
+    def _box(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """``P_u``'s bounds as floats when it is a box (read once; the law is immutable)."""
+        box = self.__dict__.get("_box_f", False)
+        if box is False:
+            box = None
+            if self.P_u.is_box:
+                box = (np.array([float(v) for v in self.P_u.lo]), np.array([float(v) for v in self.P_u.hi]))
+            self.__dict__["_box_f"] = box
+        return box
 
 
 def synthesize_feedback(certificate: Certificate) -> FeedbackLaw:
