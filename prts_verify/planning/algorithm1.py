@@ -316,6 +316,7 @@ class MissionState:
     tried: list[tuple[Any, Any]] = field(default_factory=list)
     visited: list[Any] = field(default_factory=list)
     plan: tuple[Any, ...] = ()
+    no_transit: set[Any] = field(default_factory=set)
     ending: dict[str, Any] = field(default_factory=dict)
     ts: list = field(default_factory=list)
     xs: list = field(default_factory=list)
@@ -526,6 +527,7 @@ class Mission:
                     st.end(MissionStatus.LEFT_DOMAIN, f"the state left the state box crossing {st.current}")
                     return False
                 moved = _locate_state(part, self.env.state)
+                self._transit_outcome(moved)
                 self._drift_into(moved, f"iteration {it}: crossing {st.current} (too fast to identify it) entered {moved}")
                 return False
             self.log.notes.append(f"iteration {it}: identification in {st.current} failed: {e}")
@@ -541,9 +543,23 @@ class Mission:
             # Identification let the state drift out; carry on from where it is (the model of
             # the cell left stays valid for that cell).
             moved = _locate_state(part, self.env.state)
+            if base is not None:
+                self._transit_outcome(moved)
             self._drift_into(moved, f"iteration {it}: identification in {st.current} drifted into {moved}")
             return False
         return True
+
+    def _transit_outcome(self, moved: Any) -> None:
+        """A transit that left its cell elsewhere than toward the plan's next cell is not tried there again.
+
+        The nominal law is a guess: where it sends the state back through the entry facet (at
+        ``"pwa"`` a certified law only keeps the velocity off that facet's outside, and the
+        true system may push back) or out sideways, the cell is settled and identified at its
+        centre the next time, as Algorithm 2 does.
+        """
+        st = self.state
+        if not (len(st.plan) >= 2 and moved == st.plan[1]):
+            st.no_transit.add(st.current)
 
     def choose(self) -> Choice | NoMove:
         """Ask the planner for the next move (it sees the graph, the goal and the history only)."""
@@ -854,8 +870,8 @@ class Mission:
         plan = self.state.plan
         if not self.transit or len(plan) < 2 or plan[0] != cell or cell not in self.nominal:
             return None
-        if not self.slips.get(cell):
-            return None  # the state can be held here: identify at the centre, as Algorithm 2 does
+        if not self.slips.get(cell) or cell in self.state.no_transit:
+            return None  # the state can be held here (or a transit failed): identify at the centre
         e = (cell, plan[1])
         if self.hints.get(e) is not EdgeClass.CERTAIN:
             return None
