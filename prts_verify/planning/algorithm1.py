@@ -166,6 +166,10 @@ class PlannerConfig:
         the cell). Not certified: the nominal model is a guess, so this is an exploration,
         and a cell left before it is identified stays unexplored. ``None``: the planner's
         default (``cautious``: on; the others: off, Algorithm 1 as written).
+    lookahead_curvature : bool
+        The nominal lookahead also extrapolates the drift to second order, with ``dA/dx``
+        fitted to the identified ``A`` like the gradient of ``g`` (``False``: the nearest
+        model's ``A`` and ``c`` as they are).
     transit_ridge : float
         Tikhonov weight pulling a transit identification's ``A`` toward the neighbouring
         model's (:func:`~prts_verify.dynamics.sysid.identify` ``anchor_ridge``): the samples of
@@ -206,6 +210,7 @@ class PlannerConfig:
     slip_fraction: float = 0.15
     transit: bool | None = None
     transit_ridge: float = 1.0
+    lookahead_curvature: bool = True
 
     def __post_init__(self) -> None:
         make_planner(self.planner)  # a typo in the planner's name fails here, not mid-mission
@@ -427,6 +432,7 @@ class Mission:
         self._u_box = _box_bounds(problem)
         self._hint_dist: dict[Any, float] = {}
         self._hint_G: np.ndarray | None = None
+        self._hint_H: np.ndarray | None = None
         # Facet normals and neighbours per cell, for the slip test (read once, not per model).
         self._facets = {c: (np.asarray(part.cell(c).A_float), part.neighbors(c)) for c in part.cells}
         self.state = MissionState(current=start_cell)
@@ -770,11 +776,13 @@ class Mission:
         explored = list(st.models)
         X = np.array([self.centers[r] for r in explored])
         G = _input_gradient(X, [st.models[r].B for r in explored])
+        # The drift's curvature the same way (dA/dx fitted to the identified A): an affine
+        # extrapolation cannot see a flow that strengthens with the distance (a vortex's ring).
+        Hc = _input_gradient(X, [st.models[r].A for r in explored]) if cfg.lookahead_curvature else None
         # Incremental (idea 6): redo every cell in the radius only when the fitted gradient moved
         # by more than a fifth since the last full pass; otherwise only the cells whose nearest
         # explored model is now this one (their nominal model changed; the others' hardly).
-        full = (self._hint_G is None) != (G is None) or (
-            G is not None and np.linalg.norm(G - self._hint_G) > 0.2 * max(np.linalg.norm(self._hint_G), 1e-12))
+        full = _moved(self._hint_G, G) or _moved(self._hint_H, Hc)
         near = []
         for s in part.cells:
             if s in st.models:
@@ -788,15 +796,23 @@ class Mission:
             if full or closer:
                 near.append(s)
         if full:
-            self._hint_G = G
+            self._hint_G, self._hint_H = G, Hc
         if not near:
             return
         models = {}
         for s in near:
             k = int(np.argmin(np.linalg.norm(X - self.centers[s], axis=1)))
             m = st.models[explored[k]]
-            B = m.B if G is None else m.B + np.tensordot(G, self.centers[s] - X[k], axes=([0], [0]))
-            models[s] = AffineModel(m.A, B, m.c, x_e=self.centers[s], source="nominal")
+            d = self.centers[s] - X[k]
+            B = m.B if G is None else m.B + np.tensordot(G, d, axes=([0], [0]))
+            A, c = m.A, m.c
+            if Hc is not None:
+                dA = np.tensordot(Hc, d, axes=([0], [0]))
+                # Second order at x_s = x_k + d: f(x_k) + A_k d + (dA d) / 2, with slope A_k + dA.
+                f_s = m.A @ self.centers[s] + m.c + 0.5 * dA @ d
+                A = m.A + dA
+                c = f_s - A @ self.centers[s]
+            models[s] = AffineModel(A, B, c, x_e=self.centers[s], source="nominal")
         edges = [(s, t) for s in near for t in part.neighbors(s).values()]
         verdicts = classify_edges(part, models, self.P_u, soundness=cfg.soundness, L_df=self.L_df,
                                   L_g=self.L_g, edges=edges, backend=cfg.lp_backend)
@@ -1079,6 +1095,13 @@ def _cells_reaching(edges: Any, goals: list[Any]) -> set[Any]:
 #: Lookahead radius (cell widths) per planner when the config leaves it open.
 _LOOKAHEAD = {PlannerKind.RECOVERABLE: 2.0, PlannerKind.CAUTIOUS: math.inf, PlannerKind.PAPER: 0.0}
 _TRANSIT = {PlannerKind.CAUTIOUS}
+
+
+def _moved(old: np.ndarray | None, new: np.ndarray | None) -> bool:
+    """A fitted gradient appeared, vanished or moved by more than a fifth (the lookahead's full-pass rule)."""
+    if (old is None) != (new is None):
+        return True
+    return new is not None and float(np.linalg.norm(new - old)) > 0.2 * max(float(np.linalg.norm(old)), 1e-12)
 
 
 def _input_gradient(X: np.ndarray, Bs: list[np.ndarray]) -> np.ndarray | None:
