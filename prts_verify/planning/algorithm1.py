@@ -802,17 +802,7 @@ class Mission:
         models = {}
         for s in near:
             k = int(np.argmin(np.linalg.norm(X - self.centers[s], axis=1)))
-            m = st.models[explored[k]]
-            d = self.centers[s] - X[k]
-            B = m.B if G is None else m.B + np.tensordot(G, d, axes=([0], [0]))
-            A, c = m.A, m.c
-            if Hc is not None:
-                dA = np.tensordot(Hc, d, axes=([0], [0]))
-                # Second order at x_s = x_k + d: f(x_k) + A_k d + (dA d) / 2, with slope A_k + dA.
-                f_s = m.A @ self.centers[s] + m.c + 0.5 * dA @ d
-                A = m.A + dA
-                c = f_s - A @ self.centers[s]
-            models[s] = AffineModel(A, B, c, x_e=self.centers[s], source="nominal")
+            models[s] = nominal_model(st.models[explored[k]], X[k], self.centers[s], G, Hc)
         edges = [(s, t) for s in near for t in part.neighbors(s).values()]
         verdicts = classify_edges(part, models, self.P_u, soundness=cfg.soundness, L_df=self.L_df,
                                   L_g=self.L_g, edges=edges, backend=cfg.lp_backend)
@@ -1095,6 +1085,27 @@ def _cells_reaching(edges: Any, goals: list[Any]) -> set[Any]:
 #: Lookahead radius (cell widths) per planner when the config leaves it open.
 _LOOKAHEAD = {PlannerKind.RECOVERABLE: 2.0, PlannerKind.CAUTIOUS: math.inf, PlannerKind.PAPER: 0.0}
 _TRANSIT = {PlannerKind.CAUTIOUS}
+
+
+def nominal_model(model: AffineModel, x_k: np.ndarray, x_s: np.ndarray, G: np.ndarray | None,
+                  H: np.ndarray | None) -> AffineModel:
+    """The lookahead's guess of the model at ``x_s`` from the identified ``model`` at ``x_k``.
+
+    ``G[k] = dB/dx_k`` and ``H[k] = dA/dx_k`` are the gradients fitted over the identified
+    models (:func:`_input_gradient`; ``None``: not used). With ``d = x_s - x_k`` the input matrix
+    is ``B + G d`` and the drift is taken to second order, ``f(x_s) ~ f(x_k) + A d + (H d) d / 2``
+    with the slope ``A + H d`` -- exact for a quadratic drift and an affine ``g``. A guess: nothing
+    bounds its error, it only ranks moves (never a verdict).
+    """
+    B = model.B if G is None else model.B + np.tensordot(G, x_s - x_k, axes=([0], [0]))
+    A, c = model.A, model.c
+    if H is not None:
+        d = x_s - x_k
+        dA = np.tensordot(H, d, axes=([0], [0]))
+        f_s = model.A @ x_s + model.c + 0.5 * dA @ d
+        A = model.A + dA
+        c = f_s - A @ x_s
+    return AffineModel(A, B, c, x_e=np.asarray(x_s, dtype=float), source="nominal")
 
 
 def _moved(old: np.ndarray | None, new: np.ndarray | None) -> bool:

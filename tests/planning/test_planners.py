@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import networkx as nx
+import numpy as np
 import pytest
 
 from prts_verify.campaigns.sweep import DETOUR_EXTRA, choose_pairs, reachable_pairs
@@ -270,3 +271,28 @@ def test_transit_identification_keeps_the_state_out_of_the_west_sinks():
         if it.certified:
             info = transit.graph.edge_info(it.cell, it.next_cell)
             assert info.reason.startswith("own model") and info.certificate.verify(exact=True)
+
+
+def test_the_nominal_model_is_second_order_exact_for_a_quadratic_drift():
+    # f(x) = (x1 x2, x1^2), g affine: the fitted gradients of A and B over three identified
+    # centre linearizations give, far away, the true linearization there (Taylor to 2nd order).
+    import sympy as sp
+
+    from prts_verify.dynamics.system import ControlAffineSystem
+    from prts_verify.planning.algorithm1 import _input_gradient, nominal_model
+
+    x1, x2, u1, u2 = sp.symbols("x1 x2 u1 u2", real=True)
+    sys_ = ControlAffineSystem([x1, x2], [u1, u2], [x1 * x2, x1**2],
+                               [[1 + x1 / 10, 0], [0, 1 - x2 / 5]], name="quadratic")
+    centres = np.array([[0.5, 0.5], [1.5, 0.5], [0.5, 1.5]])
+    models = [sys_.linearize(c) for c in centres]
+    G = _input_gradient(centres, [m.B for m in models])
+    H = _input_gradient(centres, [m.A for m in models])
+    far = np.array([4.5, -3.5])
+    guess = nominal_model(models[0], centres[0], far, G, H)
+    true = sys_.linearize(far)
+    np.testing.assert_allclose(guess.A, true.A, atol=1e-9)
+    np.testing.assert_allclose(guess.B, true.B, atol=1e-9)
+    np.testing.assert_allclose(guess.velocity(far, np.zeros(2)), true.velocity(far, np.zeros(2)), atol=1e-9)
+    first = nominal_model(models[0], centres[0], far, G, None)  # first order misses the curvature
+    assert np.linalg.norm(first.velocity(far, np.zeros(2)) - true.velocity(far, np.zeros(2))) > 1.0
