@@ -44,7 +44,7 @@ from prts_verify.reach.rigorous import (
     rigorous_sum_planar,
     vertex_error_bound,
 )
-from prts_verify.reach.rows import VertexRows, flatten, row_terms, row_terms_planar
+from prts_verify.reach.rows import VertexRows, flatten, row_terms_planar
 
 __all__ = [
     "Certificate",
@@ -84,7 +84,7 @@ def check_controls_float(rows: VertexRows, u: np.ndarray, P_u: ControlSet) -> tu
     -----
     The strict row (sign -1) and the ``R`` non-strict rows (sign +1) are evaluated together as
     planar (T, 1 + R, Q) products (:func:`~prts_verify.reach.rows.row_terms_planar`: each
-    product the same IEEE operations as in :func:`row_terms`) and summed with
+    product the same IEEE operations as in the row-by-row oracle) and summed with
     :func:`~prts_verify.reach.rigorous.rigorous_sum_planar` (the same Higham bound -- rigorous
     for any order -- with the sums in numpy's own order), so values, bounds, ``ok`` and
     ``lower`` equal those of the row-by-row evaluation
@@ -188,22 +188,21 @@ def check_farkas_float(
         wt = np.zeros_like(W)
     else:
         wt = W * np.asarray(sigma, dtype=np.float64)
-    Wq = W[None]  # (1, Nw, m)
-    ts = row_terms(
-        rows.ne[:, None], rows.nbe[:, None], 1.0, rows.v[:, None], rows.A[:, None], rows.B[:, None],
-        rows.c[:, None], Wq, wt[None], rows.eps[:, None], [rows.delta[:, None]],
-    )  # (Q, Nw, T)
-    parts = [ts]
-    if R:
-        tn = row_terms(
-            rows.ns[:, None], rows.nbs[:, None], -1.0, rows.v[:, None, None], rows.A[:, None, None],
-            rows.B[:, None, None], rows.c[:, None, None], W[None, :, None], wt[None, :, None],
-            rows.eps[:, None, None], [rows.delta[:, None, None]],
-        )  # (Q, Nw, R, T)
-        tn = -(y[:, None, :, None] * tn)
-        parts.append(tn.reshape(Q, W.shape[0], -1))
-    t = np.concatenate(parts, axis=-1)
-    val, err = rigorous_sum(t, 4)
+    # planar (T, Nw, Q) products (row_terms_planar), the strict row's T terms first and then each
+    # non-strict row's T terms times -y_i, summed over the term axis in numpy's order
+    ts = row_terms_planar(rows.ne[None], rows.nbe[None], 1.0, rows.v[None], rows.A[None], rows.B[None],
+                          rows.c[None], W[:, None], wt[:, None], rows.eps[None], [rows.delta[None]])
+    T = ts.shape[0]
+    terms = np.empty(((1 + R) * T, *ts.shape[1:]))
+    terms[:T] = ts
+    for i in range(R):
+        o = terms[(1 + i) * T:(2 + i) * T]
+        row_terms_planar(rows.ns[None, :, i], rows.nbs[None, :, i], -1.0, rows.v[None], rows.A[None], rows.B[None],
+                         rows.c[None], W[:, None], wt[:, None], rows.eps[None], [rows.delta[None]], out=o)
+        np.multiply(y[:, i], o, out=o)
+        np.negative(o, out=o)
+    val, err = rigorous_sum_planar(terms, 4)  # (Nw, Q)
+    val, err = val.T, err.T
     if np.any(rows.dv):  # exact vertices off the float grid: add the representation error
         ev = vertex_error_bound(rows.ne, rows.A, rows.dv)  # (Q,)
         if R:

@@ -15,7 +15,7 @@ import numpy as np
 
 from prts_verify.reach.conditions import EdgeProblem, Side
 
-__all__ = ["VertexRows", "add_group", "blocks_of", "flatten", "row_terms", "row_terms_planar"]
+__all__ = ["VertexRows", "add_group", "blocks_of", "flatten", "row_terms_planar"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -149,43 +149,6 @@ def flatten(problems: Sequence[EdgeProblem]) -> dict[int, VertexRows]:
     return blocks_of(parts)
 
 
-def row_terms(
-    nrm: np.ndarray,
-    nb: np.ndarray,
-    sgn: float,
-    v: np.ndarray,
-    A: np.ndarray,
-    B: np.ndarray,
-    c: np.ndarray,
-    u: np.ndarray,
-    wt: np.ndarray,
-    eps: np.ndarray,
-    extras: Sequence[np.ndarray],
-) -> np.ndarray:
-    """Products whose sum is the row value
-    :math:`n^\\top A v + n^\\top c + n^\\top B u + s\\,(\\|n\\|\\varepsilon_B \\sum_k wt_k + \\sum \\|n\\| \\cdot extra)`.
-
-    Leading axes broadcast; returns (..., T) with ``T = n^2 + n + n m + m + len(extras)``,
-    every product of at most 3 exact float factors (the sign is exact).
-    """
-    n = nrm.shape[-1]
-    m = u.shape[-1]
-    t1 = (nrm[..., :, None] * A) * v[..., None, :]
-    t2 = nrm * c
-    t3 = (nrm[..., :, None] * B) * u[..., None, :]
-    t4 = sgn * ((nb * eps)[..., None] * wt)
-    lead = np.broadcast_shapes(t1.shape[:-2], t2.shape[:-1], t3.shape[:-2], t4.shape[:-1])
-    pieces = [
-        np.broadcast_to(t1, (*lead, n, n)).reshape(*lead, n * n),
-        np.broadcast_to(t2, (*lead, n)),
-        np.broadcast_to(t3, (*lead, n, m)).reshape(*lead, n * m),
-        np.broadcast_to(t4, (*lead, m)),
-    ]
-    for x in extras:
-        pieces.append(np.broadcast_to((sgn * (nb * x))[..., None], (*lead, 1)))
-    return np.concatenate(pieces, axis=-1)
-
-
 def row_terms_planar(
     nrm: np.ndarray,
     nb: np.ndarray,
@@ -198,14 +161,20 @@ def row_terms_planar(
     wt: np.ndarray,
     eps: np.ndarray,
     extras: Sequence[np.ndarray],
+    out: np.ndarray | None = None,
 ) -> np.ndarray:
-    """:func:`row_terms` with the term axis first: returns ``P`` of shape (T, ...) with
-    ``P[t] == row_terms(...)[..., t]`` bit for bit.
+    """Products whose sum is the row value, term axis first:
 
-    Every product is the same IEEE operation sequence as in :func:`row_terms` (``(n_k A_kl) v_l``,
-    ``n_k c_k``, ``(n_k B_kl) u_l``, ``s ((|n| eps) wt_l)``, ``s (|n| x)``; ``sgn`` may be an
-    array of +-1 broadcasting against the leading axes), but each is one numpy call over the
-    whole leading shape (put the long axis last) instead of a loop over tiny trailing axes.
+    .. math::  n^\\top A v + n^\\top c + n^\\top B u + s\\,(\\|n\\|\\varepsilon_B \\sum_k wt_k + \\sum \\|n\\| \\cdot extra)
+
+    Leading axes of the arguments broadcast; returns ``P`` (T, ...) with
+    ``T = n^2 + n + n m + m + len(extras)``, every product of at most 3 exact float factors (the
+    sign ``sgn``, +-1 or an array of them broadcasting against the leading axes, is exact), in
+    the order ``(n_k A_kl) v_l``, ``n_k c_k``, ``(n_k B_kl) u_l``, ``s ((|n| eps) wt_l)``,
+    ``s (|n| x)``. Each product is one numpy call over the whole leading shape (put the long
+    axis last); ``out`` (T, ...) receives them if given. The row-by-row form with the term axis
+    last is the test oracle ``row_terms`` (tests/unit/reach/oracles.py), equal bit for bit
+    (tests/unit/reach/test_kernels.py). Paper: conditions (1a)-(2b), Prop. 1-2 rows.
     """
     n = nrm.shape[-1]
     m = u.shape[-1]
@@ -213,7 +182,8 @@ def row_terms_planar(
     lead = np.broadcast_shapes(nrm.shape[:-1], A.shape[:-2], v.shape[:-1], c.shape[:-1], B.shape[:-2],
                                u.shape[:-1], ne.shape, wt.shape[:-1], np.shape(sgn))
     T = n * n + n + n * m + m + len(extras)
-    out = np.empty((T, *lead))
+    if out is None:
+        out = np.empty((T, *lead))
     mul = np.multiply
     for k in range(n):
         nk = nrm[..., k]

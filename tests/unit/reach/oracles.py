@@ -6,11 +6,52 @@ fused production paths. They are not shipped in the package: one production path
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from prts_verify.reach.conditions import ControlSet
 from prts_verify.reach.rigorous import rigorous_sum, vertex_error_bound
-from prts_verify.reach.rows import VertexRows, row_terms
+from prts_verify.reach.rows import VertexRows
+
+
+def row_terms(
+    nrm: np.ndarray,
+    nb: np.ndarray,
+    sgn: float,
+    v: np.ndarray,
+    A: np.ndarray,
+    B: np.ndarray,
+    c: np.ndarray,
+    u: np.ndarray,
+    wt: np.ndarray,
+    eps: np.ndarray,
+    extras: Sequence[np.ndarray],
+) -> np.ndarray:
+    """The row-by-row form of :func:`prts_verify.reach.rows.row_terms_planar` (term axis last):
+    products whose sum is the row value
+    :math:`n^\\top A v + n^\\top c + n^\\top B u + s\\,(\\|n\\|\\varepsilon_B \\sum_k wt_k + \\sum \\|n\\| \\cdot extra)`.
+
+    Leading axes broadcast; returns (..., T) with ``T = n^2 + n + n m + m + len(extras)``,
+    every product of at most 3 exact float factors (the sign is exact).
+    """
+    n = nrm.shape[-1]
+    m = u.shape[-1]
+    t1 = (nrm[..., :, None] * A) * v[..., None, :]
+    t2 = nrm * c
+    t3 = (nrm[..., :, None] * B) * u[..., None, :]
+    t4 = sgn * ((nb * eps)[..., None] * wt)
+    lead = np.broadcast_shapes(t1.shape[:-2], t2.shape[:-1], t3.shape[:-2], t4.shape[:-1])
+    pieces = [
+        np.broadcast_to(t1, (*lead, n, n)).reshape(*lead, n * n),
+        np.broadcast_to(t2, (*lead, n)),
+        np.broadcast_to(t3, (*lead, n, m)).reshape(*lead, n * m),
+        np.broadcast_to(t4, (*lead, m)),
+    ]
+    for x in extras:
+        pieces.append(np.broadcast_to((sgn * (nb * x))[..., None], (*lead, 1)))
+    return np.concatenate(pieces, axis=-1)
+
 
 
 def check_controls_float_reference(rows: VertexRows, u: np.ndarray, P_u: ControlSet
@@ -47,3 +88,41 @@ def check_controls_float_reference(rows: VertexRows, u: np.ndarray, P_u: Control
     return ok, lower
 
 
+
+
+def check_farkas_float_reference(rows: VertexRows, sigma: tuple[int, ...] | None, W: np.ndarray, y: np.ndarray
+                                 ) -> tuple[np.ndarray, np.ndarray]:
+    """The row-by-row form of :func:`prts_verify.reach.certificates.check_farkas_float`."""
+    Q, R = rows.Q, rows.R
+    y = np.asarray(y, dtype=np.float64).reshape(Q, R)
+    good = np.all(np.isfinite(y), axis=1) & np.all(y >= 0, axis=1) & rows.exact
+    y = np.where(np.isfinite(y), y, 0.0)
+    if sigma is None:
+        good &= rows.eps == 0
+        wt = np.zeros_like(W)
+    else:
+        wt = W * np.asarray(sigma, dtype=np.float64)
+    ts = row_terms(
+        rows.ne[:, None], rows.nbe[:, None], 1.0, rows.v[:, None], rows.A[:, None], rows.B[:, None],
+        rows.c[:, None], W[None], wt[None], rows.eps[:, None], [rows.delta[:, None]],
+    )  # (Q, Nw, T)
+    parts = [ts]
+    if R:
+        tn = row_terms(
+            rows.ns[:, None], rows.nbs[:, None], -1.0, rows.v[:, None, None], rows.A[:, None, None],
+            rows.B[:, None, None], rows.c[:, None, None], W[None, :, None], wt[None, :, None],
+            rows.eps[:, None, None], [rows.delta[:, None, None]],
+        )  # (Q, Nw, R, T)
+        tn = -(y[:, None, :, None] * tn)
+        parts.append(tn.reshape(Q, W.shape[0], -1))
+    t = np.concatenate(parts, axis=-1)
+    val, err = rigorous_sum(t, 4)
+    if np.any(rows.dv):
+        ev = vertex_error_bound(rows.ne, rows.A, rows.dv)
+        if R:
+            en = vertex_error_bound(rows.ns, rows.A[:, None], rows.dv[:, None])
+            ev = ev + 2.0 * (y * en).sum(axis=1)
+        err = err + ev[:, None]
+    upper = np.nextafter(val + err, np.inf).max(axis=1)
+    ok = good & np.all(val + err <= 0, axis=1)
+    return ok, upper

@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 
 from prts_verify.graph import EdgeClass
-from prts_verify.reach.certificates import check_controls_float
+from prts_verify.reach.certificates import check_controls_float, check_farkas_float
 from prts_verify.reach.conditions import ControlSet
-from prts_verify.reach.rows import VertexRows, row_terms, row_terms_planar
+from prts_verify.reach.rows import VertexRows, row_terms_planar
 from prts_verify.reach.verdict import EdgeVerdict, deferred, new_verdict
-from tests.unit.reach.oracles import check_controls_float_reference
+from tests.unit.reach.oracles import check_controls_float_reference, check_farkas_float_reference, row_terms
 
 
 def _rows(rng, Q, R, n, m, dv):
@@ -40,6 +40,37 @@ def test_fused_controls_check_equals_reference(R, n, m, dv):
     u = rng.choice([-5.0, 5.0, np.nextafter(5.0, 6), 4.999999999999999], (rows.Q, m))
     assert all(np.array_equal(a, b) for a, b in zip(check_controls_float(rows, u, U),
                                                      check_controls_float_reference(rows, u, U)))
+
+
+@pytest.mark.parametrize("R,n,m,dv", [(0, 2, 2, 0), (1, 2, 2, 0), (2, 3, 2, 1), (3, 3, 2, 0), (3, 3, 3, 1),
+                                      (4, 4, 4, 0), (2, 4, 4, 1)])
+def test_planar_farkas_check_equals_reference(R, n, m, dv):
+    rng = np.random.default_rng(7 + R * 100 + n * 10 + m)
+    rows = _rows(rng, 2000, R, n, m, dv)
+    U = ControlSet.box([-5] * m, [5] * m)
+    for sigma in [None, *U.signs[:3]]:
+        W = np.array([[float(x) for x in w] for w in U.piece_vertices(sigma)])
+        y = np.abs(rng.standard_normal((rows.Q, R))) * np.exp(rng.uniform(-10, 10, (rows.Q, R)))
+        y[rng.random(rows.Q) < 0.02] = np.nan
+        y[rng.random(rows.Q) < 0.02, :1] = -1.0
+        ok, up = check_farkas_float(rows, sigma, W, y)
+        ok0, up0 = check_farkas_float_reference(rows, sigma, W, y)
+        assert np.array_equal(ok, ok0) and np.array_equal(up, up0, equal_nan=True)
+
+
+def test_farkas_check_accepts_and_rejects():
+    """Not vacuous: the check proves a refutation that holds and rejects one that is off by a hair."""
+    m, n = 2, 2
+    U = ControlSet.box([-1] * m, [1] * m)
+    W = np.array([[float(x) for x in w] for w in U.piece_vertices(None)])
+    # strict row u1 + r > 0 with r = -1 - 2^-40 cannot hold on |u1| <= 1; with r = -1 + 2^-40 it can
+    for r, want in ((-1.0 - 2.0**-40, True), (-1.0 + 2.0**-40, False)):
+        rows = VertexRows(job=np.zeros(1, dtype=np.intp), j=np.zeros(1, dtype=np.intp), v=np.zeros((1, n)),
+                          ne=np.array([[1.0, 0.0]]), nbe=np.ones(1), ns=np.zeros((1, 0, n)), nbs=np.zeros((1, 0)),
+                          A=np.zeros((1, n, n)), B=np.eye(n)[None], c=np.array([[r, 0.0]]), eps=np.zeros(1),
+                          delta=np.zeros(1), rho=np.zeros(1), exact=np.ones(1, dtype=bool), dv=np.zeros((1, n)))
+        ok, up = check_farkas_float(rows, None, W, np.zeros((1, 0)))
+        assert bool(ok[0]) is want and np.array_equal((ok, up), check_farkas_float_reference(rows, None, W, np.zeros((1, 0))))
 
 
 def test_planar_terms_equal_row_terms():
