@@ -89,3 +89,73 @@ def test_p2_kernel_agrees_with_cvxpy_on_a_sample() -> None:
     assert ok.sum() >= 30 and (fast.status == int(LPStatus.INFEASIBLE)).sum() >= 10
     # interior-point accuracy (the enumeration is exact up to rounding)
     np.testing.assert_allclose(fast.value[ok], ora.value[ok], rtol=1e-6, atol=1e-6)
+
+
+def _box_batch(rng: np.random.Generator, L: int, R0: int, p: int, q: int, lo_first: bool,
+               degenerate: bool) -> LPBatch:
+    """``R0`` random rows, then the bound rows of the first ``q`` of ``p`` variables: ``[I; -I]``
+    (the box ``P_u`` and its orthant pieces) or ``[-I; I]`` (the capped dual LP's ``0 <= y <= cap``)."""
+    G0 = rng.normal(size=(L, R0, p))
+    h0 = rng.normal(size=(L, R0))
+    if degenerate and R0 >= 2:
+        G0[::5, 1] = G0[::5, 0]  # duplicate rows: tied vertices
+        h0[::5, 1] = h0[::5, 0]
+        G0[::7, 0] = 0.0
+        G0[::13, 0] *= 1e-9
+    I = np.zeros((q, p))
+    I[:, :q] = np.eye(q)
+    lo = -rng.uniform(0.1, 5, (L, q))
+    hi = rng.uniform(0.1, 5, (L, q))
+    if degenerate:
+        lo[::17, 0] = 0.0  # an orthant piece: a bound at zero
+        hi[::19, 0] = lo[::19, 0]  # a flat box
+    pat, hb = ((np.concatenate([-I, I]), np.concatenate([-lo, hi], 1)) if lo_first else
+               (np.concatenate([I, -I]), np.concatenate([hi, -lo], 1)))
+    c = rng.normal(size=(L, p))
+    if degenerate:
+        c[::11] = 0.0
+        c[::23, 0] = 0.0
+    return LPBatch(c, np.concatenate([G0, np.broadcast_to(pat, (L, 2 * q, p))], 1), np.concatenate([h0, hb], 1))
+
+
+@pytest.mark.parametrize("R0,p,q,lo_first", [(0, 3, 3, False), (2, 3, 3, False), (3, 3, 3, False), (1, 4, 4, False),
+                                             (3, 4, 4, False), (4, 4, 4, False), (2, 3, 2, False), (6, 3, 2, False),
+                                             (4, 3, 2, True), (4, 4, 3, True)])
+@pytest.mark.parametrize("degenerate", [False, True])
+def test_box_kernel_equals_general_enumeration(R0: int, p: int, q: int, lo_first: bool, degenerate: bool) -> None:
+    from prts_verify.reach.lp import _box_block
+
+    rng = np.random.default_rng(100 * R0 + 10 * p + q + 1000 * degenerate)
+    batch = _box_batch(rng, 1500, R0, p, q, lo_first, degenerate)
+    assert _box_block(batch) == (R0, q, lo_first)  # the kernel applies
+    fast = EnumerationBackend().solve(batch)
+    ref = EnumerationBackend(specialize=False).solve(batch)
+    np.testing.assert_array_equal(fast.status, ref.status)
+    ok = fast.status == int(LPStatus.OPTIMAL)
+    assert ok.any() and np.all(np.isnan(fast.value[~ok]))
+    np.testing.assert_allclose(fast.value[ok], ref.value[ok], rtol=1e-9, atol=1e-9)
+    same = np.all(fast.active == ref.active, axis=1)
+    if not degenerate:
+        assert same.all()
+    else:
+        # tied optima (a zero objective entry, duplicate rows): the two paths round the tied
+        # objectives differently, so either vertex may win -- it must be feasible and optimal
+        assert same.mean() > 0.97
+        other = ok & ~same
+        lhs = np.einsum("lrp,lp->lr", batch.G[other], fast.x[other])
+        assert np.all(lhs <= batch.h[other] + 1e-9 * (1 + np.abs(batch.h[other])) + 1e-12)
+    np.testing.assert_allclose(fast.x[ok & same], ref.x[ok & same], rtol=1e-8, atol=1e-8)
+    if R0 >= 2 and q == p:  # both passes ran: some LPs clearly optimal, some enumerated
+        done = EnumerationBackend()._box_kkt(batch.G, batch.h, batch.c, R0, q, lo_first)[0]
+        assert 0 < done.sum() < batch.L
+
+
+def test_box_block_detection() -> None:
+    from prts_verify.reach.lp import _box_block
+
+    rng = np.random.default_rng(0)
+    b = _box_batch(rng, 10, 2, 3, 3, False, False)
+    assert _box_block(b) == (2, 3, False)
+    G = b.G.copy()
+    G[4, -1, 0] = 1e-300  # one LP's bound row is not a unit row: the general path
+    assert _box_block(LPBatch(b.c, G, b.h)) is None
