@@ -31,6 +31,7 @@ from prts_verify.errors import DimensionError, InexactInputError, NonFiniteError
 
 __all__ = [
     "GEOM_TOL",
+    "LINPROG_ACCEPT_TOL",
     "LP_FEAS_TOL",
     "LP_MARGIN_TOL",
     "LP_TIGHTEN",
@@ -61,6 +62,12 @@ LP_FEAS_TOL: float = 1e-9
 #: A float LP margin within this distance of zero is undecided (UNCERTAIN) unless an
 #: exact certificate settles it.
 LP_MARGIN_TOL: float = 1e-7
+
+#: Largest row violation at which ``scipy.optimize.linprog`` still accepts a solution HiGHS
+#: calls optimal (``_check_result``: ``10 * sqrt(tol)`` with its default ``tol = 1e-9``); the
+#: campaign's direct HiGHS oracle accepts exactly what linprog accepts, so its answers are
+#: linprog's.
+LINPROG_ACCEPT_TOL: float = 10.0 * math.sqrt(1e-9)
 
 #: Non-strict rows are tightened by this much (relative to the row norm) in the float LP
 #: so that its proposal satisfies them exactly, not just to solver tolerance.
@@ -198,7 +205,17 @@ def to_fraction(value: object, *, name: str = "value", allow_inexact: bool = Tru
 
 
 def to_exact_fraction(value: object, *, name: str = "value", hint: str = "") -> Fraction:
-    """:func:`to_fraction` for exact data: floating-point numbers raise InexactInputError."""
+    """:func:`to_fraction` for exact data: floating-point numbers raise InexactInputError.
+
+    Parameters
+    ----------
+    value : exact number
+        The scalar.
+    name : str
+        What to call it in error messages.
+    hint : str
+        Appended to the InexactInputError message (where the float entry is).
+    """
     return to_fraction(value, name=name, allow_inexact=False, hint=hint)
 
 
@@ -208,6 +225,13 @@ def from_float_exact(value: object, *, name: str = "value") -> Fraction:
     Accepts every binary floating-point type at its exact value (``numpy.longdouble``,
     ``sympy.Float`` and ``gmpy2.mpfr`` included, without a detour through binary64), and
     exact numbers as they are.
+
+    Parameters
+    ----------
+    value : float or exact number
+        The scalar.
+    name : str
+        What to call it in error messages.
     """
     return to_fraction(value, name=name, allow_inexact=True)
 
@@ -216,7 +240,19 @@ def to_fraction_vector(
     values: object, *, name: str = "vector", length: int | None = None, allow_inexact: bool = True
 ) -> tuple[Fraction, ...]:
     """Convert a 1-D sequence (or 1-D array) to a tuple of Fractions, checking its length
-    (entries by the rule of :func:`to_fraction`)."""
+    (entries by the rule of :func:`to_fraction`).
+
+    Parameters
+    ----------
+    values : 1-D sequence or array
+        The vector.
+    name : str
+        What to call it in error messages.
+    length : int, optional
+        Required length.
+    allow_inexact : bool
+        Whether floating-point entries are accepted (at their exact binary value).
+    """
     if isinstance(values, np.ndarray):
         if values.ndim != 1:
             raise DimensionError(f"{name}: expected a 1-D array, got shape {values.shape}")
@@ -234,7 +270,17 @@ def to_fraction_vector(
 def to_fraction_matrix(
     rows: object, *, name: str = "matrix", ncols: int | None = None, allow_inexact: bool = True
 ) -> tuple[tuple[Fraction, ...], ...]:
-    """Convert a 2-D sequence (or 2-D array) to a tuple of Fraction rows of equal length."""
+    """Convert a 2-D sequence (or 2-D array) to a tuple of Fraction rows of equal length.
+
+    Parameters
+    ----------
+    rows : 2-D sequence or array
+        The matrix.
+    ncols : int, optional
+        Required number of columns.
+    name, allow_inexact
+        As in :func:`to_fraction_vector`.
+    """
     if isinstance(rows, np.ndarray):
         if rows.ndim != 2:
             raise DimensionError(f"{name}: expected a 2-D array, got shape {rows.shape}")
@@ -251,7 +297,15 @@ def to_fraction_matrix(
 
 
 def nonnegative_constant(value: object, name: str) -> float:
-    """A finite real ``>= 0`` (a Lipschitz constant, a norm) as a float, else a typed error."""
+    """A finite real ``>= 0`` (a Lipschitz constant, a norm) as a float, else a typed error.
+
+    Parameters
+    ----------
+    value : real
+        The constant.
+    name : str
+        What to call it in error messages.
+    """
     try:
         val = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError) as e:
@@ -264,7 +318,13 @@ def nonnegative_constant(value: object, name: str) -> float:
 
 
 def fractions_to_float(values: object) -> np.ndarray:
-    """Round nested Fractions to a read-only float64 array (nearest float per entry)."""
+    """Round nested Fractions to a read-only float64 array (nearest float per entry).
+
+    Parameters
+    ----------
+    values : nested sequences of Fraction
+        The exact values.
+    """
     arr = np.array(values, dtype=object)
     out = np.vectorize(float, otypes=[np.float64])(arr) if arr.size else np.zeros(arr.shape)
     return readonly(out)
@@ -325,6 +385,47 @@ __all__ += ["BOUND_ROUND_ABS", "BOUND_ROUND_REL", "NORM_ROUND_REL", "round_up"]
 SIM_EVENT_TOL: float = 1e-8
 
 __all__ += ["SIM_EVENT_TOL"]
+
+#: Relative tolerance for deciding that a duration is a whole number of physics steps
+#: (``0.1 / 0.002`` is 50.000000000000004 in binary floating point); the rollout loop, the
+#: terrain world and the MJCF world all use it.
+STEP_RTOL: float = 1e-9
+
+#: Default agreement of two affine models (:meth:`AffineModel.allclose`): the same model
+#: reached by different float routes (a linearization, an exact fit) agrees far better.
+MODEL_RTOL: float = 1e-9
+MODEL_ATOL: float = 1e-12
+
+#: Slack when flooring a float that should be a whole number: ``4096 ** (1 / 3)`` is
+#: 15.999999999999998, whose floor would lose a division.
+FLOOR_SLACK: float = 1e-9
+
+#: Interval sine: an extremum within this distance (times ``1 + |end|``) of an interval end
+#: counts as inside, so rounding of the end points can only widen the enclosure (sound).
+TRIG_EXTREMUM_WIDEN: float = 1e-9
+#: Interval cosine as ``sin(t + pi/2)``: the float ``pi/2`` and the float addition are off by
+#: less than 2 u (times ``1 + |t|``); the argument interval is widened by this (about 3.6 u).
+PI_HALF_SHIFT_ROUND: float = 4e-16
+
+#: Directed rounding of the rigorous Lipschitz lower bound (``lipschitz._proved_lower``): the
+#: relative error allowed per summand of a float sum (about 9 u; a sum of ``c`` terms is off
+#: by at most ``(c - 1) u`` times the sum of magnitudes) ...
+ROUND_PER_TERM: float = 1e-15
+#: ... and per short chain of float operations (a norm of a few entries, a quotient; about 90 u).
+ROUND_CHAIN_REL: float = 1e-14
+
+#: The campaign's independent LP oracle calls a vertex system clearly feasible above this
+#: margin (relative to the row size); between 0 and it the oracle is inconclusive (never a
+#: violation, counted).
+ORACLE_MARGIN_TOL: float = 1e-7
+#: Relative slack on ``T0`` for the integrator's event location in the campaign's closed loops
+#: (SIM_RTOL-level errors, with a wide margin) ...
+T0_REL_TOL: float = 1e-6
+#: ... and absolute slack in seconds (a ``T0`` of 0 still allows the exit step itself).
+T0_ABS_TOL: float = 1e-9
+
+__all__ += ["FLOOR_SLACK", "MODEL_ATOL", "MODEL_RTOL", "ORACLE_MARGIN_TOL", "PI_HALF_SHIFT_ROUND", "ROUND_CHAIN_REL",
+            "ROUND_PER_TERM", "STEP_RTOL", "T0_ABS_TOL", "T0_REL_TOL", "TRIG_EXTREMUM_WIDEN"]
 
 #: Relative slack when comparing a stated Lipschitz constant with a sampled lower estimate
 #: (the estimate is a float ratio of float differences, accurate to far better than this).
@@ -403,6 +504,15 @@ def decimal_digits(k: int) -> int:
 def format_fraction(q: Fraction, *, max_digits: int = DISPLAY_MAX_DIGITS, sig: int = 6) -> str:
     """``str(q)`` when it is short; otherwise ``q`` rounded to ``sig`` significant digits with
     the digit counts of its numerator and denominator (for displays, never for data).
+
+    Parameters
+    ----------
+    q : Fraction
+        The number.
+    max_digits : int
+        Longest ``str(q)`` shown as it is.
+    sig : int
+        Significant digits otherwise.
 
     Examples
     --------

@@ -35,6 +35,7 @@ from prts_verify.errors import (
     SimulationDivergedError,
     WorldError,
 )
+from prts_verify.numeric import STEP_RTOL
 from prts_verify.problems.world_table import MuJoCoModelSpec, StateKind
 
 __all__ = ["MJCFWorld"]
@@ -86,7 +87,7 @@ class MJCFWorld:
         self._data = mujoco.MjData(m)
         self._dt = float(m.opt.timestep)
         k = round(spec.control_period / self._dt)
-        if k < 1 or abs(k * self._dt - spec.control_period) > 1e-9 * spec.control_period:
+        if k < 1 or abs(k * self._dt - spec.control_period) > STEP_RTOL * spec.control_period:
             raise WorldError(
                 f"world.mujoco.control_period = {spec.control_period!r} is not a positive multiple of the "
                 f"model's timestep {self._dt!r}"
@@ -197,7 +198,13 @@ class MJCFWorld:
         return out
 
     def reset(self, x0: np.ndarray, *, seed: int | None = None) -> Observation:
-        """Put the model at rest in ``qpos0`` with the mapped coordinates set to ``x0``; time 0."""
+        """Put the model at rest in ``qpos0`` with the mapped coordinates set to ``x0``; time 0.
+
+        Parameters
+        ----------
+        seed : int, optional
+            Reseeds the optional velocity noise (``None``: keep the current generator).
+        """
         x0 = np.asarray(x0, dtype=np.float64).reshape(-1)
         if x0.shape != (self._n,):
             raise DimensionError(f"MJCFWorld.reset: x0 must have shape ({self._n},), got {x0.shape}")
@@ -228,7 +235,7 @@ class MJCFWorld:
         if not math.isfinite(d):
             raise NonFiniteError(f"MJCFWorld.step: dt must be finite, got {d!r}")
         k = round(d / self._dt)
-        if d <= 0 or k < 1 or abs(k * self._dt - d) > 1e-9 * max(d, self._dt):
+        if d <= 0 or k < 1 or abs(k * self._dt - d) > STEP_RTOL * max(d, self._dt):
             raise DimensionError(f"MJCFWorld.step: dt={d!r} is not a positive multiple of the physics step {self._dt!r}")
         self._apply(u)
         self._advance(int(k))
@@ -237,14 +244,26 @@ class MJCFWorld:
     def run_feedback(self, policy: Policy, *, t_max: float, region: tuple[np.ndarray, np.ndarray],
                      record_dt: float = 0.05) -> Rollout:
         """Run ``u = policy(x)`` every control period until the state leaves ``region`` or the
-        box, or ``t_max`` passes (:func:`prts_verify.envs.rollout.run_feedback`)."""
+        box, or ``t_max`` passes (:func:`prts_verify.envs.rollout.run_feedback`).
+
+        Parameters
+        ----------
+        record_dt : float
+            Interval in seconds between recorded samples of the rollout.
+        """
         if not self._is_reset:
             raise ResetNeededError("MJCFWorld.run_feedback: call reset(x0) first")
         return rollout.run_feedback(_Stepper(self), policy, t_max=t_max, region=region, domain=(self._lo, self._hi),
                                     m=self._m, record_dt=record_dt)
 
     def render(self, *, width: int = 640, height: int = 480, backends=("egl", "osmesa")) -> RenderResult:
-        """Render the current scene offscreen (the model's first camera, else the free camera)."""
+        """Render the current scene offscreen (the model's first camera, else the free camera).
+
+        Parameters
+        ----------
+        width, height, backends
+            As in :func:`prts_verify.envs.render.render_mjcf`.
+        """
         return render_mjcf(self._spec.model, np.array(self._data.qpos), width=width, height=height,
                            camera=self.camera, backends=backends)
 
