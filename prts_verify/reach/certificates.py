@@ -158,6 +158,20 @@ def _in_P_u(P_u: ControlSet, u: np.ndarray) -> np.ndarray:
 _SIGNS: dict[int, np.ndarray] = {0: np.array([[-1.0]])}
 
 
+def _farkas_inputs(rows: VertexRows, sigma: tuple[int, ...] | None, W: np.ndarray, y: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(y, good, wt)`` of :func:`check_farkas_float`: the multipliers (Q, R) with non-finite
+    entries zeroed, where they are admissible (finite, ``>= 0``, exact float data, and no B-term
+    on a whole-``P_u`` piece), and the piece vertices times the orthant signs (the ``|u|`` of
+    the B-term; zeros for ``sigma = None``)."""
+    y = np.asarray(y, dtype=np.float64).reshape(rows.Q, rows.R)
+    good = np.all(np.isfinite(y), axis=1) & np.all(y >= 0, axis=1) & rows.exact
+    y = np.where(np.isfinite(y), y, 0.0)
+    if sigma is None:
+        return y, good & (rows.eps == 0), np.zeros_like(W)
+    return y, good, W * np.asarray(sigma, dtype=np.float64)
+
+
 def check_farkas_float(
     rows: VertexRows, sigma: tuple[int, ...] | None, W: np.ndarray, y: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -179,15 +193,8 @@ def check_farkas_float(
     upper : (Q,) float
         A rigorous upper bound of the strict expanded row over the piece (``<= 0`` when ok).
     """
-    Q, R = rows.Q, rows.R
-    y = np.asarray(y, dtype=np.float64).reshape(Q, R)
-    good = np.all(np.isfinite(y), axis=1) & np.all(y >= 0, axis=1) & rows.exact
-    y = np.where(np.isfinite(y), y, 0.0)
-    if sigma is None:
-        good &= rows.eps == 0
-        wt = np.zeros_like(W)
-    else:
-        wt = W * np.asarray(sigma, dtype=np.float64)
+    R = rows.R
+    y, good, wt = _farkas_inputs(rows, sigma, W, y)
     # planar (T, Nw, Q) products (row_terms_planar), the strict row's T terms first and then each
     # non-strict row's T terms times -y_i, summed over the term axis in numpy's order
     ts = row_terms_planar(rows.ne[None], rows.nbe[None], 1.0, rows.v[None], rows.A[None], rows.B[None],

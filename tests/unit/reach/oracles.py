@@ -10,6 +10,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from prts_verify.reach.certificates import _farkas_inputs
 from prts_verify.reach.conditions import ControlSet
 from prts_verify.reach.rigorous import rigorous_sum, vertex_error_bound
 from prts_verify.reach.rows import VertexRows
@@ -94,14 +95,7 @@ def check_farkas_float_reference(rows: VertexRows, sigma: tuple[int, ...] | None
                                  ) -> tuple[np.ndarray, np.ndarray]:
     """The row-by-row form of :func:`prts_verify.reach.certificates.check_farkas_float`."""
     Q, R = rows.Q, rows.R
-    y = np.asarray(y, dtype=np.float64).reshape(Q, R)
-    good = np.all(np.isfinite(y), axis=1) & np.all(y >= 0, axis=1) & rows.exact
-    y = np.where(np.isfinite(y), y, 0.0)
-    if sigma is None:
-        good &= rows.eps == 0
-        wt = np.zeros_like(W)
-    else:
-        wt = W * np.asarray(sigma, dtype=np.float64)
+    y, good, wt = _farkas_inputs(rows, sigma, W, y)  # the admissibility rules are not what is compared
     ts = row_terms(
         rows.ne[:, None], rows.nbe[:, None], 1.0, rows.v[:, None], rows.A[:, None], rows.B[:, None],
         rows.c[:, None], W[None], wt[None], rows.eps[:, None], [rows.delta[:, None]],
