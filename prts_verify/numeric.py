@@ -32,6 +32,7 @@ from prts_verify.errors import DimensionError, InexactInputError, NonFiniteError
 __all__ = [
     "GEOM_TOL",
     "LINPROG_ACCEPT_TOL",
+    "LP_CLEAR_OPT_TOL",
     "LP_FEAS_TOL",
     "LP_MARGIN_TOL",
     "LP_TIGHTEN",
@@ -58,6 +59,12 @@ UNIT_ROUNDOFF: float = 2.0**-53
 
 #: Primal feasibility tolerance asked of float LP solvers (a proposal, never a proof).
 LP_FEAS_TOL: float = 1e-9
+
+#: Relative margin by which a basis of the enumeration backend's box kernel must be optimal
+#: (multipliers, reduced costs, slacks of the other rows and bounds) to be taken without the
+#: full enumeration: far above LP_FEAS_TOL and the rounding of the small solves, so that the
+#: enumeration could not pick another vertex (a proposal shortcut, never a proof).
+LP_CLEAR_OPT_TOL: float = 1e-6
 
 #: A float LP margin within this distance of zero is undecided (UNCERTAIN) unless an
 #: exact certificate settles it.

@@ -31,7 +31,7 @@ from typing import Protocol
 import numpy as np
 
 from prts_verify.errors import DimensionError, MissingDependencyError, NonFiniteError, OptionError
-from prts_verify.numeric import LP_FEAS_TOL
+from prts_verify.numeric import LP_CLEAR_OPT_TOL, LP_FEAS_TOL
 
 __all__ = [
     "ClarabelBackend",
@@ -53,10 +53,6 @@ _P2_CHUNK_PLANE = 16_384
 # cache-sized; its clear-optimum pass works on (LPs,) vectors and takes larger chunks.
 _BOX_CHUNK_LPS = 4096
 _BOX_KKT_CHUNK_LPS = 32768
-# Relative margin by which a basis of the box kernel must be optimal (multipliers, reduced costs
-# and slacks) to be taken without the full enumeration: far above the 1e-9 feasibility tolerance
-# and the rounding of the solves, so the enumeration could not pick another vertex.
-_BOX_CLEAR = 1e-6
 
 
 class LPStatus(enum.IntEnum):
@@ -416,9 +412,9 @@ class EnumerationBackend:
         Two passes. (1) :meth:`_box_kkt`: per candidate basis only the one bound pattern its
         reduced costs allow; an LP is answered there when a basis is *clearly* optimal (strictly
         complementary, every inactive row and bound away from its limit by a relative
-        :data:`_BOX_CLEAR`), because then its vertex is the unique optimum, no other candidate
-        (feasible within the tolerance) comes close to its objective, and the enumeration of
-        (2) would pick the same vertex and active rows. (2) :meth:`_box_enumerate` for the rest:
+        :data:`~prts_verify.numeric.LP_CLEAR_OPT_TOL`), because then its vertex is the unique
+        optimum, no other candidate (feasible within the tolerance) comes close to its objective,
+        and the enumeration of (2) would pick the same vertex and active rows. (2) :meth:`_box_enumerate` for the rest:
         every candidate, the same feasibility test (every row, the same relative tolerance) and
         the same tie-breaking (the best objective, ties to the first row subset in
         :meth:`_solve_general`'s order) as the general path. The answers are the general path's
@@ -458,14 +454,15 @@ class EnumerationBackend:
         (the multipliers of the active rows), the reduced costs
         :math:`\\mu_X = c_X - G_{S,X}^\\top \\lambda` of the variables at a bound put each at
         ``hi`` (``mu > 0``) or ``lo`` (``mu < 0``), and ``x_F`` solves the active rows. Clearly
-        optimal: ``lambda`` and ``|mu|`` above :data:`_BOX_CLEAR` (relative to ``max |c|``), every
-        other row and bound slack above it (relative to the row's size). Planar layout: every
+        optimal: ``lambda`` and ``|mu|`` above :data:`~prts_verify.numeric.LP_CLEAR_OPT_TOL`
+        (relative to ``max |c|``), every other row and bound slack above it (relative to the
+        row's size). Planar layout: every
         entry is one contiguous (n,) vector, so each operation is one numpy call over all LPs."""
         n, p = c.shape
         G0, h0, lo, hi = self._box_bounds(G, h, R0, q, lo_first)
         hi_row = (lambda l: R0 + q + l) if lo_first else (lambda l: R0 + l)
         lo_row = (lambda l: R0 + l) if lo_first else (lambda l: R0 + q + l)
-        tau = _BOX_CLEAR
+        tau = LP_CLEAR_OPT_TOL
         done = np.zeros(n, dtype=bool)
         bx = np.full((n, p), np.nan)
         bv = np.full(n, np.nan)
