@@ -162,9 +162,10 @@ def main() -> None:
                 pr = run("predict", shape, m, ns("predict"))
                 rate[m] = pr["seconds"] / (pr["cells"] * len(shape) ** 2)
             size = "x".join(map(str, shape))
+            why = f"(m = {m}: --predict-m4)" if est != est else f"(est. {est:.0f} s)"  # NaN: no rate
             ptxt = (f"{pr['edges']:16d} {pr['seconds']:10.2f} {pr['peak_rss_mb']:8.0f} "
                     f"{pr['decided'] / max(1, pr['edges']):8.1%} {pr['unsound']:8d}" if pr else
-                    f"{'skipped':>16s} {f'(est. {est:.0f} s)':>10s}")
+                    f"{'skipped':>16s} {why:>10s}")
             print(f"{size:>12s} {m:2d} {gt['cells']:7d} {gt['edges']:7d} {gt['seconds']:15.3f} {gt['peak_rss_mb']:7.0f} "
                   + ptxt + _target_text(gt, "ground_truth") + (_target_text(pr, "predict") if pr else ""), flush=True)
             if first and list(shape) == naive["shape"]:
