@@ -174,7 +174,34 @@ def row_terms_planar(
     ``s (|n| x)``. Each product is one numpy call over the whole leading shape (put the long
     axis last); ``out`` (T, ...) receives them if given. The row-by-row form with the term axis
     last is the test oracle ``row_terms`` (tests/unit/reach/oracles.py), equal bit for bit
-    (tests/unit/reach/test_kernels.py). Paper: conditions (1a)-(2b), Prop. 1-2 rows.
+    (tests/unit/reach/test_kernels.py).
+
+    Parameters
+    ----------
+    nrm : (..., n) float array
+        Facet normals ``n`` (exact floats).
+    nb : (...) float array
+        Rigorous upper bounds of ``||n||``.
+    sgn : float or array of +-1
+        Sign ``s`` of the perturbation terms.
+    v : (..., n) float array
+        Vertices.
+    A, B, c : (..., n, n), (..., n, m), (..., n) float arrays
+        The affine model.
+    u : (..., m) float array
+        Controls (or piece vertices ``w``).
+    wt : (..., m) float array
+        The ``|u|`` of the B-term (``sigma * w`` on an orthant piece).
+    eps : (...) float array
+        ``eps_B``.
+    extras : sequence of (...) float arrays
+        Further perturbations multiplied by ``||n||`` (``delta``, ``rho``).
+    out : (T, ...) float array, optional
+        Where to write the products.
+
+    Notes
+    -----
+    Paper: conditions (1a)-(2b); the rows of Prop. 1 (narrow ineq) and Prop. 2 (expand ineq).
     """
     n = nrm.shape[-1]
     m = u.shape[-1]
