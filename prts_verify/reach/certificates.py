@@ -44,7 +44,7 @@ from prts_verify.reach.rigorous import (
     rigorous_sum_planar,
     vertex_error_bound,
 )
-from prts_verify.reach.rows import VertexRows, flatten, row_terms, row_terms_planar
+from prts_verify.reach.rows import VertexRows, flatten, row_terms_planar
 
 __all__ = [
     "Certificate",
@@ -84,7 +84,7 @@ def check_controls_float(rows: VertexRows, u: np.ndarray, P_u: ControlSet) -> tu
     -----
     The strict row (sign -1) and the ``R`` non-strict rows (sign +1) are evaluated together as
     planar (T, 1 + R, Q) products (:func:`~prts_verify.reach.rows.row_terms_planar`: each
-    product the same IEEE operations as in :func:`row_terms`) and summed with
+    product the same IEEE operations as in the row-by-row oracle) and summed with
     :func:`~prts_verify.reach.rigorous.rigorous_sum_planar` (the same Higham bound -- rigorous
     for any order -- with the sums in numpy's own order), so values, bounds, ``ok`` and
     ``lower`` equal those of the row-by-row evaluation
@@ -158,6 +158,20 @@ def _in_P_u(P_u: ControlSet, u: np.ndarray) -> np.ndarray:
 _SIGNS: dict[int, np.ndarray] = {0: np.array([[-1.0]])}
 
 
+def _farkas_inputs(rows: VertexRows, sigma: tuple[int, ...] | None, W: np.ndarray, y: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(y, good, wt)`` of :func:`check_farkas_float`: the multipliers (Q, R) with non-finite
+    entries zeroed, where they are admissible (finite, ``>= 0``, exact float data, and no B-term
+    on a whole-``P_u`` piece), and the piece vertices times the orthant signs (the ``|u|`` of
+    the B-term; zeros for ``sigma = None``)."""
+    y = np.asarray(y, dtype=np.float64).reshape(rows.Q, rows.R)
+    good = np.all(np.isfinite(y), axis=1) & np.all(y >= 0, axis=1) & rows.exact
+    y = np.where(np.isfinite(y), y, 0.0)
+    if sigma is None:
+        return y, good & (rows.eps == 0), np.zeros_like(W)
+    return y, good, W * np.asarray(sigma, dtype=np.float64)
+
+
 def check_farkas_float(
     rows: VertexRows, sigma: tuple[int, ...] | None, W: np.ndarray, y: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -179,31 +193,23 @@ def check_farkas_float(
     upper : (Q,) float
         A rigorous upper bound of the strict expanded row over the piece (``<= 0`` when ok).
     """
-    Q, R = rows.Q, rows.R
-    y = np.asarray(y, dtype=np.float64).reshape(Q, R)
-    good = np.all(np.isfinite(y), axis=1) & np.all(y >= 0, axis=1) & rows.exact
-    y = np.where(np.isfinite(y), y, 0.0)
-    if sigma is None:
-        good &= rows.eps == 0
-        wt = np.zeros_like(W)
-    else:
-        wt = W * np.asarray(sigma, dtype=np.float64)
-    Wq = W[None]  # (1, Nw, m)
-    ts = row_terms(
-        rows.ne[:, None], rows.nbe[:, None], 1.0, rows.v[:, None], rows.A[:, None], rows.B[:, None],
-        rows.c[:, None], Wq, wt[None], rows.eps[:, None], [rows.delta[:, None]],
-    )  # (Q, Nw, T)
-    parts = [ts]
-    if R:
-        tn = row_terms(
-            rows.ns[:, None], rows.nbs[:, None], -1.0, rows.v[:, None, None], rows.A[:, None, None],
-            rows.B[:, None, None], rows.c[:, None, None], W[None, :, None], wt[None, :, None],
-            rows.eps[:, None, None], [rows.delta[:, None, None]],
-        )  # (Q, Nw, R, T)
-        tn = -(y[:, None, :, None] * tn)
-        parts.append(tn.reshape(Q, W.shape[0], -1))
-    t = np.concatenate(parts, axis=-1)
-    val, err = rigorous_sum(t, 4)
+    R = rows.R
+    y, good, wt = _farkas_inputs(rows, sigma, W, y)
+    # planar (T, Nw, Q) products (row_terms_planar), the strict row's T terms first and then each
+    # non-strict row's T terms times -y_i, summed over the term axis in numpy's order
+    ts = row_terms_planar(rows.ne[None], rows.nbe[None], 1.0, rows.v[None], rows.A[None], rows.B[None],
+                          rows.c[None], W[:, None], wt[:, None], rows.eps[None], [rows.delta[None]])
+    T = ts.shape[0]
+    terms = np.empty(((1 + R) * T, *ts.shape[1:]))
+    terms[:T] = ts
+    for i in range(R):
+        o = terms[(1 + i) * T:(2 + i) * T]
+        row_terms_planar(rows.ns[None, :, i], rows.nbs[None, :, i], -1.0, rows.v[None], rows.A[None], rows.B[None],
+                         rows.c[None], W[:, None], wt[:, None], rows.eps[None], [rows.delta[None]], out=o)
+        np.multiply(y[:, i], o, out=o)
+        np.negative(o, out=o)
+    val, err = rigorous_sum_planar(terms, 4)  # (Nw, Q)
+    val, err = val.T, err.T
     if np.any(rows.dv):  # exact vertices off the float grid: add the representation error
         ev = vertex_error_bound(rows.ne, rows.A, rows.dv)  # (Q,)
         if R:
