@@ -328,7 +328,8 @@ class MissionState:
     us: list = field(default_factory=list)
 
     def end(self, status: MissionStatus, reason: str, **details: Any) -> None:
-        """End the mission with ``status`` and a one-line reason (kept for the log's ending)."""
+        """End the mission with ``status`` and a one-line ``reason`` (kept for the log's ending);
+        ``details`` (cell, reachability flags, ...) are stored beside them."""
         self.status = status
         self.ending = {"status": status.value, "reason": reason, **details}
 
@@ -340,6 +341,14 @@ class Mission:
     unexplored (:meth:`identify_here`: Algorithm 2, then the graph update), ask the planner for a
     move (:meth:`choose`) and run its segment (:meth:`run_segment`); :meth:`finish` does the final
     approach to ``x*`` and closes the log. Use :func:`run_mission`.
+
+    Parameters
+    ----------
+    problem, env, config, env_name, true_system, progress, start, target, ground_truth_edges, goal, planner
+        As in :func:`run_mission`: the problem, the world, the settings, the world's name for the
+        log, the true system (ODE world: ground truth and sink entries, never used to plan), a
+        per-iteration text callback, the mission points, a ground-truth edge set to record, the
+        goal and the planner.
     """
 
     def __init__(
@@ -520,7 +529,8 @@ class Mission:
     def identify_step(self, it: int, base: Any = None) -> bool:
         """Identify the current cell and update the graph; ``False`` when the state moved or the run ended.
 
-        ``base``: the transit law the excitation is added to (``PlannerConfig.transit``).
+        ``it``: the iteration number (for the log); ``base``: the transit law the excitation is
+        added to (``PlannerConfig.transit``).
         """
         st, part = self.state, self.part
         try:
@@ -596,7 +606,9 @@ class Mission:
 
         A CERTAIN own-model edge runs the synthesized certified feedback (SPEC erratum 8); any
         other edge (a numerical tie the exact check could not settle) runs an approach law,
-        recorded as uncertified.
+        recorded as uncertified. ``it`` is the iteration number; ``t_it``, ``t_upd`` and
+        ``t_search`` the wall-clock stamps of the iteration's start, of the end of the graph update
+        and of the end of the search (the log's timings).
         """
         st, cfg, part = self.state, self.cfg, self.part
         cur, nxt = st.current, choice.next_cell

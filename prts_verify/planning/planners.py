@@ -103,7 +103,7 @@ class Goal(Protocol):
         ...
 
     def forbidden(self, cell: CellId) -> bool:
-        """Whether entering ``cell`` must never be planned."""
+        """Whether entering ``cell`` (a cell id) must never be planned."""
         ...
 
     def goal_cells(self, cells: Iterable[CellId]) -> list[CellId]:
@@ -134,7 +134,7 @@ class TargetCellGoal:
         return cell == self.target_cell
 
     def forbidden(self, cell: CellId) -> bool:
-        """Nothing is forbidden for a plain reach mission."""
+        """Nothing is forbidden for a plain reach mission: ``False`` for every ``cell``."""
         return False
 
     def goal_cells(self, cells: Iterable[CellId]) -> list[CellId]:
@@ -146,7 +146,7 @@ class TargetCellGoal:
         return f"target cell {self.target_cell}"
 
     def on_enter(self, cell: CellId) -> str | None:
-        """Nothing to advance for a plain reach mission."""
+        """Nothing to advance for a plain reach mission (entering ``cell`` never rules the target out)."""
         return None  # reaching a cell never rules the target out
 
     def approach_target(self, cell: CellId) -> bool:
@@ -216,7 +216,10 @@ class Planner(Protocol):
     kind: PlannerKind
 
     def choose(self, view: SearchView) -> Choice | NoMove:
-        """The next move out of the current cell, or a :class:`NoMove` saying why there is none."""
+        """The next move out of the current cell, or a :class:`NoMove` saying why there is none.
+
+        ``view`` (:class:`SearchView`) is all the planner may read: graph, goal, history, hints.
+        """
         ...
 
 
@@ -241,6 +244,9 @@ def _usable_weights(view: SearchView, *, certain_only: bool = False, ignore_avoi
 
 def distances_to(targets: Iterable[CellId], weights: Weights) -> dict[CellId, float]:
     """Dijkstra on the reversed edges: the weighted distance from every cell to the nearest target.
+
+    ``targets``: the goal cells; ``weights``: edge ``(s, t)`` -> non-negative weight (absent edges
+    left out).
 
     Cells that reach no target are missing from the result.
     """
@@ -317,7 +323,7 @@ class PaperPlanner:
     kind: PlannerKind = PlannerKind.PAPER
 
     def choose(self, view: SearchView) -> Choice | NoMove:
-        """Algorithm 1's choice: Dijkstra on the paper's weights, take the first edge of the path."""
+        """Algorithm 1's choice: Dijkstra on the paper's weights, take the first edge of the path (``view``: see :class:`SearchView`)."""
         g, goal = view.graph, view.goal
         targets = goal.goal_cells(g.nodes)
         avoid = set(view.avoided) | {e for e in g.candidate_edges if goal.forbidden(e[1])}
@@ -362,7 +368,7 @@ class RecoverablePlanner:
         return _nominal_weight(edge_class, hint if self.lookahead else None, self.uncertain_cost)
 
     def choose(self, view: SearchView) -> Choice | NoMove:
-        """Navigate on an all-CERTAIN path, else explore a frontier cell with a way back, else risk."""
+        """Navigate on an all-CERTAIN path, else explore a frontier cell with a way back, else risk (``view``: see :class:`SearchView`)."""
         g, c = view.graph, view.current
         targets = view.goal.goal_cells(g.nodes)
         # Own weights, not eq. (unknown weight): that one makes uncertain edges far from the
@@ -509,7 +515,7 @@ class CautiousPlanner:
         return self.nominal_cost if hint is EdgeClass.CERTAIN else self.absent_cost
 
     def choose(self, view: SearchView) -> Choice | NoMove:
-        """Dijkstra on nominal weights that never plans into a predicted sink (see the class docstring)."""
+        """Dijkstra on nominal weights that never plans into a predicted sink (see the class docstring; ``view``: :class:`SearchView`)."""
         g, c = view.graph, view.current
         targets = view.goal.goal_cells(g.nodes)
         W = {e: self._weight(g, e, view.hints.get(e))
