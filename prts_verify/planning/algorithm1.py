@@ -438,6 +438,7 @@ class Mission:
         self.nominal: dict[Any, AffineModel] = {}
         self.hint_margins: dict[tuple[Any, Any], float] = {}
         self.slips: dict[Any, tuple[Any, ...]] = {}
+        self.unholdable: set[Any] = set()  # cells with a facet the (own or nominal) model can barely push off
         self._u_box = _box_bounds(problem)
         self._hint_dist: dict[Any, float] = {}
         self._hint_G: np.ndarray | None = None
@@ -842,7 +843,11 @@ class Mission:
         a = -(H @ model.B)
         best = -(H @ drift) + np.maximum(a * lo, a * hi).sum(axis=1)
         auth = np.maximum(np.abs(a * lo), np.abs(a * hi)).sum(axis=1)
-        return tuple(nb for i, nb in nbs.items() if auth[i] > 0 and best[i] < self.cfg.slip_fraction * auth[i])
+        weak = (auth > 0) & (best < self.cfg.slip_fraction * auth)
+        # A weak facet on the state box's boundary has no neighbour to slip into, but the state
+        # slides out of the box there just the same: such a cell is not holdable (transit).
+        (self.unholdable.add if bool(np.any(weak)) else self.unholdable.discard)(cell)
+        return tuple(nb for i, nb in nbs.items() if weak[i])
 
     def final_approach(self) -> None:
         """Drive the state toward ``x*`` inside the goal cell (Problem 1, SPEC erratum 12)."""
@@ -888,7 +893,7 @@ class Mission:
         plan = self.state.plan
         if not self.transit or len(plan) < 2 or plan[0] != cell or cell not in self.nominal:
             return None
-        if not self.slips.get(cell) or cell in self.state.no_transit:
+        if cell not in self.unholdable or cell in self.state.no_transit:
             return None  # the state can be held here (or a transit failed): identify at the centre
         e = (cell, plan[1])
         if self.hints.get(e) is not EdgeClass.CERTAIN:
