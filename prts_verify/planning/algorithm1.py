@@ -170,6 +170,12 @@ class PlannerConfig:
         The nominal lookahead also extrapolates the drift to second order, with ``dA/dx``
         fitted to the identified ``A`` like the gradient of ``g`` (``False``: the nearest
         model's ``A`` and ``c`` as they are).
+    lookahead_soundness : {"pwa", "nonlinear"} or None
+        The level at which the lookahead classifies nominal models (default ``"nonlinear"``;
+        ``None``: the mission's own). A nominal model is a guess whose error nothing bounds, so
+        even a ``"pwa"`` mission asks it for a certificate with the margin ``rho`` before
+        calling an edge plausible (measured at ``pwa``: vortex detour pairs 30 % -> 70 %, the
+        paper's 20 pairs 85 % -> 90 %, no change at ``"nonlinear"``).
     transit_ridge : float
         Tikhonov weight pulling a transit identification's ``A`` toward the neighbouring
         model's (:func:`~prts_verify.dynamics.sysid.identify` ``anchor_ridge``): the samples of
@@ -211,6 +217,7 @@ class PlannerConfig:
     transit: bool | None = None
     transit_ridge: float = 1.0
     lookahead_curvature: bool = True
+    lookahead_soundness: str | None = "nonlinear"
 
     def __post_init__(self) -> None:
         make_planner(self.planner)  # a typo in the planner's name fails here, not mid-mission
@@ -817,7 +824,7 @@ class Mission:
             k = int(np.argmin(np.linalg.norm(X - self.centers[s], axis=1)))
             models[s] = nominal_model(st.models[explored[k]], X[k], self.centers[s], G, Hc)
         edges = [(s, t) for s in near for t in part.neighbors(s).values()]
-        verdicts = classify_edges(part, models, self.P_u, soundness=cfg.soundness, L_df=self.L_df,
+        verdicts = classify_edges(part, models, self.P_u, soundness=cfg.lookahead_soundness or cfg.soundness, L_df=self.L_df,
                                   L_g=self.L_g, edges=edges, backend=cfg.lp_backend)
         for e, v in verdicts.items():
             self.hints[e] = v.edge_class
