@@ -214,6 +214,11 @@ def _box_block(batch: LPBatch) -> tuple[int, int, bool] | None:
     return None
 
 
+def _unit_rows(R0: int, q: int, lo_first: bool) -> list[tuple[int, bool]]:
+    """``(variable, upper)`` of the bound rows ``R0, R0 + 1, ...`` of :func:`_box_block`'s layout."""
+    return [(k % q, (k < q) != lo_first) for k in range(2 * q)]
+
+
 def _box_candidates(R0: int, q: int, p: int, lo_first: bool) -> list[tuple]:
     """Groups ``(S, F, X, patterns, ranks, rows)`` of the candidate vertices of
     :meth:`EnumerationBackend._solve_box`: ``k = |S| = |F|`` active general rows ``S`` and
@@ -357,6 +362,10 @@ class EnumerationBackend:
         L, R = batch.L, batch.R
         S = self._subsets(R, 2)
         I, J = S[:, 0], S[:, 1]
+        # bound rows e_l / -e_l (every LP's P_u piece): the row value 1 * x_l + 0 * x_o is x_l
+        # exactly for finite x (infinite x is infeasible anyway), so the test skips the products
+        box = _box_block(batch)
+        R0, unit = (R, []) if box is None else (box[0], _unit_rows(*box))
         C = S.shape[0]
         status = np.empty(L, dtype=np.int8)
         x_out = np.empty((L, 2))
@@ -364,11 +373,12 @@ class EnumerationBackend:
         act = np.empty((L, 2), dtype=np.intp)
         step = max(1, _P2_CHUNK_PLANE // C)  # (step, C) planes stay cache-resident
         ar = np.arange(min(L, step))
+        G0, G1 = np.ascontiguousarray(np.moveaxis(batch.G, 2, 0))  # contiguous columns gather faster
         for s0 in range(0, L, step):
             sl = slice(s0, min(L, s0 + step))
             n = sl.stop - sl.start
-            G, h, c = batch.G[sl], batch.h[sl], batch.c[sl]
-            g0, g1 = G[:, :, 0], G[:, :, 1]  # (n, R)
+            h, c = batch.h[sl], batch.c[sl]
+            g0, g1 = G0[sl], G1[sl]  # (n, R)
             rmax = np.maximum(np.maximum(np.abs(g0), np.abs(g1)), 1e-300)
             a, b, hi = g0[:, I], g1[:, I], h[:, I]  # (n, C): first row of each pair
             cc, d, hj = g0[:, J], g1[:, J], h[:, J]  # second row
@@ -379,8 +389,11 @@ class EnumerationBackend:
             x1 = (a * hj - cc * hi) / dd
             feas = ok & np.isfinite(x0) & np.isfinite(x1)
             bound = h + self.feas_tol * (1.0 + np.abs(h))  # (n, R)
-            for k in range(R):
+            for k in range(R0):
                 feas &= g0[:, k, None] * x0 + g1[:, k, None] * x1 <= bound[:, k, None]
+            xs = (x0, x1)
+            for k, (l, up) in enumerate(unit, R0):
+                feas &= xs[l] <= bound[:, k, None] if up else xs[l] >= -bound[:, k, None]
             obj = c[:, 0, None] * x0 + c[:, 1, None] * x1
             obj = np.where(feas, obj, -np.inf)
             best = np.argmax(obj, axis=1)
