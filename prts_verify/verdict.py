@@ -213,6 +213,7 @@ class EdgeVerdict:
 
 _FIELDS = frozenset(f.name for f in fields(EdgeVerdict))
 _new = object.__new__
+_set = object.__setattr__
 
 
 def new_verdict(source: CellId, target: CellId, facet: int, edge_class: EdgeClass, certificate: Any,
@@ -225,9 +226,10 @@ def new_verdict(source: CellId, target: CellId, facet: int, edge_class: EdgeClas
     ``reason``, ``reference`` (the explored cell whose model decided, or ``None``) and
     ``slack_lower`` mean what the fields of :class:`EdgeVerdict` mean."""
     v = _new(EdgeVerdict)
-    v.__dict__.update(source=source, target=target, facet=facet, edge_class=edge_class, _certificate=certificate,
-                      margin=margin, reason=reason, reference=reference, slack_lower=slack_lower,
-                      t0=None, bounds=None, iteration=None)
+    # a dict display assigned whole: no keyword dict built and copied per verdict
+    _set(v, "__dict__", {"source": source, "target": target, "facet": facet, "edge_class": edge_class,
+                         "_certificate": certificate, "margin": margin, "reason": reason, "reference": reference,
+                         "slack_lower": slack_lower, "t0": None, "bounds": None, "iteration": None})
     return v
 
 

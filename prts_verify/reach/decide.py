@@ -246,12 +246,17 @@ def _fill(out: dict, todo: list, cls: np.ndarray, marg: np.ndarray, slack: np.nd
     # (tests/unit/reach/test_kernels.py compares them), in the same order.
     new = new_verdict
     for k, ((s, t, i), c, mg, sl, why) in enumerate(zip(todo, cls.tolist(), marg.tolist(), slack.tolist(), reasons)):
-        ref = None if refs is None else refs[k]
+        if refs is None:  # own models: one reason string per distinct engine reason
+            r = pre.get(why)
+            if r is None:
+                r = pre[why] = f"{prefix}: {why}"
+            out[(s, t)] = new(s, t, i, _CLASS[c], _Deferred(cert, (k,)) if c != _UNC else None, mg, r, None, sl)
+            continue
+        ref = refs[k]
         r = pre.get((ref, why))
         if r is None:
-            r = pre[(ref, why)] = f"{prefix}: {why}" if refs is None else f"{prefix} from {ref}: {why}"
-        key = (s, t) if refs is None else (ref, s, t)
-        out[key] = new(s, t, i, _CLASS[c], _Deferred(cert, (k,)) if c != _UNC else None, mg, r, ref, sl)
+            r = pre[(ref, why)] = f"{prefix} from {ref}: {why}"
+        out[(ref, s, t)] = new(s, t, i, _CLASS[c], _Deferred(cert, (k,)) if c != _UNC else None, mg, r, ref, sl)
 
 
 @dataclass(frozen=True, eq=False)
