@@ -34,6 +34,7 @@ from prts_verify.reach.structured import (
     _ModelSeq,
     bulk_objects,
     candidate_edges,
+    candidate_jobs,
     cell_table,
     run_jobs,
     table_radii,
@@ -350,10 +351,7 @@ def ground_truth(partition: Any, system: Any, P_u: object, *, name: str = "", ba
     U = ControlSet.parse(P_u)
     if lm.B.shape[1:] != (partition.n, U.m):
         raise DimensionError(f"system: g(x) has shape {lm.B.shape[1:]}, expected ({partition.n}, {U.m})")
-    todo = candidate_edges(partition)
-    cells = [s for s, _t, _i in todo]
-    midx = np.fromiter((table.index[s] for s in cells), dtype=np.intp, count=len(cells))
-    facet = np.fromiter((i for _s, _t, i in todo), dtype=np.intp, count=len(cells))
+    todo, cells, midx, facet = candidate_jobs(partition)  # lm's cells are the table's: same rows
     zeros = np.zeros(len(cells))
     # the rows use the float linearization; its rigorous enclosure radius mu(v) at the cell's own
     # vertices is carried like delta, so the verdicts hold for the exact linearization
@@ -367,6 +365,6 @@ def ground_truth(partition: Any, system: Any, P_u: object, *, name: str = "", ba
     delta = mu_cell[midx]
     res, cls, marg, slack, reasons = run_jobs(partition, cells, facet, _ModelSeq(lm), midx, U, zeros, delta, zeros,
                                               backend=backend, formulation="orthant",
-                                              model_arrays=(lm.A, lm.B, lm.c), mu=delta.max(axis=1))
+                                              model_arrays=(lm.A, lm.B, lm.c), mu=delta.max(axis=1), rowsel=midx)
     verdicts = _verdicts(todo, res, cls, marg, slack, reasons, "own model", None)
     return GroundTruth(name, verdicts, len(partition.cells), lm)

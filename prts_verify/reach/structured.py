@@ -31,7 +31,7 @@ from prts_verify.reach.conditions import CellGeometry
 from prts_verify.reach.rigorous import float_up
 from prts_verify.reach.rows import VertexRows, add_group, blocks_of
 
-__all__ = ["CHUNK_JOBS", "CellTable", "bulk_objects", "cell_table", "rows_from_table", "run_jobs", "table_radii"]
+__all__ = ["CHUNK_JOBS", "CellTable", "bulk_objects", "candidate_jobs", "cell_table", "rows_from_table", "run_jobs", "table_radii"]
 
 
 @contextmanager
@@ -205,6 +205,25 @@ def candidate_edges(partition: Any) -> list:
     return c
 
 
+_JOBS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def candidate_jobs(partition: Any) -> tuple[list, list, np.ndarray, np.ndarray]:
+    """``(edges, sources, rows, facets)`` of every candidate edge, cached per partition:
+    :func:`candidate_edges`, their source cells, the sources' rows in :func:`cell_table` and
+    the exit facets (read-only arrays; the per-edge Python passes run once per partition)."""
+    j = _JOBS.get(partition)
+    if j is None:
+        from prts_verify.numeric import readonly
+
+        todo = candidate_edges(partition)
+        index = cell_table(partition).index
+        j = _JOBS[partition] = (todo, [s for s, _t, _i in todo],
+                                readonly(np.fromiter((index[s] for s, _t, _i in todo), dtype=np.intp, count=len(todo))),
+                                readonly(np.fromiter((i for _s, _t, i in todo), dtype=np.intp, count=len(todo))))
+    return j
+
+
 class JobResults:
     """Decisions of a list of jobs, in arrays; verdict fields vectorized, certificates on demand.
 
@@ -270,6 +289,7 @@ def run_jobs(
     chunk: int = CHUNK_JOBS,
     model_arrays: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
     mu: np.ndarray | None = None,
+    rowsel: np.ndarray | None = None,
 ) -> tuple[JobResults, np.ndarray, np.ndarray, np.ndarray, list[str]]:
     """Decide jobs ``k`` (source ``cells[k]``, exit ``facet[k]``, model ``models[model_idx[k]]``,
     perturbations) in chunks. Returns ``(results, cls, margin, slack_lower, reasons)``.
@@ -277,13 +297,15 @@ def run_jobs(
     ``mu`` (optional, per job): the largest model-enclosure radius already contained in
     ``delta``; an UNCERTAIN job whose narrowed margin lies within a few radii of zero gets the
     reason ``model enclosure`` (the float model alone might have decided it, its exact
-    linearization cannot be told apart within the rounding of its evaluation)."""
+    linearization cannot be told apart within the rounding of its evaluation). ``rowsel``
+    (optional): the cells' rows in :func:`cell_table`, when the caller has them."""
     from prts_verify.reach.engine import VerdictCode, decide_rows
     from prts_verify.reach.lp import get_backend
 
     be = get_backend(backend)
     table = cell_table(partition)
-    rowsel = np.fromiter((table.index[c] for c in cells), dtype=np.intp, count=len(cells))
+    if rowsel is None:
+        rowsel = np.fromiter((table.index[c] for c in cells), dtype=np.intp, count=len(cells))
     if model_arrays is not None:
         Am, Bm, cm = model_arrays  # the very arrays of the (lazily built) models
     else:
