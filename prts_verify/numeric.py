@@ -460,6 +460,50 @@ ROW_OVERFLOW_LIMIT: float = 1e300
 
 __all__ += ["ROW_OVERFLOW_LIMIT"]
 
+# --- tolerances of the reach layer's float proposals (lp, engine, socp, decide) ---
+
+#: Floor of a row scale (a row's largest absolute entry) before it divides or multiplies:
+#: an all-zero row then scales to a finite number instead of 0/0. Far below any coefficient
+#: the engine decides (those are normal floats), and its reciprocal (1e300) stays finite.
+SCALE_FLOOR: float = 1e-300
+
+#: Relative singularity threshold of the tiny batched solves of the enumeration backend and
+#: the KKT multipliers: ``M`` (p x p) counts as singular when ``|det M| <= 1e-13 * prod_i
+#: max_j |M_ij|`` (by Hadamard's bound the ratio is at most ``p^(p/2)``). About 900 u: well
+#: above the rounding of a determinant of the ``p <= 4`` rows used here, so a singular subset
+#: that rounding made nonzero is not taken for a vertex (a proposal test only; certificates
+#: decide).
+LP_SINGULAR_REL: float = 1e-13
+
+#: The phase-1 optimum ``t*`` (rows scaled to max-abs 1) must exceed this for its KKT
+#: multipliers to be proposed as Farkas multipliers: at the enumeration's feasibility tolerance
+#: (LP_FEAS_TOL) a smaller ``t*`` is indistinguishable from a feasible non-strict part.
+PHASE1_POSITIVE_TOL: float = 1e-9
+
+#: A KKT multiplier no more negative than this (relative to ``1 + max |lambda|``; the phase-1
+#: multipliers sum to 1) is rounding noise of the small solve and is clipped to 0; a more
+#: negative one means the vertex is not dual feasible and the dual LP is asked instead.
+KKT_SIGN_TOL: float = 1e-12
+
+#: Relative margin (times ``1 + |r|``) by which the scaled phase-1 multipliers overshoot the
+#: strict row's maximum: room for the rounding that the rigorous float Farkas check charges,
+#: so a clear refutation is not lost to it (the check still decides).
+PHASE1_FARKAS_MARGIN: float = 1e-6
+
+#: Relative round-up of a float Euclidean vector norm that enters a rigorous bound (the
+#: enclosure's ``||x_err||`` in rho): ``numpy.linalg.norm`` of the few state entries is off by
+#: a few ulps, far below this.
+VECTOR_NORM_ROUND_REL: float = 1e-12
+
+#: Relative tightenings of the non-strict and ``P_u`` rows of the SOCP proposal, tried in
+#: turn when the exact check rejects the answer: first at the LP proposals' level
+#: (LP_FEAS_TOL), then above Clarabel's default accuracy (1e-8), so that an interior-point
+#: answer lands strictly inside the rows rather than on them to solver accuracy.
+SOCP_TIGHTEN: tuple[float, ...] = (1e-9, 1e-6)
+
+__all__ += ["KKT_SIGN_TOL", "LP_SINGULAR_REL", "PHASE1_FARKAS_MARGIN", "PHASE1_POSITIVE_TOL", "SCALE_FLOOR",
+            "SOCP_TIGHTEN", "VECTOR_NORM_ROUND_REL"]
+
 
 def float_down(q: Fraction) -> float:
     """The largest float ``<= q`` (a certified lower bound of an exact value, e.g. a radius).

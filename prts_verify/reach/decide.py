@@ -20,6 +20,7 @@ from prts_verify.dynamics.affine import AffineModel
 from prts_verify.errors import DimensionError, PartitionError, UnsupportedExpressionError
 from prts_verify.geometry import Polytope
 from prts_verify.graph import CellId, EdgeClass
+from prts_verify.numeric import VECTOR_NORM_ROUND_REL
 from prts_verify.reach.conditions import (
     CellGeometry,
     ControlSet,
@@ -183,7 +184,7 @@ def classify_edges(
             rho_s.append(0.0)
         else:
             x_e = mdl.x_e if mdl.x_e is not None else partition.center_float(s)
-            x_err = 0.0 if enc is None else float(np.linalg.norm(enc.x_err)) * (1.0 + 1e-12)
+            x_err = 0.0 if enc is None else float(np.linalg.norm(enc.x_err)) * (1.0 + VECTOR_NORM_ROUND_REL)
             rho_s.append(_rho(sound, CellGeometry.of(partition.cell(s)), x_e, U, L_df, L_g, x_err))
     cells = [s for s, _t, _i in todo]
     midx = np.fromiter((src_index[s] for s in cells), dtype=np.intp, count=len(cells))

@@ -31,7 +31,16 @@ import numpy as np
 
 from prts_verify.errors import DimensionError, OptionError
 from prts_verify.graph import EdgeClass
-from prts_verify.numeric import LP_MARGIN_TOL, LP_TIGHTEN, ROW_OVERFLOW_LIMIT
+from prts_verify.numeric import (
+    KKT_SIGN_TOL,
+    LP_MARGIN_TOL,
+    LP_SINGULAR_REL,
+    LP_TIGHTEN,
+    PHASE1_FARKAS_MARGIN,
+    PHASE1_POSITIVE_TOL,
+    ROW_OVERFLOW_LIMIT,
+    SCALE_FLOOR,
+)
 from prts_verify.reach.certificates import (
     Certificate,
     CertificateKind,
@@ -189,7 +198,7 @@ def _propose_farkas(rows: VertexRows, sigma: tuple[int, ...] | None, W: np.ndarr
     aw = a @ W.T  # (Q, Nw)
     if R == 0:
         return np.zeros((Q, 0)), r + aw.max(axis=1), np.zeros(Q, dtype=bool)
-    scale = np.maximum(np.maximum(np.abs(g).max(axis=-1), np.abs(rg)), 1e-300)  # (Q, R)
+    scale = np.maximum(np.maximum(np.abs(g).max(axis=-1), np.abs(rg)), SCALE_FLOOR)  # (Q, R)
     gt = g / scale[..., None]
     rt = rg / scale
     gw = np.einsum("qrm,wm->qwr", gt, W)  # (Q, Nw, R)
@@ -225,7 +234,7 @@ def _phase1_farkas(g: np.ndarray, rg: np.ndarray, a: np.ndarray, r: np.ndarray, 
     y = np.full((Q, R), np.nan)
     if Q == 0 or R == 0:
         return y
-    scale = np.maximum(np.maximum(np.abs(g).max(axis=-1), np.abs(rg)), 1e-300)  # (Q, R)
+    scale = np.maximum(np.maximum(np.abs(g).max(axis=-1), np.abs(rg)), SCALE_FLOOR)  # (Q, R)
     gt = g / scale[..., None]
     rt = rg / scale
     Gp = np.concatenate([np.concatenate([gt, -np.ones((Q, R, 1))], axis=2),
@@ -238,7 +247,7 @@ def _phase1_farkas(g: np.ndarray, rg: np.ndarray, a: np.ndarray, r: np.ndarray, 
     if res.active is None:
         return y
     tstar = -res.value
-    okst = (res.status == int(LPStatus.OPTIMAL)) & (tstar > 1e-9) & np.all(res.active >= 0, axis=1)
+    okst = (res.status == int(LPStatus.OPTIMAL)) & (tstar > PHASE1_POSITIVE_TOL) & np.all(res.active >= 0, axis=1)
     if not okst.any():
         return y
     idx = np.nonzero(okst)[0]
@@ -246,11 +255,11 @@ def _phase1_farkas(g: np.ndarray, rg: np.ndarray, a: np.ndarray, r: np.ndarray, 
     GS = np.take_along_axis(Gp[idx], S[:, :, None], axis=1)
     from prts_verify.reach.lp import _solve_small
 
-    lam, ok = _solve_small(np.swapaxes(GS, 1, 2), cp[idx], tol=1e-13)
-    ok &= np.all(np.isfinite(lam), axis=1) & np.all(lam >= -1e-12, axis=1)
+    lam, ok = _solve_small(np.swapaxes(GS, 1, 2), cp[idx], tol=LP_SINGULAR_REL)
+    ok &= np.all(np.isfinite(lam), axis=1) & np.all(lam >= -KKT_SIGN_TOL, axis=1)
     yy = _row_multipliers(S, np.maximum(lam, 0.0), R)
     amax = (a[idx] @ W.T).max(axis=1) + r[idx]
-    Y = (2.0 * np.maximum(amax, 0.0) + 1e-6 * (1.0 + np.abs(r[idx]))) / tstar[idx]
+    Y = (2.0 * np.maximum(amax, 0.0) + PHASE1_FARKAS_MARGIN * (1.0 + np.abs(r[idx]))) / tstar[idx]
     yy = yy * Y[:, None] / scale[idx]
     ok &= np.all(np.isfinite(yy), axis=1)
     y[idx[ok]] = yy[ok]
@@ -285,8 +294,8 @@ def _kkt_multipliers(status: np.ndarray, act: np.ndarray, G: np.ndarray, a: np.n
     GS = np.take_along_axis(G[idx], S[:, :, None], axis=1)  # (q, p, p)
     from prts_verify.reach.lp import _solve_small
 
-    lam, ok = _solve_small(np.swapaxes(GS, 1, 2), a[idx], tol=1e-13)
-    ok &= np.all(np.isfinite(lam), axis=1) & np.all(lam >= -1e-12 * (1.0 + np.abs(lam).max(axis=1, keepdims=True)),
+    lam, ok = _solve_small(np.swapaxes(GS, 1, 2), a[idx], tol=LP_SINGULAR_REL)
+    ok &= np.all(np.isfinite(lam), axis=1) & np.all(lam >= -KKT_SIGN_TOL * (1.0 + np.abs(lam).max(axis=1, keepdims=True)),
                                                      axis=1)
     yy = _row_multipliers(S, np.maximum(lam, 0.0), R)
     y[idx[ok]] = yy[ok]

@@ -31,7 +31,7 @@ from typing import Protocol
 import numpy as np
 
 from prts_verify.errors import DimensionError, MissingDependencyError, NonFiniteError, OptionError
-from prts_verify.numeric import LP_CLEAR_OPT_TOL, LP_FEAS_TOL
+from prts_verify.numeric import LP_CLEAR_OPT_TOL, LP_FEAS_TOL, LP_SINGULAR_REL, SCALE_FLOOR
 
 __all__ = [
     "ClarabelBackend",
@@ -166,7 +166,7 @@ def _solve_small(M: np.ndarray, r: np.ndarray, *, tol: float) -> tuple[np.ndarra
 
 def _solve_small_impl(M: np.ndarray, r: np.ndarray, *, tol: float) -> tuple[np.ndarray, np.ndarray]:
     p = M.shape[-1]
-    scale = np.prod(np.maximum(np.abs(M).max(axis=-1), 1e-300), axis=-1)
+    scale = np.prod(np.maximum(np.abs(M).max(axis=-1), SCALE_FLOOR), axis=-1)
     if p == 1:
         det = M[..., 0, 0]
         ok = np.abs(det) > tol * scale
@@ -255,51 +255,51 @@ def _box_candidates(R0: int, q: int, p: int, lo_first: bool) -> list[tuple]:
 def _inverse_planar(M: list, scale: np.ndarray) -> tuple[list, np.ndarray]:
     """Inverses of tiny square matrices given entrywise, ``M[i][j]`` (n,) vectors (k <= 4 here),
     with the singularity test of :func:`_solve_small` (``ok`` False where
-    ``|det M| <= 1e-13 scale``; the inverse is garbage there). Returns ``(inv, ok)``,
+    ``|det M| <= LP_SINGULAR_REL * scale``; the inverse is garbage there). Returns ``(inv, ok)``,
     ``inv[i][j]`` (n,)."""
     k = len(M)
     if k == 0:
         return [], np.ones(scale.shape, dtype=bool)
     if k == 1:
         det = M[0][0]
-        ok = np.abs(det) > 1e-13 * scale
+        ok = np.abs(det) > LP_SINGULAR_REL * scale
         return [[1.0 / np.where(ok, det, 1.0)]], ok
     if k == 2:
         (a, b), (c, d) = M
         det = a * d - b * c
-        ok = np.abs(det) > 1e-13 * scale
+        ok = np.abs(det) > LP_SINGULAR_REL * scale
         r = 1.0 / np.where(ok, det, 1.0)
         return [[d * r, -b * r], [-c * r, a * r]], ok
     if k == 3:
         (a, b, c), (d, e, f), (g, h, i) = M
         A, B, C = e * i - f * h, f * g - d * i, d * h - e * g
         det = a * A + b * B + c * C
-        ok = np.abs(det) > 1e-13 * scale
+        ok = np.abs(det) > LP_SINGULAR_REL * scale
         r = 1.0 / np.where(ok, det, 1.0)
         return [[A * r, (c * h - b * i) * r, (b * f - c * e) * r],
                 [B * r, (a * i - c * g) * r, (c * d - a * f) * r],
                 [C * r, (b * g - a * h) * r, (a * e - b * d) * r]], ok
     Mf = np.stack([np.stack(row, axis=-1) for row in M], axis=-2)  # (n, k, k)
     det = np.linalg.det(Mf)
-    ok = np.abs(det) > 1e-13 * scale
+    ok = np.abs(det) > LP_SINGULAR_REL * scale
     Mi = np.linalg.inv(np.where(ok[:, None, None], Mf, np.eye(k)))
     return [[np.ascontiguousarray(Mi[:, i, j]) for j in range(k)] for i in range(k)], ok
 
 
 def _solve_multi(M: np.ndarray, rhs: np.ndarray, scale: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Solve ``M x = r`` for tiny square ``M`` (n, k, k) and many right-hand sides ``rhs``
-    (n, P, k) at once; ``ok`` (n,) False where ``|det M| <= 1e-13 scale`` (the singularity test
+    (n, P, k) at once; ``ok`` (n,) False where ``|det M| <= LP_SINGULAR_REL * scale`` (the singularity test
     of :func:`_solve_small`, ``scale`` the product of the full rows' max-abs entries)."""
     k = M.shape[-1]
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         if k == 1:
             det = M[:, 0, 0]
-            ok = np.abs(det) > 1e-13 * scale
+            ok = np.abs(det) > LP_SINGULAR_REL * scale
             return rhs / np.where(ok, det, 1.0)[:, None, None], ok
         if k == 2:
             a, b, c, d = M[:, 0, 0, None], M[:, 0, 1, None], M[:, 1, 0, None], M[:, 1, 1, None]
             det = a * d - b * c
-            ok = np.abs(det[:, 0]) > 1e-13 * scale
+            ok = np.abs(det[:, 0]) > LP_SINGULAR_REL * scale
             dd = np.where(ok[:, None], det, 1.0)
             r0, r1 = rhs[..., 0], rhs[..., 1]
             return np.stack([(d * r0 - b * r1) / dd, (a * r1 - c * r0) / dd], axis=-1), ok
@@ -308,12 +308,12 @@ def _solve_multi(M: np.ndarray, rhs: np.ndarray, scale: np.ndarray) -> tuple[np.
             c1 = np.cross(M[:, 2], M[:, 0])
             c2 = np.cross(M[:, 0], M[:, 1])
             det = np.einsum("nk,nk->n", M[:, 0], c0)
-            ok = np.abs(det) > 1e-13 * scale
+            ok = np.abs(det) > LP_SINGULAR_REL * scale
             dd = np.where(ok, det, 1.0)[:, None, None]
             x = (rhs[..., 0, None] * c0[:, None] + rhs[..., 1, None] * c1[:, None] + rhs[..., 2, None] * c2[:, None])
             return x / dd, ok
         det = np.linalg.det(M)
-        ok = np.abs(det) > 1e-13 * scale
+        ok = np.abs(det) > LP_SINGULAR_REL * scale
         Ms = np.where(ok[:, None, None], M, np.eye(k))
         return np.swapaxes(np.linalg.solve(Ms, np.swapaxes(rhs, 1, 2)), 1, 2), ok
 
@@ -379,11 +379,11 @@ class EnumerationBackend:
             n = sl.stop - sl.start
             h, c = batch.h[sl], batch.c[sl]
             g0, g1 = G0[sl], G1[sl]  # (n, R)
-            rmax = np.maximum(np.maximum(np.abs(g0), np.abs(g1)), 1e-300)
+            rmax = np.maximum(np.maximum(np.abs(g0), np.abs(g1)), SCALE_FLOOR)
             a, b, hi = g0[:, I], g1[:, I], h[:, I]  # (n, C): first row of each pair
             cc, d, hj = g0[:, J], g1[:, J], h[:, J]  # second row
             det = a * d - b * cc
-            ok = np.abs(det) > 1e-13 * (rmax[:, I] * rmax[:, J])
+            ok = np.abs(det) > LP_SINGULAR_REL * (rmax[:, I] * rmax[:, J])
             dd = np.where(ok, det, 1.0)
             x0 = (d * hi - b * hj) / dd
             x1 = (a * hj - cc * hi) / dd
@@ -487,7 +487,7 @@ class EnumerationBackend:
             Gt = np.ascontiguousarray(G0[sel].transpose(1, 2, 0))  # (R0, p, n')
             lot, hit = np.ascontiguousarray(lo[sel].T), np.ascontiguousarray(hi[sel].T)
             return (Gt, np.ascontiguousarray(h0[sel].T), np.ascontiguousarray(c[sel].T), lot, hit, cs_all[sel],
-                    np.maximum(np.abs(Gt).max(axis=1), 1e-300),
+                    np.maximum(np.abs(Gt).max(axis=1), SCALE_FLOOR),
                     # a variable at a bound needs a wide box (else the enumeration decides)
                     hit - lot > tau * (1.0 + np.abs(lot) + np.abs(hit)))
 
@@ -564,7 +564,7 @@ class EnumerationBackend:
         # a variable at one bound must satisfy the other one's row (the general path checks it)
         at_lo_ok = lo <= hi_b
         at_hi_ok = hi >= lo_b
-        rmax = np.maximum(np.abs(G0).max(axis=-1), 1e-300)  # (n, R0)
+        rmax = np.maximum(np.abs(G0).max(axis=-1), SCALE_FLOOR)  # (n, R0)
         best = np.full(n, -np.inf)
         rank = np.full(n, np.iinfo(np.intp).max)
         bx = np.full((n, p), np.nan)
@@ -637,7 +637,7 @@ class EnumerationBackend:
             G, h, c = batch.G[sl], batch.h[sl], batch.c[sl]
             M = G[:, S, :]  # (l, C, p, p)
             r = h[:, S]  # (l, C, p)
-            x, ok = _solve_small(M, r, tol=1e-13)
+            x, ok = _solve_small(M, r, tol=LP_SINGULAR_REL)
             lhs = np.einsum("lrp,lcp->lcr", G, x)
             slack_tol = self.feas_tol * (1.0 + np.abs(h))[:, None, :]
             feas = ok & np.all(lhs <= h[:, None, :] + slack_tol, axis=-1) & np.all(np.isfinite(x), axis=-1)

@@ -76,6 +76,7 @@ import numpy as np
 from prts_verify.dynamics.affine import AffineModel
 from prts_verify.errors import CertificateError, MissingDependencyError
 from prts_verify.graph import EdgeClass
+from prts_verify.numeric import SCALE_FLOOR, SOCP_TIGHTEN
 from prts_verify.reach.certificates import CertificateKind
 from prts_verify.reach.conditions import EdgeProblem
 from prts_verify.reach.lp import LPStatus, clarabel_status
@@ -86,7 +87,7 @@ from prts_verify.verdict import EdgeVerdict
 __all__ = ["SocpCertificate", "decide_socp", "predict_edge_socp", "socp_vertex_value", "solve_socp"]
 
 # Relative tightening of the non-strict and P_u rows of the proposal, tried in turn.
-_TIGHTEN = (1e-9, 1e-6)
+_TIGHTEN = SOCP_TIGHTEN
 
 SOCP_KIND = CertificateKind.SOCP
 
@@ -256,7 +257,7 @@ def _build(problem: EdgeProblem, tighten: float) -> tuple[np.ndarray, np.ndarray
             row[off:off + m] = Nf[i] @ mdl.B
             row[off + m] = eps * nb[i]
             rhs = -float(Nf[i] @ drift) - nb[i] * extra
-            scale = max(float(np.abs(row).max()), abs(rhs), 1e-300)
+            scale = max(float(np.abs(row).max()), abs(rhs), SCALE_FLOOR)
             lin_A.append(row / scale)
             lin_b.append(rhs / scale - tighten * (np.abs(row).sum() + abs(rhs)) / scale)
         for k in range(H.shape[0]):
