@@ -69,7 +69,13 @@ class Soundness(enum.Enum):
 
     @classmethod
     def parse(cls, value: object) -> Soundness:
-        """A :class:`Soundness` from its name (``OptionError`` for an unknown one)."""
+        """A :class:`Soundness` from its name (``OptionError`` for an unknown one).
+
+        Parameters
+        ----------
+        value : Soundness or str
+            A member, or its name ``"pwa"`` / ``"nonlinear"`` (SPEC section 1).
+        """
         if isinstance(value, cls):
             return value
         try:
@@ -131,7 +137,14 @@ class ControlSet:
 
     @classmethod
     def from_polytope(cls, P: Polytope) -> ControlSet:
-        """Wrap a full-dimensional polytope (a box is recognized and gets the fast path)."""
+        """Wrap a full-dimensional polytope (a box is recognized and gets the fast path).
+
+        Parameters
+        ----------
+        P : Polytope
+            The exact control polytope :math:`P_u` in ``R^m``; a non-Polytope is a
+            ``DimensionError``.
+        """
         if not isinstance(P, Polytope):
             raise DimensionError(f"P_u: expected a Polytope or ControlSet, got {type(P).__name__}")
         if P.is_box:
@@ -142,7 +155,14 @@ class ControlSet:
 
     @classmethod
     def parse(cls, value: object) -> ControlSet:
-        """Accept a ControlSet, a Polytope, or a ``(lower, upper)`` pair."""
+        """Accept a ControlSet, a Polytope, or a ``(lower, upper)`` pair.
+
+        Parameters
+        ----------
+        value : ControlSet, Polytope or (lower, upper)
+            Returned as it is, wrapped by :meth:`from_polytope`, or built by :meth:`box`
+            (exact bounds, each of length ``m``); anything else is a ``DimensionError``.
+        """
         if isinstance(value, ControlSet):
             return value
         if isinstance(value, Polytope):
@@ -231,11 +251,25 @@ class ControlSet:
     def piece_vertices(self, sigma: tuple[int, ...] | None) -> tuple[Row, ...] | None:
         """Exact vertices of the closed orthant piece (``None`` = all of ``P_u``); ``None`` when
         the piece is empty or lower-dimensional (such a piece is covered by its full-dimensional
-        neighbours, so dropping it keeps every union exact)."""
+        neighbours, so dropping it keeps every union exact).
+
+        Parameters
+        ----------
+        sigma : tuple of m ints +-1, or None
+            The orthant :math:`\\{\\sigma_k u_k \\ge 0\\}` (one of :attr:`signs`; the fixed sign
+            of Prop. 1-2's ``u^k / |u^k|``, SPEC erratum 5); None for all of ``P_u``.
+        """
         return self._pieces.get(sigma, None) if sigma is not None else self.polytope.vertices
 
     def piece_box(self, sigma: tuple[int, ...]) -> tuple[Row, Row] | None:
-        """Box bounds of an orthant piece of a box ``P_u`` (``None`` if empty)."""
+        """Box bounds ``(lower, upper)`` of an orthant piece of a box ``P_u`` (``None`` if empty).
+
+        Parameters
+        ----------
+        sigma : tuple of m ints +-1
+            The orthant :math:`\\{\\sigma_k u_k \\ge 0\\}`: ``+1`` raises ``lower_k`` to 0, ``-1``
+            lowers ``upper_k`` to 0.
+        """
         assert self.lo is not None and self.hi is not None
         lo, hi = [], []
         for s, a, b in zip(sigma, self.lo, self.hi):
@@ -382,6 +416,19 @@ def nonlinear_rho(cell: CellGeometry, x_e: np.ndarray, P_u: ControlSet, L_df: fl
     exactly in rationals before :func:`prts_verify.bounds.nonlinear_margin` rounds the formula up.
     ``x_err`` bounds the distance from the float ``x_e`` to the exact centre the linearization
     stands for (the cell centre when it is not a float); it is added to ``R``.
+
+    Parameters
+    ----------
+    cell : CellGeometry
+        The cell (its exact vertices).
+    x_e : (n,) float array
+        The linearization centre.
+    P_u : ControlSet
+        The control set (its rigorous :attr:`ControlSet.norm_max_upper`).
+    L_df, L_g : float
+        Lipschitz constants of ``grad f`` and ``g`` (Assumption 2, (Lip ass)).
+    x_err : float
+        See above (0 when ``x_e`` is the exact centre).
     """
     from prts_verify.bounds import nonlinear_margin
 
@@ -432,7 +479,14 @@ class EdgeProblem:
         return self.eps_B > 0
 
     def nonstrict_facets(self, j: int) -> tuple[int, ...]:
-        """:math:`W_j \\setminus \\{e\\}`."""
+        """:math:`W_j \\setminus \\{e\\}`: the facets at vertex ``j`` other than the exit facet,
+        whose rows are non-strict (conditions (1b), (2a)).
+
+        Parameters
+        ----------
+        j : int
+            Vertex index into ``cell.vertices`` (``0 <= j < M``).
+        """
         return tuple(i for i in self.cell.W[j] if i != self.exit_facet)
 
     # exact row data ---------------------------------------------------------------------

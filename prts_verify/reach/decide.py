@@ -332,6 +332,9 @@ def ground_truth(partition: Any, system: Any, P_u: object, *, name: str = "", ba
     P_u : ControlSet, Polytope or (lower, upper)
     name : str
         Problem name for the JSON output.
+    backend : {"enumeration", "clarabel", "cvxpy"} or LPBackend
+        Proposal LP solver (:func:`prts_verify.reach.lp.get_backend`); its answers are
+        verified, never trusted.
 
     Returns
     -------

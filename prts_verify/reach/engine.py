@@ -459,7 +459,37 @@ def decide_rows(
     absent: bool = True,
 ) -> BatchOutcome:
     """The engine on already flattened rows (see :func:`decide`); ``problem_of(k)`` builds the
-    :class:`EdgeProblem` of problem ``k`` for the (rare) exact re-checks."""
+    :class:`EdgeProblem` of problem ``k`` for the (rare) exact re-checks.
+
+    Parameters
+    ----------
+    blocks : dict of int to VertexRows
+        The vertex systems of the ``N`` problems, keyed by their number ``R`` of non-strict
+        rows (:func:`~prts_verify.reach.rows.flatten`,
+        :func:`~prts_verify.reach.structured.rows_from_table`); ``rows.job`` indexes the
+        problems, ``rows.j`` the vertex.
+    Ms : (N,) int array
+        Number of vertices ``M`` of each problem's cell (a problem is CERTAIN only when all its
+        ``M`` vertex systems are).
+    P_u : ControlSet
+        The control set shared by every problem.
+    problem_of : callable
+        ``problem_of(k)`` -> the :class:`EdgeProblem` of problem ``k`` (exact re-checks only).
+    backend, formulation, exact_fallback, tighten, absent
+        As for :func:`decide`: the proposal LP solver (verified, never trusted); ``"orthant"``
+        or ``"t"`` for the narrowed union of Prop. 1 (SPEC erratum 5); whether to re-check in
+        rationals what the rigorous float path cannot decide; the relative tightening of the
+        non-strict rows and ``P_u`` in the proposal LPs; whether to try Prop. 2 (ABSENT).
+
+    Returns
+    -------
+    BatchOutcome
+        Classes, margins, reasons and deferred certificates of the ``N`` problems.
+
+    Notes
+    -----
+    Paper: conditions (1a)-(2b), Prop. 1 (narrow ineq), Prop. 2 (expand ineq); SPEC errata 2, 5.
+    """
     if formulation not in ("orthant", "t"):
         raise OptionError(f"formulation must be 'orthant' or 't', got {formulation!r}")
     be = get_backend(backend)

@@ -137,7 +137,13 @@ _CLARABEL_STATUS: dict | None = None
 def clarabel_status(status: object) -> LPStatus:
     """Clarabel's ``SolverStatus`` in the small vocabulary of :class:`LPStatus` (the one map:
     ``Solved`` is OPTIMAL, the ``Almost*`` answers are INACCURATE and never used, anything
-    unknown is ERROR)."""
+    unknown is ERROR).
+
+    Parameters
+    ----------
+    status : clarabel.SolverStatus
+        The ``status`` of a Clarabel solution (LP or SOCP); any other value maps to ERROR.
+    """
     global _CLARABEL_STATUS
     if _CLARABEL_STATUS is None:
         import clarabel
@@ -673,7 +679,8 @@ class ClarabelBackend:
         self._settings = st
 
     def solve(self, batch: LPBatch) -> LPResult:
-        """Solve the LPs one Clarabel call each (the naive baseline)."""
+        """Solve the LPs of ``batch`` (an :class:`LPBatch`) one Clarabel call each (the naive
+        baseline); a solver exception gives that LP the status ERROR. No ``active`` rows."""
         cl, sp = self._clarabel, self._sparse
         L, p = batch.L, batch.p
         status = np.full(L, int(LPStatus.ERROR), dtype=np.int8)
@@ -736,7 +743,14 @@ def solve_block_diagonal(batch: LPBatch) -> LPResult:
 
 # ----------------------------------------------------------------------------- cvxpy
 class CvxpyBackend:
-    """One cvxpy problem per LP, solved by Clarabel (the reference oracle)."""
+    """One cvxpy problem per LP, solved by Clarabel (the reference oracle).
+
+    Parameters
+    ----------
+    solver : str
+        The cvxpy solver name passed to ``Problem.solve`` (``"CLARABEL"`` by default; any
+        installed LP-capable cvxpy solver works as a cross-check).
+    """
 
     name = "cvxpy"
 
@@ -749,7 +763,9 @@ class CvxpyBackend:
         self.solver = solver
 
     def solve(self, batch: LPBatch) -> LPResult:
-        """Solve the LPs one cvxpy problem each (a cross-check)."""
+        """Solve the LPs of ``batch`` (an :class:`LPBatch`) one cvxpy problem each (a
+        cross-check); cvxpy's statuses map into :class:`LPStatus`, a ``SolverError`` or an
+        OPTIMAL answer without a value gives ERROR. No ``active`` rows."""
         cp = self._cp
         L, p = batch.L, batch.p
         status = np.full(L, int(LPStatus.ERROR), dtype=np.int8)

@@ -98,6 +98,11 @@ def predict_edge(
     P_u : ControlSet, Polytope or (lower, upper)
     rho : float
         Nonlinear margin of ``s`` (0 at ``pwa``).
+    backend : {"enumeration", "clarabel", "cvxpy"} or LPBackend
+        Proposal LP solver (verified, never trusted; :func:`prts_verify.reach.engine.decide`).
+    formulation : {"orthant", "t"}
+        How Prop. 1's union over the ``2^m`` sign orthants is solved: one LP per orthant or
+        the single LP with ``t >= |u|`` (SPEC erratum 5; equal answers).
 
     Returns
     -------
@@ -470,6 +475,9 @@ def predict_all(
     soundness : {"pwa", "nonlinear"}
     truth : GroundTruth, optional
         Reused if given (else computed).
+    backend : {"enumeration", "clarabel", "cvxpy"} or LPBackend
+        Proposal LP solver of both the ground truth and the predictions (verified, never
+        trusted; :func:`prts_verify.reach.engine.decide`).
     b_norm : {"l1", "socp"}
         The B-term of Prop. 1 (:func:`predict_edges`).
 

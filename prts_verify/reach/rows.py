@@ -60,7 +60,23 @@ class VertexRows:
     # float coefficients (proposals only) ----------------------------------------------
     def coefficients(self, side: Side, sigma: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Float ``(a, r, g, rg)`` with strict row ``a^T u + r`` and non-strict rows
-        ``g_i^T u + rg_i`` on the orthant ``sigma`` (m,) (``None``: no B-perturbation term)."""
+        ``g_i^T u + rg_i`` on the orthant ``sigma`` (m,) (``None``: no B-perturbation term).
+
+        Parameters
+        ----------
+        side : Side
+            ``NARROWED`` (Prop. 1, eq. (narrow ineq): the strict row lowered and the non-strict
+            rows raised by ``||n|| (delta + rho)``, the B-term against the control) or
+            ``EXPANDED`` (Prop. 2, eq. (expand ineq): the opposite signs, by ``||n|| delta``).
+        sigma : (m,) float array of +-1, or None
+            The fixed sign of the orthant piece, so that ``|u| = sigma * u`` there (SPEC
+            erratum 5); None leaves out the ``eps_B`` term (the block has ``eps_B = 0``, or
+            the caller adds it through ``t >= |u|``, the engine's ``"t"`` formulation).
+
+        Returns
+        -------
+        a : (Q, m), r : (Q,), g : (Q, R, m), rg : (Q, R) float arrays
+        """
         Avc = np.einsum("qkl,ql->qk", self.A, self.v) + self.c
         base_e = np.einsum("qk,qk->q", self.ne, Avc)
         base_s = np.einsum("qrk,qk->qr", self.ns, Avc)

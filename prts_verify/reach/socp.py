@@ -129,6 +129,24 @@ def socp_vertex_value(problem: EdgeProblem, j: int, u: object, *, exact: tuple |
 
     Returns the exact strict-row value (``> 0``) if ``u`` is in ``P_u`` and every row holds with
     ``s`` the rational upper bound of ``||u||_2``; else ``None``.
+
+    Parameters
+    ----------
+    problem : EdgeProblem
+        The edge (source cell, exit facet, reference model, ``P_u``, ``eps_B``, ``delta``,
+        ``rho``).
+    j : int
+        The vertex ``v_j`` of the source cell whose rows are checked: the strict row of the
+        exit facet and the non-strict rows of :meth:`EdgeProblem.nonstrict_facets`.
+    u : (m,) float array
+        The proposed control ``u_j``, taken at its exact binary value.
+    exact : tuple, optional
+        The model's ``(A, B, c)`` as Fraction lists, when the caller checks many vertices of one
+        problem (computed from ``problem.model`` otherwise).
+
+    Notes
+    -----
+    Paper: Prop. 1 (narrow ineq) with the B-term ``eps_B ||n|| ||u||_2`` (SPEC erratum 5).
     """
     ua = np.asarray(u, dtype=np.float64).reshape(-1)
     if ua.shape != (problem.model.m,) or not np.all(np.isfinite(ua)):
@@ -212,6 +230,20 @@ def solve_socp(q: np.ndarray, A: Any, b: np.ndarray, n_lin: int, soc_dims: list[
     Returns ``(status, x)``: the :class:`~prts_verify.reach.lp.LPStatus` of the answer (the
     one Clarabel status map, :func:`~prts_verify.reach.lp.clarabel_status`) and ``x`` (None
     unless OPTIMAL). A proposal only: the caller checks it exactly.
+
+    Parameters
+    ----------
+    q : (N,) float array
+        The objective.
+    A : (K, N) array or sparse matrix
+        The constraint matrix: first the ``n_lin`` linear rows, then the cone blocks in order.
+    b : (K,) float array
+        The right-hand side.
+    n_lin : int
+        Number of rows in the nonnegative cone (``b - A x >= 0``).
+    soc_dims : list of int
+        Dimensions ``d_1, d_2, ...`` of the second-order cones that follow (``m + 1`` per
+        vertex for ``(s, u)``, ``s >= ||u||_2``); their total with ``n_lin`` is ``K``.
     """
     try:
         import clarabel
@@ -315,7 +347,19 @@ def predict_edge_socp(
 def decide_socp(prob: EdgeProblem) -> EdgeVerdict:
     """Prop. 1 with the ``||u||_2`` B-term on an already built problem (its ``delta`` already
     holds the Appendix A term and any model enclosure): CERTAIN with a :class:`SocpCertificate`
-    (checked exactly) or UNCERTAIN. ``source``, ``target`` are None."""
+    (checked exactly) or UNCERTAIN. ``source``, ``target`` are None.
+
+    Parameters
+    ----------
+    prob : EdgeProblem
+        The edge (:func:`~prts_verify.reach.predict.prediction_problem`): source cell, exit
+        facet, reference model, ``P_u``, ``eps_B``, ``delta``, ``rho``.
+
+    Notes
+    -----
+    Paper: Prop. 1 (narrow ineq) with the tighter B-term ``eps_B ||n|| ||u||_2`` (SPEC
+    erratum 5); never ABSENT (Prop. 2's union is not convex).
+    """
     geom, model_r = prob.cell, prob.model
     facet = int(prob.exit_facet)
     M, p = geom.M, model_r.m + 1

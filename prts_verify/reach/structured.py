@@ -230,6 +230,29 @@ class JobResults:
     ``problem(k)`` builds the :class:`~prts_verify.reach.conditions.EdgeProblem` of job ``k``
     exactly as the per-edge API would (the partition's exact cell, the job's model and
     perturbations); ``certificate(k)`` the certificate of its decision.
+
+    Parameters
+    ----------
+    partition : Partition
+        The partition the jobs' source cells belong to (its exact cells build the problems).
+    cells : list of cell ids
+        Source cell of each of the ``N`` jobs.
+    facet : (N,) int array
+        Index of each job's exit facet in its source cell's facet list.
+    models : sequence of AffineModel
+        The distinct models; job ``k`` uses ``models[model_idx[k]]`` (the explored reference's
+        model for a prediction, the cell's own for a direct decision).
+    model_idx : (N,) int array
+        Each job's index into ``models``.
+    P_u : ControlSet
+        The control set shared by every job.
+    eps : (N,) float array
+        Each job's ``eps_B`` (Appendix A: ``L_g ||x_2 - x_1||``), the B-term of Prop. 1-2.
+    delta : (N, max M) float array or None
+        Per-vertex perturbation ``delta(v_j)`` of each job (Appendix A's ``eps_A ||v|| +
+        eps_c`` or SPEC erratum 4's tight bound, plus any model enclosure); None means zeros.
+    rho : (N,) float array
+        Each job's nonlinearity margin (SPEC section 1, ``nonlinear`` soundness; 0 for ``pwa``).
     """
 
     def __init__(self, partition: Any, cells: list, facet: np.ndarray, models: list, model_idx: np.ndarray,
@@ -297,8 +320,37 @@ def run_jobs(
     ``mu`` (optional, per job): the largest model-enclosure radius already contained in
     ``delta``; an UNCERTAIN job whose narrowed margin lies within a few radii of zero gets the
     reason ``model enclosure`` (the float model alone might have decided it, its exact
-    linearization cannot be told apart within the rounding of its evaluation). ``rowsel``
-    (optional): the cells' rows in :func:`cell_table`, when the caller has them."""
+    linearization cannot be told apart within the rounding of its evaluation).
+
+    Parameters
+    ----------
+    partition, cells, facet, models, model_idx, P_u, eps, delta, rho
+        The ``N`` jobs, as for :class:`JobResults`: source cells, exit facets, models and each
+        job's index into them, the shared control set, ``eps_B`` (N,), ``delta(v_j)``
+        (N, max M) or None, ``rho`` (N,).
+    backend : str or LPBackend
+        Proposal LP solver (:func:`prts_verify.reach.lp.get_backend`); its answers are
+        verified, never trusted.
+    formulation : {"orthant", "t"}
+        How the narrowed union over the ``2^m`` sign orthants of Prop. 1 is solved (SPEC
+        erratum 5; :func:`prts_verify.reach.engine.decide`).
+    chunk : int
+        Jobs per engine call (:data:`CHUNK_JOBS`), reduced for cells with more than 4
+        vertices so that the vertex systems per call stay bounded.
+    model_arrays : (A, B, c) of shapes (K, n, n), (K, n, m), (K, n), optional
+        The stacked arrays of ``models`` when the caller has them (a
+        :class:`LinearizedModels`), so that the models need not be built; otherwise stacked
+        from ``models``.
+    mu : (N,) float array, optional
+        See above.
+    rowsel : (N,) int array, optional
+        The cells' rows in :func:`cell_table`, when the caller has them (looked up from
+        ``cells`` otherwise).
+
+    Notes
+    -----
+    Paper: conditions (1a)-(2b), Prop. 1 (narrow ineq), Prop. 2 (expand ineq).
+    """
     from prts_verify.reach.engine import VerdictCode, decide_rows
     from prts_verify.reach.lp import get_backend
 
@@ -366,6 +418,25 @@ class LinearizedModels(Mapping):
     built on first access (same arrays, so certificates see the numbers the engine saw).
 
     .. math::  \\bar A = \\nabla_x f(x_e),\\quad \\bar B = g(x_e),\\quad \\bar c = f(x_e) - \\bar A x_e
+
+    Parameters
+    ----------
+    cells : tuple of cell ids
+        The ``N`` cells, in the order of the arrays.
+    X : (N, n) float array
+        Float linearization centres ``x_e`` (the floats of the exact cell centres).
+    A, B, c : (N, n, n), (N, n, m), (N, n) float arrays
+        The centre linearizations (eq. (piecewise affine)).
+    enclosure : (E_A, E_B, E_c) of the same shapes, optional
+        Rigorous entrywise radii of the distance from the float models to the exact
+        linearizations at the exact centres (:func:`prts_verify.dynamics.enclosure.enclose_linearizations`);
+        None when the system has no interval extension (then nothing is claimed rigorous).
+    X_err : (N, n) float array, optional
+        Bounds on ``|x_e - X|`` (exact centre minus its float); zeros when omitted.
+
+    Notes
+    -----
+    Paper: eq. (piecewise affine), the linearization at each cell's centre.
     """
 
     def __init__(self, cells: tuple, X: np.ndarray, A: np.ndarray, B: np.ndarray, c: np.ndarray,
@@ -382,7 +453,24 @@ class LinearizedModels(Mapping):
     @classmethod
     def of(cls, system: Any, cells: tuple, X: np.ndarray, X_err: np.ndarray | None = None) -> LinearizedModels | None:
         """Vectorized linearization (``None`` if ``system`` has no vectorized ``f, g, grad_f``),
-        with the rigorous enclosure of every model when ``system`` has exact expressions."""
+        with the rigorous enclosure of every model when ``system`` has exact expressions.
+
+        Parameters
+        ----------
+        system : ControlAffineSystem
+            Vectorized ``f, g, grad_f`` (taking (N, n) states); its exact expressions, or those
+            of its ``symbolic`` twin, give the enclosure.
+        cells : tuple of cell ids
+            The ``N`` cells, in the order of ``X``.
+        X : (N, n) float array
+            The float linearization centres ``x_e``.
+        X_err : (N, n) float array, optional
+            Bounds on ``|x_e - X|`` for exact centres that are not floats; zeros when omitted.
+
+        Notes
+        -----
+        Paper: eq. (piecewise affine).
+        """
         if not all(hasattr(system, k) for k in ("f", "g", "grad_f")) or len(cells) == 0:
             return None
         A = np.asarray(system.grad_f(X), dtype=np.float64)
@@ -402,7 +490,9 @@ class LinearizedModels(Mapping):
 
     def radii(self, k: np.ndarray, V: np.ndarray, dv: np.ndarray, u_bar: np.ndarray) -> np.ndarray:
         """Enclosure radii :math:`\\mu` of models ``k`` (Q,) at points ``V`` (Q, M, n) whose
-        exact values lie within ``dv`` (Q, M, n); zeros without an enclosure."""
+        exact values lie within ``dv`` (Q, M, n); zeros without an enclosure. ``u_bar`` (m,):
+        entrywise upper bounds of ``|u|`` over ``P_u`` (for the ``E_B`` term of
+        :func:`prts_verify.dynamics.enclosure.enclosure_radii`). Returns (Q, M)."""
         from prts_verify.dynamics.enclosure import enclosure_radii
 
         if self.enclosure is None:
