@@ -297,7 +297,15 @@ class PredictiveGraph:
         return self.edge_info(s, t).edge_class
 
     def edges(self, edge_class: EdgeClass | None = None) -> list[tuple[CellId, CellId]]:
-        """Candidate edges (of one class if given), in candidate order."""
+        """Candidate edges (of one class if given), in candidate order.
+
+        Parameters
+        ----------
+        edge_class : EdgeClass, optional
+            Keep only the edges of this class (CERTAIN: edges of the graph, Prop. 1; ABSENT:
+            non-edges, Prop. 2; UNCERTAIN: neither proved, weighted by eq. (unknown weight));
+            None gives every candidate edge.
+        """
         if edge_class is None:
             return list(self._edges)
         return [e for e in self._edges if self._info[e].edge_class is edge_class]

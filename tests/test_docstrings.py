@@ -24,12 +24,11 @@ PACKAGE = Path(__file__).resolve().parents[1] / "prts_verify"
 #: Known gaps, to be documented (remove a line when its docstring is written).
 UNDOCUMENTED: frozenset[str] = frozenset()
 
-#: Known parameter gaps (issue 16: 316 at the start, in 57 modules). The ones left are in the
-#: modules other engineers were rewriting at the time (reach engine/structured/decide/rows/lp/
-#: verdict/predict/socp/conditions, planning/, graph.py); remove a line when its parameter is
-#: documented.
+#: Known parameter gaps (issue 16: 316 at the start, in 57 modules; 99 before the reach/,
+#: graph.py, planning/log.py and planning/worlds.py ones were documented). The ones left are in
+#: the modules another engineer was rewriting at the time (planning/algorithm1.py,
+#: planning/planners.py); remove a line when its parameter is documented.
 UNDOCUMENTED_PARAMETERS: frozenset[str] = frozenset({
-    "prts_verify.graph.PredictiveGraph.edges:edge_class",
     "prts_verify.planning.algorithm1.Mission.identify_step:it",
     "prts_verify.planning.algorithm1.Mission.run_segment:it",
     "prts_verify.planning.algorithm1.Mission.run_segment:t_it",
@@ -46,11 +45,6 @@ UNDOCUMENTED_PARAMETERS: frozenset[str] = frozenset({
     "prts_verify.planning.algorithm1.Mission:target",
     "prts_verify.planning.algorithm1.Mission:true_system",
     "prts_verify.planning.algorithm1.MissionState.end:details",
-    "prts_verify.planning.log.IdentificationRecord.from_json:d",
-    "prts_verify.planning.log.IterationRecord.from_json:d",
-    "prts_verify.planning.log.cell_key:cid",
-    "prts_verify.planning.log.load_log:path",
-    "prts_verify.planning.log.parse_cell:obj",
     "prts_verify.planning.planners.CautiousPlanner.choose:view",
     "prts_verify.planning.planners.PaperPlanner.choose:view",
     "prts_verify.planning.planners.Planner.choose:view",
@@ -59,24 +53,6 @@ UNDOCUMENTED_PARAMETERS: frozenset[str] = frozenset({
     "prts_verify.planning.planners.TargetCellGoal.on_enter:cell",
     "prts_verify.planning.planners.distances_to:targets",
     "prts_verify.planning.planners.distances_to:weights",
-    "prts_verify.planning.worlds.WorldSetup.ground_truth:problem",
-    "prts_verify.planning.worlds.identification_errors:identifications",
-    "prts_verify.planning.worlds.identification_errors:problem",
-    "prts_verify.planning.worlds.identified_ground_truth:dt",
-    "prts_verify.planning.worlds.identified_ground_truth:problem",
-    "prts_verify.planning.worlds.identified_ground_truth:ridge",
-    "prts_verify.planning.worlds.identified_ground_truth:samples",
-    "prts_verify.planning.worlds.identified_ground_truth:seed",
-    "prts_verify.planning.worlds.identified_ground_truth:u_scale",
-    "prts_verify.planning.worlds.make_world:drift",
-    "prts_verify.planning.worlds.make_world:probe_grid",
-    "prts_verify.planning.worlds.make_world:safety",
-    "prts_verify.planning.worlds.make_world:seed",
-    "prts_verify.planning.worlds.probe_world:name",
-    "prts_verify.planning.worlds.probe_world:u_spread",
-    "prts_verify.planning.worlds.true_ground_truth:L_df",
-    "prts_verify.planning.worlds.true_ground_truth:L_g",
-    "prts_verify.planning.worlds.true_ground_truth:system",
 })
 
 

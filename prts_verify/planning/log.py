@@ -28,14 +28,29 @@ __all__ = ["MissionLog", "IterationRecord", "IdentificationRecord", "load_log", 
 
 
 def cell_key(cid: Any) -> Any:
-    """JSON form of a cell id: int tuples become lists (SPEC section 4)."""
+    """JSON form of a cell id: int tuples become lists (SPEC section 4).
+
+    Parameters
+    ----------
+    cid : tuple of int, int or other cell id
+        A grid cell id ``(i_1, ..., i_n)`` (becomes a list of Python ints), a general
+        partition's cell number (a Python int, numpy integers included), or anything else,
+        passed through unchanged.
+    """
     if isinstance(cid, tuple):
         return [int(i) for i in cid]
     return int(cid) if isinstance(cid, (int, np.integer)) else cid
 
 
 def parse_cell(obj: Any) -> Any:
-    """Inverse of :func:`cell_key`."""
+    """Inverse of :func:`cell_key`.
+
+    Parameters
+    ----------
+    obj : list of int, int or other JSON value
+        A cell id read from JSON: a list becomes the grid cell id tuple, anything else is
+        returned unchanged.
+    """
     return tuple(int(i) for i in obj) if isinstance(obj, list) else obj
 
 
@@ -65,7 +80,13 @@ class IdentificationRecord:
 
     @classmethod
     def from_json(cls, d: dict[str, Any]) -> IdentificationRecord:
-        """The record from :meth:`to_json`."""
+        """The record from :meth:`to_json`.
+
+        Parameters
+        ----------
+        d : dict
+            A JSON object with the keys of :meth:`to_json` (``model_error`` may be missing).
+        """
         return cls(parse_cell(d["cell"]), d["center"], d["A"], d["B"], d["c"], d["diagnostics"], d.get("model_error"))
 
 
@@ -109,7 +130,14 @@ class IterationRecord:
 
     @classmethod
     def from_json(cls, d: dict[str, Any]) -> IterationRecord:
-        """The record from :meth:`to_json`."""
+        """The record from :meth:`to_json`.
+
+        Parameters
+        ----------
+        d : dict
+            A JSON object with the keys of :meth:`to_json` (``move_kind`` and ``reason`` may be
+            missing, as in logs written before they existed).
+        """
         return cls(
             d["index"],
             parse_cell(d["cell"]),
@@ -257,7 +285,19 @@ def _default(obj: object) -> object:
 
 
 def load_log(path: str | Path) -> MissionLog:
-    """Read a mission log directory (or its ``mission.json``) back into a :class:`MissionLog`."""
+    """Read a mission log directory (or its ``mission.json``) back into a :class:`MissionLog`.
+
+    Parameters
+    ----------
+    path : str or Path
+        The log directory, or any file in it (its ``mission.json``, say): the directory must
+        hold ``mission.json``, the trajectory NPZ and the problem TOML it names.
+
+    Raises
+    ------
+    PrtsError
+        No ``mission.json`` there.
+    """
     p = Path(path)
     d = p if p.is_dir() else p.parent
     js = d / "mission.json"

@@ -138,6 +138,13 @@ class WorldSetup:
 
         Cached per process on the world's model, the partition, the seed and the settings: a
         sweep's missions on one world share one ground truth (400 identifications).
+
+        Parameters
+        ----------
+        problem : Problem
+            Its partition and ``P_u``: one identification per cell centre.
+        seed : int
+            Seed of the identifications (:func:`identified_ground_truth`).
         """
         if self.true_system is not None:
             return None
@@ -188,6 +195,26 @@ def make_world(
     robot: str = "rover",
 ) -> WorldSetup:
     """Build the registered world ``env`` for ``problem`` (see the module docstring).
+
+    Parameters
+    ----------
+    problem : Problem
+        The problem whose box, dynamics (``ode``) or ``[world.mujoco]`` table the world uses.
+    env : str
+        Name of a world in :data:`WORLDS` (``"ode"``, ``"mujoco"``).
+    seed : int
+        Mission seed: the MuJoCo terrain is drawn with ``TERRAIN_SEED + seed``, the probe and
+        the MJCF world are seeded with it (no effect on the ``ode`` world).
+    drift : bool
+        MuJoCo terrain robot only: the paper's drift field and input map act as a current and a
+        command map.
+    safety : float
+        Factor applied to the probed Lipschitz estimates of a MuJoCo world (default
+        :data:`MUJOCO_SAFETY`); the assumed ``L_df, L_g`` of Assumption 2 there.
+    probe_grid : int
+        Probe points per state axis when estimating those constants (:func:`probe_world`).
+    robot : {"rover", "servo"}
+        The MuJoCo terrain robot: the force-limited rover or the stiff velocity servo.
 
     Raises
     ------
@@ -307,6 +334,18 @@ def true_ground_truth(problem: Problem, system: Any = None, *, soundness: str = 
     ``nonlinear`` draws its pairs from this set and counts sink entries against it; drawing them
     from the ``pwa`` set would count tasks that no certified plan can solve (on the paper's grid
     888 of the 1041 ``pwa`` edges survive).
+
+    Parameters
+    ----------
+    problem : Problem
+        Partition, ``P_u`` and the stated Lipschitz constants.
+    system : ControlAffineSystem, optional
+        The true dynamics ``f, g`` (default: ``problem.system()``).
+    soundness : {"pwa", "nonlinear"}
+        The soundness level (SPEC section 1).
+    L_df, L_g : float, optional
+        Lipschitz constants of ``grad f`` and ``g`` (Assumption 2) for ``rho`` at
+        ``nonlinear``; default the problem's (unused at ``pwa``).
     """
     system = problem.system() if system is None else system
     P_u = ControlSet.from_polytope(problem.P_u)
@@ -321,7 +360,27 @@ def true_ground_truth(problem: Problem, system: Any = None, *, soundness: str = 
 
 def probe_world(world: Any, problem: Problem, opt: WorldOptions, *, u_spread: float, name: str) -> ProbeReport:
     """Estimate the Lipschitz constants of ``world`` over the problem's box (``opt.probe_grid``
-    points per axis, seeded by ``opt.seed``) and apply ``opt.safety``."""
+    points per axis, seeded by ``opt.seed``) and apply ``opt.safety``.
+
+    Parameters
+    ----------
+    world : Environment
+        The world the mission then uses (the same construction and seed).
+    problem : Problem
+        Its state box is probed.
+    opt : WorldOptions
+        ``probe_grid``, ``seed``, ``safety``.
+    u_spread : float
+        Half-width of the random commands around the nominal one at each probe point, in
+        control units (:func:`prts_verify.envs.probe.estimate_lipschitz`).
+    name : str
+        How the report names the world (its ``lines()`` and JSON).
+
+    Returns
+    -------
+    ProbeReport
+        The estimates of ``L_df, L_g`` (Assumption 2) and the assumed, safety-scaled values.
+    """
     from prts_verify.envs.probe import estimate_lipschitz
 
     lo, hi = _box(problem)
@@ -386,6 +445,26 @@ def identified_ground_truth(
     is reset at each cell centre and identified there (Algorithm 2), then every candidate
     edge is classified under its source's identified model. ``models_out``, when given,
     receives the identified model of every cell.
+
+    Parameters
+    ----------
+    problem : Problem
+        Partition and ``P_u`` (inputs are clipped to its bounding box).
+    world : Environment
+        The world, reset at every cell centre.
+    samples : int
+        ``N``, identification steps per cell (Algorithm 2; positive, else ``DimensionError``).
+    dt : float
+        Step length ``T`` of each identification step, in seconds.
+    u_scale : float
+        Excitation amplitude of the identification inputs, in control units.
+    seed : int
+        Cell ``k`` (partition order) is reset and identified with seed ``seed + k``.
+    ridge : float
+        Tikhonov weight on ``A`` (:func:`prts_verify.dynamics.sysid.fit_affine`; 0 is plain
+        least squares).
+    models_out : dict, optional
+        See above.
     """
     if int(samples) < 1:
         raise DimensionError(f"identified_ground_truth: samples must be positive, got {samples!r}")
@@ -428,6 +507,15 @@ def identification_errors(world: Any, problem: Problem, identifications: list[An
     ``‖B - B_fd‖`` (spectral norms) and the velocity error at ``(x_c, u_h)`` in state units
     per second, with the median and maximum over cells. The guarantees of a MuJoCo mission
     hold for the identified models; this error is what separates them from the world.
+
+    Parameters
+    ----------
+    world : Environment
+        The world the models were identified in (probed again by finite differences).
+    problem : Problem
+        Its ``P_u`` bounds the holding command.
+    identifications : list of IdentificationRecord
+        The records of the mission log (cell, centre, ``A, B, c``).
     """
     from prts_verify.envs.probe import finite_difference_model
 
