@@ -463,8 +463,9 @@ __all__ += ["ROW_OVERFLOW_LIMIT"]
 # --- tolerances of the reach layer's float proposals (lp, engine, socp, decide) ---
 
 #: Floor of a row scale (a row's largest absolute entry) before it divides or multiplies:
-#: an all-zero row then scales to a finite number instead of 0/0. Far below any coefficient
-#: the engine decides (those are normal floats), and its reciprocal (1e300) stays finite.
+#: an all-zero row then scales to a finite number instead of 0/0. Only rows whose largest
+#: entry lies below it (in practice all-zero rows) are affected, and its reciprocal (1e300)
+#: stays finite.
 SCALE_FLOOR: float = 1e-300
 
 #: Relative singularity threshold of the tiny batched solves of the enumeration backend and
