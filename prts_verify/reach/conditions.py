@@ -269,8 +269,16 @@ class ControlSet:
         sigma : tuple of m ints +-1
             The orthant :math:`\\{\\sigma_k u_k \\ge 0\\}`: ``+1`` raises ``lower_k`` to 0, ``-1``
             lowers ``upper_k`` to 0.
+
+        Raises
+        ------
+        DimensionError
+            ``P_u`` is not a box, or ``sigma`` is not ``m`` signs.
         """
-        assert self.lo is not None and self.hi is not None
+        if self.lo is None or self.hi is None:
+            raise DimensionError("ControlSet.piece_box: P_u is not a box (use piece_vertices)")
+        if len(sigma) != len(self.lo) or any(s not in (1, -1) for s in sigma):
+            raise DimensionError(f"ControlSet.piece_box: sigma must be {len(self.lo)} signs +-1, got {sigma!r}")
         lo, hi = [], []
         for s, a, b in zip(sigma, self.lo, self.hi):
             a2, b2 = (max(a, Fraction(0)), b) if s > 0 else (a, min(b, Fraction(0)))

@@ -273,3 +273,19 @@ def test_reused_mission_folder_has_no_stale_figures(tmp_path, capsys):
 def test_catalogue_size():
     # the issue asks for at least sixty catalogued bad inputs
     assert len(FILE_CASES) + 2 + len(_cli_cases(Path("/tmp"))) >= 60
+
+
+def test_piece_box_names_a_non_box_P_u_and_a_bad_sign_vector():
+    from prts_verify.errors import DimensionError
+    from prts_verify.geometry import Polytope
+    from prts_verify.reach import ControlSet
+
+    box = ControlSet.box([-1, -1], [1, 1])
+    assert box.piece_box((1, -1)) == ((0, -1), (1, 0))
+    with pytest.raises(DimensionError, match="sigma must be 2 signs"):
+        box.piece_box((1,))
+    with pytest.raises(DimensionError, match="sigma must be 2 signs"):
+        box.piece_box((1, 0))
+    tri = ControlSet.from_polytope(Polytope.from_vrep([[0, 0], [1, 0], [0, 1]]))
+    with pytest.raises(DimensionError, match="not a box"):
+        tri.piece_box((1, 1))
