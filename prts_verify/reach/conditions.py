@@ -440,9 +440,15 @@ def nonlinear_rho(cell: CellGeometry, x_e: np.ndarray, P_u: ControlSet, L_df: fl
     """
     from prts_verify.bounds import nonlinear_margin
 
-    xe = [Fraction(float(x)) for x in np.asarray(x_e, dtype=float).reshape(-1)]
-    R2 = max(sum(((a - b) ** 2 for a, b in zip(v, xe)), Fraction(0)) for v in cell.vertices)
-    R = float_up(sqrt_upper(R2))
+    key = tuple(np.asarray(x_e, dtype=float).reshape(-1).tolist())
+    # The exact radius bound depends on the cell and the centre only; a mission asks for it
+    # once per nominal model of a cell (thousands of times, the same centre): compute it once.
+    memo = cell.__dict__.setdefault("_radius_up", {})
+    R = memo.get(key)
+    if R is None:
+        xe = [Fraction(x) for x in key]
+        R2 = max(sum(((a - b) ** 2 for a, b in zip(v, xe)), Fraction(0)) for v in cell.vertices)
+        R = memo[key] = float_up(sqrt_upper(R2))
     if x_err:
         R = float_up(Fraction(R) + Fraction(float(x_err)))
     return nonlinear_margin(R, L_df, L_g, P_u.norm_max_upper)
