@@ -111,6 +111,12 @@ def _tightening(g: np.ndarray, rg: np.ndarray, tighten: float) -> np.ndarray:
     return tighten * (1.0 + np.abs(g).sum(axis=-1) + np.abs(rg))
 
 
+def _bad_status(status: np.ndarray) -> np.ndarray:
+    """Where a proposal LP's status means "no trustworthy answer" (UNBOUNDED, INACCURATE, ERROR):
+    three comparisons instead of ``np.isin``, whose sorting setup dominates on these small batches."""
+    return (status == int(LPStatus.UNBOUNDED)) | (status == int(LPStatus.INACCURATE)) | (status == int(LPStatus.ERROR))
+
+
 def _propose_narrowed(rows: VertexRows, P_u: ControlSet, backend: LPBackend, formulation: str,
                       tighten: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple | None]:
     """Best narrowed proposal per vertex system: ``(u, margin, bad_status, lp)``; ``lp`` is the
@@ -144,7 +150,7 @@ def _propose_narrowed(rows: VertexRows, P_u: ControlSet, backend: LPBackend, for
                            axis=1)
         res = backend.solve(LPBatch(c, G, h))
         okst = res.status == int(LPStatus.OPTIMAL)
-        bad |= np.isin(res.status, [int(LPStatus.INACCURATE), int(LPStatus.ERROR), int(LPStatus.UNBOUNDED)])
+        bad |= _bad_status(res.status)
         marg = np.where(okst, res.value + r, -np.inf)
         best_u = np.where(okst[:, None], res.x[:, :m], np.nan)
         return best_u, marg, bad, None
@@ -161,7 +167,7 @@ def _propose_narrowed(rows: VertexRows, P_u: ControlSet, backend: LPBackend, for
         h = np.concatenate([-rg - _tightening(g, rg, tighten), np.broadcast_to(d, (Q, d.shape[0]))], axis=1)
         res = backend.solve(LPBatch(a, G, h))
         okst = res.status == int(LPStatus.OPTIMAL)
-        bad |= np.isin(res.status, [int(LPStatus.INACCURATE), int(LPStatus.ERROR), int(LPStatus.UNBOUNDED)])
+        bad |= _bad_status(res.status)
         marg = np.where(okst, res.value + r, -np.inf)
         upd = marg > best
         best = np.where(upd, marg, best)

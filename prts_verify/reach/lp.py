@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import enum
 import itertools
+import math
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -81,7 +82,9 @@ class LPBatch:
         if c.ndim != 2 or G.ndim != 3 or h.ndim != 2 or G.shape[0] != c.shape[0] or G.shape[2] != c.shape[1] \
                 or h.shape != G.shape[:2]:
             raise DimensionError(f"LPBatch: need c (L,p), G (L,R,p), h (L,R); got {c.shape}, {G.shape}, {h.shape}")
-        if not (np.all(np.isfinite(c)) and np.all(np.isfinite(G)) and np.all(np.isfinite(h))):
+        # min and max propagate NaN and reach any infinity: the same test as all(isfinite) in two
+        # reductions without a boolean temporary per array (this runs on every batch)
+        if not all(math.isfinite(a.min(initial=0.0)) and math.isfinite(a.max(initial=0.0)) for a in (c, G, h)):
             raise NonFiniteError("LPBatch: non-finite data")
         object.__setattr__(self, "c", c)
         object.__setattr__(self, "G", G)
@@ -372,6 +375,7 @@ class EnumerationBackend:
         # exactly for finite x (infinite x is infeasible anyway), so the test skips the products
         box = _box_block(batch)
         R0, unit = (R, []) if box is None else (box[0], _unit_rows(*box))
+        both = box is not None and box[1] == 2
         C = S.shape[0]
         status = np.empty(L, dtype=np.int8)
         x_out = np.empty((L, 2))
@@ -393,8 +397,11 @@ class EnumerationBackend:
             dd = np.where(ok, det, 1.0)
             x0 = (d * hi - b * hj) / dd
             x1 = (a * hj - cc * hi) / dd
-            feas = ok & np.isfinite(x0) & np.isfinite(x1)
             bound = h + self.feas_tol * (1.0 + np.abs(h))  # (n, R)
+            # with both bounds of both variables among the rows and finite, the bound tests below
+            # fail for every NaN or infinite x (NaN compares False, +-inf exceeds one side), so the
+            # isfinite pass would change nothing
+            feas = ok if both and np.isfinite(bound[:, R0:]).all() else ok & np.isfinite(x0) & np.isfinite(x1)
             for k in range(R0):
                 feas &= g0[:, k, None] * x0 + g1[:, k, None] * x1 <= bound[:, k, None]
             xs = (x0, x1)
