@@ -99,20 +99,22 @@ class VertexRows:
 
 
 def add_group(parts: dict[int, list[dict[str, np.ndarray]]], ids: np.ndarray, geom: object, e: int,
-              V: np.ndarray, DV: np.ndarray, A: np.ndarray, B: np.ndarray, c: np.ndarray, eps: np.ndarray,
-              D: np.ndarray | None, rho: np.ndarray, exact: np.ndarray) -> None:
+              V: np.ndarray, DV: np.ndarray, A: np.ndarray | None, B: np.ndarray | None, c: np.ndarray | None,
+              eps: np.ndarray | None, D: np.ndarray | None, rho: np.ndarray | None, exact: np.ndarray) -> None:
     """Append the vertex systems of ``G`` jobs ``ids`` that share one cell structure ``geom``
     (a :class:`~prts_verify.reach.conditions.CellGeometry`: normals, norm bounds, incidence)
     and exit facet ``e`` to ``parts`` (keyed by the number of non-strict rows ``R``).
 
     Per job: float vertices ``V`` (G, M, n) and their rounding bounds ``DV``, model ``A, B, c``,
     ``eps`` (G,), ``D`` (G, >= M) per-vertex ``delta`` (None: zeros), ``rho`` (G,), ``exact`` (G,).
+    ``A, B, c, eps, rho`` may all be None: :func:`blocks_of` then takes them from per-job arrays.
     The one place vertex rows are laid out: :func:`flatten` (per-problem entry) and
     :func:`prts_verify.reach.structured.rows_from_table` (batched from a cell table) use it."""
     G = ids.shape[0]
     N = geom.normals_float
     nb = geom.norm_ub
     zeros = None
+    per_job = {} if A is None else {"A": A, "B": B, "c": c, "eps": eps, "rho": rho}
     for j in range(geom.M):
         rws = [i for i in geom.W[j] if i != e]
         if D is None and zeros is None:
@@ -125,21 +127,25 @@ def add_group(parts: dict[int, list[dict[str, np.ndarray]]], ids: np.ndarray, ge
             "nbe": np.full(G, nb[e]),
             "ns": np.broadcast_to(N[rws], (G, len(rws), geom.n)),
             "nbs": np.broadcast_to(nb[rws], (G, len(rws))),
-            "A": A,
-            "B": B,
-            "c": c,
-            "eps": eps,
+            **per_job,
             "delta": zeros if D is None else D[:, j],
-            "rho": rho,
             "exact": exact,
             "dv": DV[:, j],
         })
 
 
-def blocks_of(parts: dict[int, list[dict[str, np.ndarray]]]) -> dict[int, VertexRows]:
-    """Concatenate the parts of :func:`add_group` into one :class:`VertexRows` per ``R``."""
-    return {R: VertexRows(**{k: np.concatenate([b[k] for b in blocks], axis=0) for k in blocks[0]})
-            for R, blocks in parts.items()}
+def blocks_of(parts: dict[int, list[dict[str, np.ndarray]]], per_job: dict[str, np.ndarray] | None = None
+              ) -> dict[int, VertexRows]:
+    """Concatenate the parts of :func:`add_group` into one :class:`VertexRows` per ``R``; the
+    fields ``per_job`` (name -> (N, ...) array over all jobs) are indexed by each block's job
+    numbers instead (one gather per block rather than one per part and a concatenation)."""
+    out = {}
+    for R, blocks in parts.items():
+        f = {k: np.concatenate([b[k] for b in blocks], axis=0) for k in blocks[0]}
+        for k, arr in (per_job or {}).items():
+            f[k] = arr[f["job"]]
+        out[R] = VertexRows(**f)
+    return out
 
 
 def flatten(problems: Sequence[EdgeProblem]) -> dict[int, VertexRows]:

@@ -187,10 +187,10 @@ def rows_from_table(
         ids = np.nonzero(key == kv)[0]
         geom = table.geoms[s]
         loc = table.local[cell[ids]]
-        add_group(parts, ids, geom, e, table.vertices[s][loc], table.verr[s][loc], A[ids], B[ids], c[ids],
-                  eps[ids], None if delta is None else delta[ids], rho[ids],
+        add_group(parts, ids, geom, e, table.vertices[s][loc], table.verr[s][loc], None, None, None,
+                  None, None if delta is None else delta[ids], None,
                   table.exact[cell[ids]] & geom.normals_exact)
-    return blocks_of(parts)
+    return blocks_of(parts, {"A": A, "B": B, "c": c, "eps": eps, "rho": rho})
 
 
 # ----------------------------------------------------------------------------- job batches
