@@ -74,6 +74,25 @@ class AffineModel:
                 raise DimensionError(f"AffineModel: x_e must have shape ({n},), got {x_e.shape}")
             object.__setattr__(self, "x_e", readonly(x_e))
 
+    @classmethod
+    def from_checked(cls, A: np.ndarray, B: np.ndarray, c: np.ndarray, x_e: np.ndarray | None = None,
+                source: str = "linearization") -> AffineModel:
+        """A model from arrays the caller has already validated: float64, shapes ``(n, n)``,
+        ``(n, m)``, ``(n,)`` (and ``x_e`` ``(n,)``), finite.
+
+        For batches of models built from one checked array (a mission's lookahead makes
+        thousands): the per-model checks of ``__init__`` are skipped, the copies are kept --
+        the arrays are stored read-only, as ``__init__`` stores them.
+        """
+        obj = object.__new__(cls)
+        for name, val in (("A", A), ("B", B), ("c", c)):
+            object.__setattr__(obj, name, readonly(np.array(val, dtype=np.float64)))
+        object.__setattr__(obj, "x_e", None if x_e is None else readonly(np.array(x_e, dtype=np.float64)))
+        object.__setattr__(obj, "source", source)
+        object.__setattr__(obj, "diagnostics", {})
+        object.__setattr__(obj, "enclosure", None)
+        return obj
+
     @property
     def n(self) -> int:
         """State dimension."""

@@ -46,6 +46,7 @@ from prts_verify.envs.base import Environment
 from prts_verify.errors import (
     DimensionError,
     IdentificationError,
+    NonFiniteError,
     OutsideDomainError,
     SimulationDivergedError,
 )
@@ -452,6 +453,8 @@ class Mission:
         self._hint_H: np.ndarray | None = None
         # Facet normals and neighbours per cell, for the slip test (read once, not per model).
         self._facets = {c: (np.asarray(part.cell(c).A_float), part.neighbors(c)) for c in part.cells}
+        self._cell_list = list(part.cells)
+        self._center_arr = np.array([self.centers[c] for c in self._cell_list])
         self.state = MissionState(current=start_cell)
         st = self.state
         st.ts, st.xs, st.us = [np.array([0.0])], [x0[None, :]], [np.zeros((1, problem.m))]
@@ -803,27 +806,27 @@ class Mission:
         # by more than a fifth since the last full pass; otherwise only the cells whose nearest
         # explored model is now this one (their nominal model changed; the others' hardly).
         full = _moved(self._hint_G, G) or _moved(self._hint_H, Hc)
-        near = []
-        for s in part.cells:
-            if s in st.models:
-                continue
-            d = float(np.linalg.norm(self.centers[s] - c_r))
-            if d > self.lookahead_radius * h + 1e-9:
-                continue
+        # All cells at once (a loop over ~400 cells per identification cost more than its LPs).
+        d_all = np.linalg.norm(self._center_arr - c_r, axis=1)
+        explored_mask = np.fromiter((c in st.models for c in self._cell_list), dtype=bool, count=len(self._cell_list))
+        cand = np.flatnonzero(~explored_mask & (d_all <= self.lookahead_radius * h + 1e-9))
+        near_idx = []
+        for j in cand.tolist():
+            s, d = self._cell_list[j], float(d_all[j])
             closer = d < self._hint_dist.get(s, math.inf)
             if closer:
                 self._hint_dist[s] = d
             if full or closer:
-                near.append(s)
+                near_idx.append(j)
         if full:
             self._hint_G, self._hint_H = G, Hc
-        if not near:
+        if not near_idx:
             return
-        models = {}
-        for s in near:
-            k = int(np.argmin(np.linalg.norm(X - self.centers[s], axis=1)))
-            models[s] = nominal_model(st.models[explored[k]], X[k], self.centers[s], G, Hc)
-        edges = [(s, t) for s in near for t in part.neighbors(s).values()]
+        near = [self._cell_list[j] for j in near_idx]
+        Xs = self._center_arr[near_idx]
+        nearest = np.argmin(np.linalg.norm(X[None, :, :] - Xs[:, None, :], axis=2), axis=1)
+        models = dict(zip(near, nominal_models([st.models[r] for r in explored], X, nearest, Xs, G, Hc)))
+        edges = [(s, t) for s in near for t in self._facets[s][1].values()]
         verdicts = classify_edges(part, models, self.P_u, soundness=cfg.lookahead_soundness or cfg.soundness, L_df=self.L_df,
                                   L_g=self.L_g, edges=edges, backend=cfg.lp_backend)
         for e, v in verdicts.items():
@@ -1130,6 +1133,43 @@ def nominal_model(model: AffineModel, x_k: np.ndarray, x_s: np.ndarray, G: np.nd
         A = model.A + dA
         c = f_s - A @ x_s
     return AffineModel(A, B, c, x_e=np.asarray(x_s, dtype=float), source="nominal")
+
+
+def nominal_models(models: list[AffineModel], X: np.ndarray, nearest: np.ndarray, Xs: np.ndarray,
+                   G: np.ndarray | None, H: np.ndarray | None) -> list[AffineModel]:
+    """:func:`nominal_model` for many cells at once: cell ``j`` at ``Xs[j]`` from ``models[nearest[j]]`` at ``X[nearest[j]]``.
+
+    The same guess, vectorized over the cells (the lookahead builds ~280 per identification);
+    the arrays are checked once for the whole batch instead of once per model.
+    """
+    A0 = np.stack([m.A for m in models])[nearest]
+    B0 = np.stack([m.B for m in models])[nearest]
+    c0 = np.stack([m.c for m in models])[nearest]
+    D = Xs - X[nearest]
+    # Stacked matmuls, not einsum/tensordot over the batch: the same BLAS products per cell as
+    # nominal_model, so the guesses (and the hints ranked with them) are the same to the bit.
+    B = B0 if G is None else B0 + _along(G, D)
+    A, c = A0, c0
+    if H is not None:
+        dA = _along(H, D)
+        f_s = _mv(A0, Xs) + c0 + 0.5 * _mv(dA, D)
+        A = A0 + dA
+        c = f_s - _mv(A, Xs)
+    if not (np.all(np.isfinite(A)) and np.all(np.isfinite(B)) and np.all(np.isfinite(c))):
+        raise NonFiniteError("nominal model: non-finite entries (a diverging fitted gradient)")
+    return [AffineModel.from_checked(A[j], B[j], c[j], Xs[j], "nominal") for j in range(len(Xs))]
+
+
+def _along(G: np.ndarray, D: np.ndarray) -> np.ndarray:
+    """``tensordot(G, d, axes=([0], [0]))`` for every row ``d`` of ``D`` (N, n) -> (N, *G.shape[1:])."""
+    n = G.shape[0]
+    Gt = G.reshape(n, -1).T.copy()  # what tensordot multiplies: (prod(rest), n), C-contiguous
+    return np.matmul(Gt[None], D[:, :, None]).reshape((D.shape[0], *G.shape[1:]))
+
+
+def _mv(M: np.ndarray, V: np.ndarray) -> np.ndarray:
+    """``M[k] @ V[k]`` for every k: (N, n, p) x (N, p) -> (N, n)."""
+    return np.matmul(M, V[:, :, None])[:, :, 0]
 
 
 def _moved(old: np.ndarray | None, new: np.ndarray | None) -> bool:
