@@ -385,7 +385,7 @@ class ODEWorld:
                 raise DimensionError(
                     f"policy: expected a control of shape ({self._m},), got {u.shape} at x = {x}"
                 )
-            if not np.all(np.isfinite(u)):
+            if not np.isfinite(u).all():  # the method, not np.all: this runs at every RHS evaluation
                 raise NonFiniteError(f"policy: returned non-finite control {u} at x = {x}")
             return u
 
@@ -491,7 +491,9 @@ class ODEWorld:
             raise ResetNeededError("ODEWorld: call reset(x0) before step or run_feedback")
 
     def _velocity(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
-        if not np.all(np.isfinite(x)):
+        # Array methods, not np.all / np.max: called at every RHS evaluation, their dispatch cost
+        # is paid thousands of times a segment.
+        if not np.isfinite(x).all():
             raise SimulationDivergedError(f"ODEWorld: the state became non-finite ({x}) at t ~ {self._t:g}")
         try:
             with np.errstate(over="ignore", invalid="ignore"):
@@ -505,7 +507,7 @@ class ODEWorld:
                     )
         except (NonFiniteError, OverflowError, FloatingPointError) as e:
             raise SimulationDivergedError(f"ODEWorld: f or g not finite at x = {x}: {e}") from e
-        if not np.all(np.isfinite(v)) or np.max(np.abs(v)) > self._max_speed:
+        if not np.isfinite(v).all() or np.abs(v).max() > self._max_speed:
             raise SimulationDivergedError(
                 f"ODEWorld: velocity {v} at x = {x} is non-finite or exceeds max_speed = {self._max_speed:g}"
             )

@@ -504,8 +504,8 @@ class CautiousPlanner:
     retries: int = 3
     kind: PlannerKind = PlannerKind.CAUTIOUS
 
-    def _weight(self, g: PredictiveGraph, e: tuple[CellId, CellId], hint: EdgeClass | None) -> float:
-        if g.edge_class(*e) is EdgeClass.CERTAIN:
+    def _weight(self, certain: set[tuple[CellId, CellId]], e: tuple[CellId, CellId], hint: EdgeClass | None) -> float:
+        if e in certain:
             return 1.0
         if hint is None:
             return self.uncertain_cost
@@ -518,11 +518,13 @@ class CautiousPlanner:
         """Dijkstra on nominal weights that never plans into a predicted sink (see the class docstring; ``view``: :class:`SearchView`)."""
         g, c = view.graph, view.current
         targets = view.goal.goal_cells(g.nodes)
-        W = {e: self._weight(g, e, view.hints.get(e))
+        # The classes read once: the weights below look at every candidate edge three times.
+        certain = set(g.edges(EdgeClass.CERTAIN))
+        W = {e: self._weight(certain, e, view.hints.get(e))
              for e in _usable_weights(view) if view.tried_count(e) < self.retries}
         # Plausible: what is certain or nominally not absent.
         Wp = {e: w for e, w in W.items()
-              if g.edge_class(*e) is EdgeClass.CERTAIN or view.hints.get(e) in (None, EdgeClass.CERTAIN)}
+              if e in certain or view.hints.get(e) in (None, EdgeClass.CERTAIN)}
         plaus = distances_to(targets, Wp)
         # A cell from which the state is likely to slip into a cell that reaches the goal only
         # over doubtful edges costs `slip_cost` more to enter: settling and identification
@@ -533,7 +535,7 @@ class CautiousPlanner:
             W = {e: w + (self.slip_cost if e[1] in risky else 0.0) for e, w in W.items()}
             Wp = {e: w + (self.slip_cost if e[1] in risky else 0.0) for e, w in Wp.items()}
             plaus = distances_to(targets, Wp)
-        Wc = {e: w for e, w in W.items() if g.edge_class(*e) is EdgeClass.CERTAIN}
+        Wc = {e: w for e, w in W.items() if e in certain}
         opt = distances_to(targets, W)
         cert = distances_to(targets, Wc)
         order = {v: k for k, v in enumerate(g.nodes)}
