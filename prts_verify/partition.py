@@ -217,7 +217,19 @@ class GridPartition(Partition):
         """All cell ids in lexicographic order."""
         return tuple(product(*[range(s) for s in self.shape]))
 
+    @cached_property
+    def _cell_set(self) -> frozenset[tuple[int, ...]]:
+        return frozenset(self.cells)
+
+    @cached_property
+    def _int_types(self) -> tuple[type, ...]:
+        return (int,) * self.n
+
     def _check_cell(self, cid: CellId) -> None:
+        # The common case first (a mission checks ~100,000 ids): a tuple of Python ints that
+        # names a cell. The type test comes before the set lookup, as 1.0 and True hash like 1.
+        if cid.__class__ is tuple and tuple(map(type, cid)) == self._int_types and cid in self._cell_set:
+            return
         if not (
             isinstance(cid, tuple)
             and len(cid) == self.n
