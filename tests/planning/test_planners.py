@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from prts_verify.campaigns.sweep import DETOUR_EXTRA, choose_pairs, reachable_pairs
+from prts_verify.dynamics.affine import AffineModel
 from prts_verify.envs.ode_world import ODEWorld
 from prts_verify.errors import DimensionError, GraphError, ProblemFileError
 from prts_verify.graph import EdgeClass, PredictiveGraph
@@ -296,3 +297,34 @@ def test_the_nominal_model_is_second_order_exact_for_a_quadratic_drift():
     np.testing.assert_allclose(guess.velocity(far, np.zeros(2)), true.velocity(far, np.zeros(2)), atol=1e-9)
     first = nominal_model(models[0], centres[0], far, G, None)  # first order misses the curvature
     assert np.linalg.norm(first.velocity(far, np.zeros(2)) - true.velocity(far, np.zeros(2))) > 1.0
+
+
+@pytest.mark.parametrize("curvature", [True, False])
+def test_the_batched_nominal_models_are_the_single_ones_to_the_bit(curvature):
+    # The lookahead builds its guesses in one batch; the hints (and so the cautious planner's
+    # moves) must not depend on that: every batched model equals nominal_model's, bitwise.
+    from prts_verify.planning.algorithm1 import _input_gradient, nominal_model, nominal_models
+
+    rng = np.random.default_rng(3)
+    X = rng.uniform(-8, 8, size=(7, 2))
+    models = [AffineModel(rng.normal(size=(2, 2)), rng.normal(size=(2, 2)), rng.normal(size=2), x_e=x) for x in X]
+    G = _input_gradient(X, [m.B for m in models])
+    H = _input_gradient(X, [m.A for m in models]) if curvature else None
+    Xs = rng.uniform(-10, 10, size=(300, 2))
+    nearest = rng.integers(0, len(X), size=len(Xs))
+    batch = nominal_models(models, X, nearest, Xs, G, H)
+    for j, got in enumerate(batch):
+        ref = nominal_model(models[nearest[j]], X[nearest[j]], Xs[j], G, H)
+        for a, b in ((got.A, ref.A), (got.B, ref.B), (got.c, ref.c), (got.x_e, ref.x_e)):
+            assert a.tobytes() == b.tobytes()
+        assert got.source == ref.source and not got.A.flags.writeable and got.enclosure is None
+
+
+def test_a_diverging_nominal_batch_is_a_typed_error():
+    from prts_verify.errors import NonFiniteError
+    from prts_verify.planning.algorithm1 import nominal_models
+
+    m = AffineModel(np.eye(2), np.eye(2), np.zeros(2), x_e=np.zeros(2))
+    G = np.full((2, 2, 2), np.inf)
+    with pytest.raises(NonFiniteError):
+        nominal_models([m], np.zeros((1, 2)), np.zeros(1, dtype=np.intp), np.ones((1, 2)), G, None)
