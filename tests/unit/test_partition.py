@@ -325,3 +325,14 @@ def test_polytope_partition_unknown_cells_and_facets():
         with pytest.raises(PartitionError, match="out of range for cell 0"):
             P.neighbor(0, bad)
     assert P.neighbor(np.int64(0), np.int64(0)) in (None, 1)
+
+
+@pytest.mark.parametrize("cid", [(1.0, 0), (True, 0), (np.True_, 0), (0, 2.0), (3, 0), (0,), (0, 0, 0), [0, 0]])
+def test_grid_ids_that_hash_like_a_cell_are_not_cells(cid):
+    # 1.0 and True hash and compare like 1: a lookup in the set of cells alone would accept them.
+    G = GridPartition([0, 0], [3, 3], [3, 3])
+    with pytest.raises(PartitionError):
+        G.cell(cid)
+    with pytest.raises(PartitionError):
+        G.neighbors(cid)
+    assert G.cell((np.int64(1), 0)) is G.cell((1, 0))
