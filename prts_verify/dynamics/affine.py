@@ -83,6 +83,15 @@ class AffineModel:
         For batches of models built from one checked array (a mission's lookahead makes
         thousands): the per-model checks of ``__init__`` are skipped, the copies are kept --
         the arrays are stored read-only, as ``__init__`` stores them.
+
+        Parameters
+        ----------
+        A, B, c : arrays
+            The model's matrices and offset (paper eq. "piecewise affine").
+        x_e : (n,) array, optional
+            The centre.
+        source : str
+            Provenance, as for the constructor.
         """
         obj = object.__new__(cls)
         for name, val in (("A", A), ("B", B), ("c", c)):

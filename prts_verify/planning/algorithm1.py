@@ -1140,7 +1140,8 @@ def nominal_models(models: list[AffineModel], X: np.ndarray, nearest: np.ndarray
     """:func:`nominal_model` for many cells at once: cell ``j`` at ``Xs[j]`` from ``models[nearest[j]]`` at ``X[nearest[j]]``.
 
     The same guess, vectorized over the cells (the lookahead builds ~280 per identification);
-    the arrays are checked once for the whole batch instead of once per model.
+    the arrays are checked once for the whole batch instead of once per model. ``G`` and ``H``
+    are the fitted gradients of ``B`` and ``A`` (:func:`_input_gradient`; ``None``: not used).
     """
     A0 = np.stack([m.A for m in models])[nearest]
     B0 = np.stack([m.B for m in models])[nearest]
