@@ -500,15 +500,18 @@ class CautiousPlanner:
         doubtful edges.
     risk_margin_cost : float
         When every way is a risk, each doubtful edge also weighs this much per unit of its
-        negative nominal margin: "nearly possible" (-0.01) beats "clearly impossible" (-10)
-        (measured: paper detour pairs at nonlinear 80 % -> 90 %).
+        negative nominal margin: "nearly possible" (-0.01) beats "clearly impossible" (-10).
+        Off (0) by default: at 3 it lifts the paper's detour pairs at nonlinear from 80 % to
+        90 % (and the seed-1 pairs at pwa from 90 % to 95 %, the paper-bounds ones down from
+        90 % to 85 %), but the paper's MuJoCo mission (`make mission`) then ends ``no_path``
+        after 34 cells instead of reaching (measured; docs/planning.md).
     """
 
     nominal_cost: float = 1.5
     uncertain_cost: float = 3.0
     absent_cost: float = 30.0
     slip_cost: float = 10.0
-    risk_margin_cost: float = 3.0
+    risk_margin_cost: float = 0.0
     retries: int = 3
     kind: PlannerKind = PlannerKind.CAUTIOUS
 
