@@ -495,17 +495,28 @@ class CautiousPlanner:
         Weights of UNCERTAIN edges that the lookahead calls CERTAIN, does not reach, calls ABSENT.
     retries : int
         See :class:`RecoverablePlanner`.
+    slip_cost : float
+        Extra weight of entering a cell that can slip into a cell reaching the goal only over
+        doubtful edges.
+    risk_margin_cost : float
+        When every way is a risk, each doubtful edge also weighs this much per unit of its
+        negative nominal margin: "nearly possible" (-0.01) beats "clearly impossible" (-10).
+        Off (0) by default: at 3 it lifts the paper's detour pairs at nonlinear from 80 % to
+        90 % (and the seed-1 pairs at pwa from 90 % to 95 %, the paper-bounds ones down from
+        90 % to 85 %), but the paper's MuJoCo mission (`make mission`) then ends ``no_path``
+        after 34 cells instead of reaching (measured; docs/planning.md).
     """
 
     nominal_cost: float = 1.5
     uncertain_cost: float = 3.0
     absent_cost: float = 30.0
     slip_cost: float = 10.0
+    risk_margin_cost: float = 0.0
     retries: int = 3
     kind: PlannerKind = PlannerKind.CAUTIOUS
 
-    def _weight(self, g: PredictiveGraph, e: tuple[CellId, CellId], hint: EdgeClass | None) -> float:
-        if g.edge_class(*e) is EdgeClass.CERTAIN:
+    def _weight(self, certain: set[tuple[CellId, CellId]], e: tuple[CellId, CellId], hint: EdgeClass | None) -> float:
+        if e in certain:
             return 1.0
         if hint is None:
             return self.uncertain_cost
@@ -518,11 +529,13 @@ class CautiousPlanner:
         """Dijkstra on nominal weights that never plans into a predicted sink (see the class docstring; ``view``: :class:`SearchView`)."""
         g, c = view.graph, view.current
         targets = view.goal.goal_cells(g.nodes)
-        W = {e: self._weight(g, e, view.hints.get(e))
+        # The classes read once: the weights below look at every candidate edge three times.
+        certain = set(g.edges(EdgeClass.CERTAIN))
+        W = {e: self._weight(certain, e, view.hints.get(e))
              for e in _usable_weights(view) if view.tried_count(e) < self.retries}
         # Plausible: what is certain or nominally not absent.
         Wp = {e: w for e, w in W.items()
-              if g.edge_class(*e) is EdgeClass.CERTAIN or view.hints.get(e) in (None, EdgeClass.CERTAIN)}
+              if e in certain or view.hints.get(e) in (None, EdgeClass.CERTAIN)}
         plaus = distances_to(targets, Wp)
         # A cell from which the state is likely to slip into a cell that reaches the goal only
         # over doubtful edges costs `slip_cost` more to enter: settling and identification
@@ -533,7 +546,7 @@ class CautiousPlanner:
             W = {e: w + (self.slip_cost if e[1] in risky else 0.0) for e, w in W.items()}
             Wp = {e: w + (self.slip_cost if e[1] in risky else 0.0) for e, w in Wp.items()}
             plaus = distances_to(targets, Wp)
-        Wc = {e: w for e, w in W.items() if g.edge_class(*e) is EdgeClass.CERTAIN}
+        Wc = {e: w for e, w in W.items() if e in certain}
         opt = distances_to(targets, W)
         cert = distances_to(targets, Wc)
         order = {v: k for k, v in enumerate(g.nodes)}
@@ -556,6 +569,20 @@ class CautiousPlanner:
         if tier <= 1:
             return Choice(n, _descend(c, plaus, Wp, _out_lists(Wp), n), MoveKind.EXPLORE,
                           "cheapest path over CERTAIN and nominally possible edges")
+        if self.risk_margin_cost > 0:
+            # A risk: of the optimistic ways, prefer the one whose doubtful edges the nominal
+            # lookahead calls nearly possible (a margin of -0.01) over clearly impossible (-10).
+            Wr = {e: w + (self.risk_margin_cost * max(0.0, -view.hint_margins.get(e, 0.0))
+                          if view.hints.get(e) not in (None, EdgeClass.CERTAIN) and g.edge_class(*e) is not EdgeClass.CERTAIN
+                          and math.isfinite(view.hint_margins.get(e, 0.0)) else 0.0)
+                  for e, w in W.items()}
+            optr = distances_to(targets, Wr)
+            outr = _out_lists(Wr)
+            cand = [v for v in moves if v in optr]
+            if cand:
+                n = min(cand, key=lambda v: (Wr[(c, v)] + optr[v], order[v]))
+                return Choice(n, _descend(c, optr, Wr, outr, n), MoveKind.RISK,
+                              "every way to the goal uses an edge the nominal lookahead calls absent")
         return Choice(n, _descend(c, opt, W, out, n), MoveKind.RISK,
                       "every way to the goal uses an edge the nominal lookahead calls absent")
 
