@@ -1114,41 +1114,24 @@ _LOOKAHEAD = {PlannerKind.RECOVERABLE: 2.0, PlannerKind.CAUTIOUS: math.inf, Plan
 _TRANSIT = {PlannerKind.CAUTIOUS}
 
 
-def nominal_model(model: AffineModel, x_k: np.ndarray, x_s: np.ndarray, G: np.ndarray | None,
-                  H: np.ndarray | None) -> AffineModel:
-    """The lookahead's guess of the model at ``x_s`` from the identified ``model`` at ``x_k``.
-
-    ``G[k] = dB/dx_k`` and ``H[k] = dA/dx_k`` are the gradients fitted over the identified
-    models (:func:`_input_gradient`; ``None``: not used). With ``d = x_s - x_k`` the input matrix
-    is ``B + G d`` and the drift is taken to second order, ``f(x_s) ~ f(x_k) + A d + (H d) d / 2``
-    with the slope ``A + H d`` -- exact for a quadratic drift and an affine ``g``. A guess: nothing
-    bounds its error, it only ranks moves (never a verdict).
-    """
-    B = model.B if G is None else model.B + np.tensordot(G, x_s - x_k, axes=([0], [0]))
-    A, c = model.A, model.c
-    if H is not None:
-        d = x_s - x_k
-        dA = np.tensordot(H, d, axes=([0], [0]))
-        f_s = model.A @ x_s + model.c + 0.5 * dA @ d
-        A = model.A + dA
-        c = f_s - A @ x_s
-    return AffineModel(A, B, c, x_e=np.asarray(x_s, dtype=float), source="nominal")
-
-
 def nominal_models(models: list[AffineModel], X: np.ndarray, nearest: np.ndarray, Xs: np.ndarray,
                    G: np.ndarray | None, H: np.ndarray | None) -> list[AffineModel]:
-    """:func:`nominal_model` for many cells at once: cell ``j`` at ``Xs[j]`` from ``models[nearest[j]]`` at ``X[nearest[j]]``.
+    """The lookahead's guesses: cell ``j`` at ``Xs[j]`` from the identified ``models[nearest[j]]`` at ``X[nearest[j]]``.
 
-    The same guess, vectorized over the cells (the lookahead builds ~280 per identification);
-    the arrays are checked once for the whole batch instead of once per model. ``G`` and ``H``
-    are the fitted gradients of ``B`` and ``A`` (:func:`_input_gradient`; ``None``: not used).
+    ``G[k] = dB/dx_k`` and ``H[k] = dA/dx_k`` are the gradients fitted over the identified
+    models (:func:`_input_gradient`; ``None``: not used). With ``d = Xs[j] - X[nearest[j]]`` the
+    input matrix is ``B + G d`` and the drift is taken to second order,
+    ``f(x_s) ~ f(x_k) + A d + (H d) d / 2`` with the slope ``A + H d`` -- exact for a quadratic
+    drift and an affine ``g``. A guess: nothing bounds its error, it only ranks moves (never a
+    verdict). Vectorized over the cells (the lookahead builds ~280 per identification); the
+    arrays are checked once for the whole batch.
     """
     A0 = np.stack([m.A for m in models])[nearest]
     B0 = np.stack([m.B for m in models])[nearest]
     c0 = np.stack([m.c for m in models])[nearest]
     D = Xs - X[nearest]
     # Stacked matmuls, not einsum/tensordot over the batch: the same BLAS products per cell as
-    # nominal_model, so the guesses (and the hints ranked with them) are the same to the bit.
+    # the one-cell formula (tests/planning/test_planners.py), so the guesses are the same to the bit.
     B = B0 if G is None else B0 + _along(G, D)
     A, c = A0, c0
     if H is not None:

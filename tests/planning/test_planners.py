@@ -280,7 +280,7 @@ def test_the_nominal_model_is_second_order_exact_for_a_quadratic_drift():
     import sympy as sp
 
     from prts_verify.dynamics.system import ControlAffineSystem
-    from prts_verify.planning.algorithm1 import _input_gradient, nominal_model
+    from prts_verify.planning.algorithm1 import _input_gradient, nominal_models
 
     x1, x2, u1, u2 = sp.symbols("x1 x2 u1 u2", real=True)
     sys_ = ControlAffineSystem([x1, x2], [u1, u2], [x1 * x2, x1**2],
@@ -290,20 +290,34 @@ def test_the_nominal_model_is_second_order_exact_for_a_quadratic_drift():
     G = _input_gradient(centres, [m.B for m in models])
     H = _input_gradient(centres, [m.A for m in models])
     far = np.array([4.5, -3.5])
-    guess = nominal_model(models[0], centres[0], far, G, H)
+    one = np.zeros(1, dtype=np.intp)
+    (guess,) = nominal_models(models, centres, one, far[None], G, H)
     true = sys_.linearize(far)
     np.testing.assert_allclose(guess.A, true.A, atol=1e-9)
     np.testing.assert_allclose(guess.B, true.B, atol=1e-9)
     np.testing.assert_allclose(guess.velocity(far, np.zeros(2)), true.velocity(far, np.zeros(2)), atol=1e-9)
-    first = nominal_model(models[0], centres[0], far, G, None)  # first order misses the curvature
+    (first,) = nominal_models(models, centres, one, far[None], G, None)  # first order misses the curvature
     assert np.linalg.norm(first.velocity(far, np.zeros(2)) - true.velocity(far, np.zeros(2))) > 1.0
+
+
+def _nominal_model_reference(model, x_k, x_s, G, H):
+    """The lookahead's guess for one cell, written out (the oracle of ``nominal_models``)."""
+    B = model.B if G is None else model.B + np.tensordot(G, x_s - x_k, axes=([0], [0]))
+    A, c = model.A, model.c
+    if H is not None:
+        d = x_s - x_k
+        dA = np.tensordot(H, d, axes=([0], [0]))
+        f_s = model.A @ x_s + model.c + 0.5 * dA @ d
+        A = model.A + dA
+        c = f_s - A @ x_s
+    return AffineModel(A, B, c, x_e=np.asarray(x_s, dtype=float), source="nominal")
 
 
 @pytest.mark.parametrize("curvature", [True, False])
 def test_the_batched_nominal_models_are_the_single_ones_to_the_bit(curvature):
     # The lookahead builds its guesses in one batch; the hints (and so the cautious planner's
-    # moves) must not depend on that: every batched model equals nominal_model's, bitwise.
-    from prts_verify.planning.algorithm1 import _input_gradient, nominal_model, nominal_models
+    # moves) must not depend on that: every batched model equals the one-cell formula's, bitwise.
+    from prts_verify.planning.algorithm1 import _input_gradient, nominal_models
 
     rng = np.random.default_rng(3)
     X = rng.uniform(-8, 8, size=(7, 2))
@@ -314,7 +328,7 @@ def test_the_batched_nominal_models_are_the_single_ones_to_the_bit(curvature):
     nearest = rng.integers(0, len(X), size=len(Xs))
     batch = nominal_models(models, X, nearest, Xs, G, H)
     for j, got in enumerate(batch):
-        ref = nominal_model(models[nearest[j]], X[nearest[j]], Xs[j], G, H)
+        ref = _nominal_model_reference(models[nearest[j]], X[nearest[j]], Xs[j], G, H)
         for a, b in ((got.A, ref.A), (got.B, ref.B), (got.c, ref.c), (got.x_e, ref.x_e)):
             assert a.tobytes() == b.tobytes()
         assert got.source == ref.source and not got.A.flags.writeable and got.enclosure is None
