@@ -544,37 +544,43 @@ class Mission:
         added to (``PlannerConfig.transit``).
         """
         st, part = self.state, self.part
+        cur = st.current
         try:
-            self.identify_here(st.current, base)
+            self.identify_here(cur, base)
         except IdentificationError as e:
-            if base is not None and not bool(part.cell(st.current).contains_float(self.env.state)):
-                # A transit crossed the cell before it was determined: it stays unexplored.
-                _record_world(self.env, st.ts, st.xs, st.us)
-                if not bool(part.domain.contains_float(self.env.state)):
-                    st.end(MissionStatus.LEFT_DOMAIN, f"the state left the state box crossing {st.current}")
-                    return False
-                moved = _locate_state(part, self.env.state)
-                self._transit_outcome(moved)
-                self._drift_into(moved, f"iteration {it}: crossing {st.current} (too fast to identify it) entered {moved}")
+            if base is None or bool(part.cell(cur).contains_float(self.env.state)):
+                self.log.notes.append(f"iteration {it}: identification in {cur} failed: {e}")
+                st.end(MissionStatus.STUCK, f"identification in {cur} failed (rank-deficient or unusable data): {e}",
+                       cell=cell_key(cur))
                 return False
-            self.log.notes.append(f"iteration {it}: identification in {st.current} failed: {e}")
-            st.end(MissionStatus.STUCK, f"identification in {st.current} failed (rank-deficient or unusable data): {e}",
-                   cell=cell_key(st.current))
-            return False
-        if not bool(part.domain.contains_float(self.env.state)):
-            st.end(MissionStatus.LEFT_DOMAIN,
-                   f"the drift carried the state out of the state box during identification in {st.current}")
-            self.log.notes.append(f"iteration {it}: {st.ending['reason']}")
-            return False
-        if not bool(part.cell(st.current).contains_float(self.env.state)):
+            # A transit crossed the cell before it was determined: it stays unexplored.
+            _record_world(self.env, st.ts, st.xs, st.us)
+            return self._left_during_identification(
+                it, base, f"the state left the state box crossing {cur}",
+                f"crossing {cur} (too fast to identify it) entered", note_box=False)
+        if not bool(part.cell(cur).contains_float(self.env.state)):
             # Identification let the state drift out; carry on from where it is (the model of
             # the cell left stays valid for that cell).
-            moved = _locate_state(part, self.env.state)
-            if base is not None:
-                self._transit_outcome(moved)
-            self._drift_into(moved, f"iteration {it}: identification in {st.current} drifted into {moved}")
-            return False
+            return self._left_during_identification(
+                it, base, f"the drift carried the state out of the state box during identification in {cur}",
+                f"identification in {cur} drifted into", note_box=True)
         return True
+
+    def _left_during_identification(self, it: int, base: Any, left_box: str, entered: str, *, note_box: bool) -> bool:
+        """The state left the current cell while it was being identified: end the mission if it
+        left the state box (a cell lies inside it), else carry on from the cell it entered.
+        Always ``False`` (the iteration is over)."""
+        st, part = self.state, self.part
+        if not bool(part.domain.contains_float(self.env.state)):
+            st.end(MissionStatus.LEFT_DOMAIN, left_box)
+            if note_box:
+                self.log.notes.append(f"iteration {it}: {left_box}")
+            return False
+        moved = _locate_state(part, self.env.state)
+        if base is not None:
+            self._transit_outcome(moved)
+        self._drift_into(moved, f"iteration {it}: {entered} {moved}")
+        return False
 
     def _transit_outcome(self, moved: Any) -> None:
         """A transit that left its cell elsewhere than toward the plan's next cell is not tried there again.
