@@ -48,13 +48,7 @@ def positive_int(value: str) -> int:
     value : str
         The command-line text.
     """
-    try:
-        k = int(value)
-    except ValueError as e:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value!r}") from e
-    if k < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value!r}")
-    return k
+    return _int_at_least(value, 1, "a positive integer")
 
 
 def non_negative_int(value: str) -> int:
@@ -65,12 +59,16 @@ def non_negative_int(value: str) -> int:
     value : str
         The command-line text.
     """
+    return _int_at_least(value, 0, "a non-negative integer")
+
+
+def _int_at_least(value: str, low: int, what: str) -> int:
     try:
         k = int(value)
     except ValueError as e:
-        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {value!r}") from e
-    if k < 0:
-        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {value!r}")
+        raise argparse.ArgumentTypeError(f"expected {what}, got {value!r}") from e
+    if k < low:
+        raise argparse.ArgumentTypeError(f"expected {what}, got {value!r}")
     return k
 
 
