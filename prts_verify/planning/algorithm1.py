@@ -751,7 +751,7 @@ class Mission:
             backend=cfg.lp_backend,
         )
         st.own_verdicts[cell] = own
-        self.slips[cell] = self._slip_neighbours(cell, ident.model)
+        self._note_weak_facets(cell, ident.model)
         graph.update_own(cell, {t: _timed(v) for (_s, t), v in own.items()})
         # Predict only what can still change: unexplored sources near the new reference that
         # still have an uncertain edge (Prop. 1-2 weaken with the distance d to the reference).
@@ -839,11 +839,13 @@ class Mission:
             self.hints[e] = v.edge_class
             self.hint_margins[e] = float(v.margin)
         for s, m in models.items():
-            self.slips[s] = self._slip_neighbours(s, m)
+            self._note_weak_facets(s, m)
             self.nominal[s] = m
 
-    def _slip_neighbours(self, cell: Any, model: AffineModel) -> tuple[Any, ...]:
-        """Neighbours across facets the controls can barely push away from, under ``model``.
+    def _note_weak_facets(self, cell: Any, model: AffineModel) -> None:
+        """Record the facets of ``cell`` the controls can barely push away from, under ``model``:
+        the neighbours across them in ``slips[cell]``, and ``cell`` in ``unholdable`` when there
+        is any (the state box's boundary included).
 
         For each facet ``n_i^T x <= b_i`` of the cell: the largest velocity away from it at the
         centre, ``r_i = max_{u in P_u} -n_i^T (A x_c + B u + c)``, as a fraction of the control
@@ -851,7 +853,7 @@ class Mission:
         that facet for long -- while settling and identifying (Algorithm 2 needs the state to
         stay in the cell), a side exit of the true system there is likely (measured on the
         paper's example: every unplanned sink entry of the cautious planner happened that way).
-        A ranking heuristic for the planner, never a verdict.
+        A ranking heuristic for the planner (and the transit's trigger), never a verdict.
         """
         H, nbs = self._facets[cell]
         lo, hi = self._u_box
@@ -863,7 +865,7 @@ class Mission:
         # A weak facet on the state box's boundary has no neighbour to slip into, but the state
         # slides out of the box there just the same: such a cell is not holdable (transit).
         (self.unholdable.add if bool(np.any(weak)) else self.unholdable.discard)(cell)
-        return tuple(nb for i, nb in nbs.items() if weak[i])
+        self.slips[cell] = tuple(nb for i, nb in nbs.items() if weak[i])
 
     def final_approach(self) -> None:
         """Drive the state toward ``x*`` inside the goal cell (Problem 1, SPEC erratum 12)."""
@@ -903,7 +905,7 @@ class Mission:
 
         Only for an unexplored cell entered along a plan whose next move the nominal model of the
         lookahead certifies, and only where that model can barely hold the state off a facet
-        (``_slip_neighbours``; elsewhere the cell is identified at its centre) --
+        (``_note_weak_facets``; elsewhere the cell is identified at its centre) --
         ``PlannerConfig.transit``. A guess, never a verdict of the graph.
         """
         plan = self.state.plan
