@@ -3,7 +3,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 OUT ?= results/paper
 
-.PHONY: setup mission test lab gallery clean
+.PHONY: setup mission test test-latest lock lab gallery clean
 
 setup:
 	@bash scripts/setup.sh
@@ -13,12 +13,20 @@ mission: setup
 	$(BIN)/prts-verify mission prts_verify/problems/paper.toml --env mujoco --out $(OUT)/mujoco
 	$(BIN)/prts-verify mission prts_verify/problems/paper.toml --env ode --out $(OUT)/ode
 
-# The whole test suite: lint, layering contract, proofs_check, pytest (notebooks included).
+# The whole test suite: lint, layering contract, proofs_check, pytest (notebooks included), then
+# the float-sensitive modules again with numpy's SIMD paths switched off (scripts/suite.sh).
 test: setup
-	$(BIN)/ruff check prts_verify proofs_check tests benchmarks
-	$(BIN)/lint-imports
-	$(BIN)/python -m proofs_check
-	$(BIN)/python -m pytest
+	@bash scripts/suite.sh $(VENV)
+
+# The same suite in a second environment built from pyproject.toml's ranges alone (no lock): the
+# newest allowed versions. How a lock refresh is checked (docs/dependencies.md).
+test-latest:
+	@bash scripts/setup.sh --latest
+	@bash scripts/suite.sh .venv-latest
+
+# Refresh requirements/lock.txt and requirements/build.txt (LOCK_DATE=... pins PyPI's date).
+lock:
+	@bash scripts/lock.sh
 
 # Redraw the README gallery from the logs of `make mission` (committed under docs/figures/).
 gallery: setup
@@ -30,4 +38,4 @@ lab: setup
 	$(BIN)/jupyter lab notebooks/
 
 clean:
-	rm -rf $(VENV) results .pytest_cache .hypothesis
+	rm -rf $(VENV) .venv-latest .venv-tools results .pytest_cache .hypothesis
