@@ -183,13 +183,57 @@ def test_identified_model_fits_inside_flat_cell(two_cells):
     assert fit.condition < 100
 
 
+def _servo_steady_state(bump, x0, mu, u, servo_rate=50.0, g=9.81):
+    """The servo robot's local model from its physics, the thresholds' source (docs/mujoco_world.md).
+
+    In steady state the servo force balances the slope and Coulomb friction,
+    ``k (u - v) = g grad h(x) + mu g v / |v|`` (per unit mass, ``k = servo_rate``), so about a
+    command ``u`` (``v ~ u``) the local affine model ``xdot ~ A (x - x0) + B u + c0`` is
+    ``A = -(g/k) Hess h(x0)``, ``B = I - (mu g / (k |u|)) (I - u u^T / |u|^2)``,
+    ``c0 = -(g/k) grad h(x0) - (mu g / k) u / |u|``, for the Gaussian bump ``h`` of ``bump``.
+    """
+    x0, u = np.asarray(x0, float), np.asarray(u, float)
+    p = x0 - np.asarray(bump.center, float)
+    w2 = bump.width**2
+    e = bump.height * np.exp(-(p @ p) / (2 * w2))
+    grad = -e * p / w2
+    hess = e * (np.outer(p, p) / w2**2 - np.eye(2) / w2)
+    uhat = u / np.linalg.norm(u)
+    A = -(g / servo_rate) * hess
+    B = np.eye(2) - mu * g / (servo_rate * np.linalg.norm(u)) * (np.eye(2) - np.outer(uhat, uhat))
+    c0 = -(g / servo_rate) * grad - (mu * g / servo_rate) * uhat
+    return A, B, c0
+
+
+_BUMP = Bump((5.0, 5.0), 1.0, 1.5)
+
+
 def test_models_differ_between_flat_slippery_and_sloped_rough_cells(two_cells):
-    flat = identify_local(two_cells, (-5.5, -5.5), u_nominal=(2.0, 1.0), seed=1)
-    rough = identify_local(two_cells, (4.5, 4.5), u_nominal=(2.0, 1.0), seed=1)
-    # uphill drag and friction slow the robot: a clearly different offset and gain
-    assert np.linalg.norm(rough.c0 - flat.c0) > 0.15
-    assert np.linalg.norm(rough.B - flat.B, 2) > 0.05
-    assert np.linalg.norm(rough.A - flat.A, 2) > 0.1
+    # Uphill drag and the patch's friction (0.9 against 0.05) slow the robot: the physics
+    # predicts the offset and gain differences below; the fit must show at least half of each.
+    # (A is not compared here: under mu = 0.9 the Coulomb term is far from affine in u over the
+    # commands' spread, and its residual leaks into A -- 0.09 to 0.36 of error over seeds 1-4,
+    # against the bump's curvature of 0.078; the next test isolates the curvature.)
+    u = (2.0, 1.0)
+    flat = identify_local(two_cells, (-5.5, -5.5), u_nominal=u, seed=1)
+    rough = identify_local(two_cells, (4.5, 4.5), u_nominal=u, seed=1)
+    _, B_f, c_f = _servo_steady_state(Bump((0.0, 0.0), 0.0, 1.0), (-5.5, -5.5), 0.05, u)
+    _, B_r, c_r = _servo_steady_state(_BUMP, (4.5, 4.5), 0.9, u)
+    assert np.linalg.norm(rough.c0 - flat.c0) > 0.5 * np.linalg.norm(c_r - c_f)  # 0.5 * 0.22
+    assert np.linalg.norm(rough.B - flat.B, 2) > 0.5 * np.linalg.norm(B_r - B_f, 2)  # 0.5 * 0.075
+
+
+def test_the_identified_A_is_the_bump_curvature_on_firm_ground():
+    # With little friction (0.05 everywhere) the motion is affine in u and the state dependence
+    # is the slope's: A = -(g/k) Hess h, 0.078 in norm at (4.5, 4.5), and 0 on flat ground. The
+    # fit from 30 samples in a 0.25 box comes within 6-34 % of it (seeds 1-5); allowed: 50 %.
+    w = servo_world(LO, HI, bumps=[_BUMP], friction_patches=0, base_friction=0.05)
+    A_pred, _, _ = _servo_steady_state(_BUMP, (4.5, 4.5), 0.05, (2.0, 1.0))
+    rough = identify_local(w, (4.5, 4.5), u_nominal=(2.0, 1.0), seed=1)
+    flat = identify_local(w, (-5.5, -5.5), u_nominal=(2.0, 1.0), seed=1)
+    scale = np.linalg.norm(A_pred, 2)
+    assert np.linalg.norm(rough.A - A_pred, 2) < 0.5 * scale
+    assert np.linalg.norm(flat.A, 2) < 0.1 * scale  # measured 0.0015-0.003
 
 
 def test_friction_slows_motion_as_documented():

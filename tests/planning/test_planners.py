@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from fractions import Fraction
+
 import networkx as nx
 import numpy as np
 import pytest
@@ -301,7 +303,7 @@ def test_the_nominal_model_is_second_order_exact_for_a_quadratic_drift():
 
 
 def _nominal_model_reference(model, x_k, x_s, G, H):
-    """The lookahead's guess for one cell, written out (the oracle of ``nominal_models``)."""
+    """The lookahead's guess for one cell, written out (the one-cell form of ``nominal_models``)."""
     B = model.B if G is None else model.B + np.tensordot(G, x_s - x_k, axes=([0], [0]))
     A, c = model.A, model.c
     if H is not None:
@@ -313,10 +315,56 @@ def _nominal_model_reference(model, x_k, x_s, G, H):
     return AffineModel(A, B, c, x_e=np.asarray(x_s, dtype=float), source="nominal")
 
 
+def _nominal_model_exact(A0, B0, c0, x_k, x_s, G, H, num):
+    """The nominal model's formula in exact rationals, entry by entry (no numpy arithmetic).
+
+    ``num`` maps each float operand to a Fraction: its exact value (the oracle) or the exact
+    value of its magnitude (then every difference below is a sum, and the result is the
+    expression's magnitude ``M`` of the rounding-error bound).
+    """
+    n, m = len(x_s), len(B0[0])
+    sub = (lambda a, b: a - b) if num is _exact else (lambda a, b: a + b)
+    A0, B0 = ([[num(v) for v in row] for row in M] for M in (A0, B0))
+    c0, x_k, x_s = ([num(v) for v in vec] for vec in (c0, x_k, x_s))
+    d = [sub(x_s[k], x_k[k]) for k in range(n)]
+    B = [[B0[i][j] + (sum(num(G[k, i, j]) * d[k] for k in range(n)) if G is not None else 0) for j in range(m)]
+         for i in range(n)]
+    A, c = A0, c0
+    if H is not None:
+        dA = [[sum(num(H[k, i, j]) * d[k] for k in range(n)) for j in range(n)] for i in range(n)]
+        f_s = [sum(A0[i][j] * x_s[j] for j in range(n)) + c0[i] + sum(dA[i][j] * d[j] for j in range(n)) / 2
+               for i in range(n)]
+        A = [[A0[i][j] + dA[i][j] for j in range(n)] for i in range(n)]
+        c = [sub(f_s[i], sum(A[i][j] * x_s[j] for j in range(n))) for i in range(n)]
+    return A, B, c
+
+
+def _exact(v):
+    return Fraction(float(v))
+
+
+def _magnitude(v):
+    return abs(Fraction(float(v)))
+
+
+#: Rounding-error bound of the nominal model (n = 2), derived for the tests below: every output
+#: entry is a polynomial in the float operands evaluated by a tree of at most K = 8 rounded
+#: operations (c: d 1, H d 2, A0 + dA 1, (dA d) 2, f_s's two additions 2 -> 7 for f_s, A x_s 2
+#: on top of A's 4 -> 6, the final difference 1 -> 8; B: d 1, G d 2, + B0 1 -> 4; A: 4). Each
+#: rounding multiplies a term by (1 + delta), |delta| <= u = 2**-53, whatever the order of a
+#: sum, BLAS blocking, FMA or SIMD width (fewer roundings only shrink it), so
+#: |computed - exact| <= gamma_K * M with gamma_K = K u / (1 - K u) and M the same expression
+#: over the operands' magnitudes (Higham, Accuracy and Stability, ch. 3).
+_U = Fraction(1, 2**53)
+_GAMMA_8 = 8 * _U / (1 - 8 * _U)
+
+
 @pytest.mark.parametrize("curvature", [True, False])
-def test_the_batched_nominal_models_are_the_single_ones_to_the_bit(curvature):
-    # The lookahead builds its guesses in one batch; the hints (and so the cautious planner's
-    # moves) must not depend on that: every batched model equals the one-cell formula's, bitwise.
+def test_the_batched_nominal_models_are_within_their_rounding_bound_of_the_exact_formula(curvature):
+    # The lookahead builds its guesses in one batch. Both the batch and the one-cell formula must
+    # lie within the stated rounding bound of the exact rational value of the same formula on the
+    # same float operands: a bound that holds on every CPU, SIMD path and BLAS (bitwise equality
+    # of the two does not: it held on one machine and failed on another).
     from prts_verify.planning.algorithm1 import _input_gradient, nominal_models
 
     rng = np.random.default_rng(3)
@@ -327,11 +375,54 @@ def test_the_batched_nominal_models_are_the_single_ones_to_the_bit(curvature):
     Xs = rng.uniform(-10, 10, size=(300, 2))
     nearest = rng.integers(0, len(X), size=len(Xs))
     batch = nominal_models(models, X, nearest, Xs, G, H)
+    worst = Fraction(0)
     for j, got in enumerate(batch):
-        ref = _nominal_model_reference(models[nearest[j]], X[nearest[j]], Xs[j], G, H)
-        for a, b in ((got.A, ref.A), (got.B, ref.B), (got.c, ref.c), (got.x_e, ref.x_e)):
-            assert a.tobytes() == b.tobytes()
-        assert got.source == ref.source and not got.A.flags.writeable and got.enclosure is None
+        mk, xk = models[nearest[j]], X[nearest[j]]
+        args = (mk.A, mk.B, mk.c, xk, Xs[j], G, H)
+        exact, mag = _nominal_model_exact(*args, _exact), _nominal_model_exact(*args, _magnitude)
+        one = _nominal_model_reference(mk, xk, Xs[j], G, H)
+        for impl in (got, one):
+            for arr, ex, mg in ((impl.A, exact[0], mag[0]), (impl.B, exact[1], mag[1]), (impl.c, [exact[2]], [mag[2]])):
+                for a_row, e_row, m_row in zip(np.atleast_2d(arr), ex, mg):
+                    for a, e, mm in zip(a_row, e_row, m_row):
+                        err = abs(Fraction(float(a)) - e)
+                        assert err <= _GAMMA_8 * mm, (j, float(a), float(e), float(err), float(_GAMMA_8 * mm))
+                        if mm:
+                            worst = max(worst, err / mm)
+        assert got.x_e.tobytes() == Xs[j].tobytes()  # a copy, no arithmetic: the same bits
+        assert got.source == "nominal" and not got.A.flags.writeable and got.enclosure is None
+    # the bound is not vacuous: the observed error is a few units of u, the bound 8 u
+    assert worst <= _GAMMA_8
+
+
+def test_the_lookahead_decides_the_same_with_the_one_cell_nominal_models(monkeypatch):
+    # The decisions built on the guesses (hints, edge classes, planned moves, cells, mission
+    # endings) must not depend on how the guesses are computed: the paper mission with the
+    # one-cell formula in place of the batch takes the same moves through the same cells.
+    from prts_verify.planning import algorithm1
+
+    p = load_problem("paper")
+    s = p.system()
+
+    def run():
+        env = ODEWorld(s, domain=([-10, -10], [10, 10]))
+        return run_mission(p, env, PlannerConfig.from_problem(p, bounds="tight"), true_system=s).log
+
+    def decisions(log):
+        keys = ("move_kind", "cell", "path", "next_cell", "entered", "edge_class", "certified", "exit_reason",
+                "counts", "snapshot")
+        return (log.status, log.cells, len(log.identifications), log.unintended_transitions, log.sink_entries,
+                [{k: it.to_json()[k] for k in keys} for it in log.iterations])
+
+    batched = run()
+
+    def one_cell(models, X, nearest, Xs, G, H):
+        return [_nominal_model_reference(models[k], X[k], x, G, H) for k, x in zip(nearest, Xs)]
+
+    monkeypatch.setattr(algorithm1, "nominal_models", one_cell)
+    single = run()
+    assert batched.status == "reached"
+    assert decisions(batched) == decisions(single)
 
 
 def test_a_diverging_nominal_batch_is_a_typed_error():
