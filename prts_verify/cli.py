@@ -439,7 +439,11 @@ def _draw_figures(log, out: Path, world=None) -> list[Path]:
     if log.env == "mujoco":
         caption = "ground truth (models identified at each cell centre)"
     problem = log.problem()  # parsed once for every figure
-    paths = save_figure(figure1(log, ground_truth_caption=caption, problem=problem), out, "fig1")
+    paths = []
+    if log.software:  # the figures say what made them (a gallery records its versions)
+        (out / "versions.json").write_text(json.dumps(log.software, indent=1, sort_keys=True) + "\n", encoding="utf-8")
+        paths.append(out / "versions.json")
+    paths += save_figure(figure1(log, ground_truth_caption=caption, problem=problem), out, "fig1")
     paths += save_figure(figure2(log, problem=problem), out, "fig2")
     if world is not None:
         from prts_verify.viz.terrain import render_frame, save_terrain_figure

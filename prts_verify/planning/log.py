@@ -10,6 +10,10 @@ A log directory holds
 - ``problem.toml`` -- a copy of the problem file, so figures can be redrawn from the log
   alone (``prts-verify figures --log DIR``).
 
+``mission.json`` also records the ``software`` that computed it (:func:`software_versions`):
+trajectories and mission paths are floating-point results and depend on the numpy, BLAS and
+simulator versions (docs/dependencies.md); the record says which ones made a figure.
+
 Open formats only (JSON, NPZ, TOML); :func:`load_log` reads one back with one call.
 """
 
@@ -24,7 +28,30 @@ import numpy as np
 
 from prts_verify.errors import PrtsError
 
-__all__ = ["MissionLog", "IterationRecord", "IdentificationRecord", "load_log", "cell_key", "parse_cell"]
+__all__ = ["MissionLog", "IterationRecord", "IdentificationRecord", "load_log", "cell_key", "parse_cell",
+           "software_versions"]
+
+#: The distributions whose versions decide a mission's floating-point results (the lock pins them).
+_NUMERIC_DISTRIBUTIONS = ("prts_verify", "numpy", "scipy", "mujoco", "cvxpy", "clarabel", "highspy", "pycddlib",
+                          "sympy", "networkx")
+
+
+def software_versions() -> dict[str, str]:
+    """The Python, machine and package versions this process computes with (for a log's record).
+
+    Versions are read from the installed distributions' metadata (nothing is imported); a
+    distribution that is not installed is recorded as ``"absent"``.
+    """
+    import platform
+    from importlib import metadata
+
+    out = {"python": platform.python_version(), "machine": platform.machine()}
+    for name in _NUMERIC_DISTRIBUTIONS:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = "absent"
+    return out
 
 
 def cell_key(cid: Any) -> Any:
@@ -192,6 +219,8 @@ class MissionLog:
     x: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     u: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     path_dir: str | None = None
+    # The versions that computed this log (software_versions(); {} in logs written before it existed).
+    software: dict[str, str] = field(default_factory=software_versions)
 
     def summary(self) -> dict[str, Any]:
         """The keys of SPEC section 4 for ``mission.json``."""
@@ -231,6 +260,7 @@ class MissionLog:
                 "ground_truth": self.ground_truth,
                 "sink_entry_records": self.sink_entry_records,
                 "notes": self.notes,
+                "software": self.software,
                 "trajectory": "trajectory.npz",
                 "problem_file": "problem.toml",
             }
@@ -334,5 +364,6 @@ def load_log(path: str | Path) -> MissionLog:
         x=arrays["x"],
         u=arrays["u"],
         path_dir=str(d),
+        software=data.get("software", {}),
     )
     return log

@@ -75,6 +75,13 @@ def test_mission_log_round_trips_and_figures_draw(paper_mission, tmp_path):
     assert [r.cell for r in log.identifications] == [r.cell for r in res.log.identifications]
     assert log.snapshot_at(-1) == res.log.snapshot_at(-1)
     assert log.flips == res.log.flips and log.summary()["flips"] == len(res.graph.flips)
+    # the log says what computed it (mission paths are floating-point results)
+    import mujoco
+    import scipy
+
+    assert log.software == res.log.software == data["software"]
+    assert (log.software["numpy"], log.software["scipy"], log.software["mujoco"]) == (
+        np.__version__, scipy.__version__, mujoco.__version__)
 
     from prts_verify.viz.figures import figure1, figure2, save_figure
 

@@ -76,8 +76,9 @@ sysid_samples = 30
     assert main(["mission", str(problem), "--env", "ode", "--out", str(out), "--quiet"]) == 0
     d = json.loads((out / "mission.json").read_text())
     assert d["status"] == "reached" and d["log"] == str(out)
-    for name in ("fig1.png", "fig1.pdf", "fig2.png", "trajectory.npz", "problem.toml"):
+    for name in ("fig1.png", "fig1.pdf", "fig2.png", "trajectory.npz", "problem.toml", "versions.json"):
         assert (out / name).exists()
+    assert json.loads((out / "versions.json").read_text()) == d["software"]
     (out / "fig1.png").unlink()
     assert main(["figures", "--log", str(out)]) == 0
     assert (out / "fig1.png").exists()
