@@ -25,7 +25,7 @@ from prts_verify.reach.predict import (
 )
 from prts_verify.reach.socp import SocpCertificate, predict_edge_socp
 from prts_verify.reach.timing import time_bound
-from prts_verify.reach.verdict import EdgeVerdict
+from prts_verify.verdict import EdgeVerdict
 
 __all__ = [
     "AffineFeedback",

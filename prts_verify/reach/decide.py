@@ -19,7 +19,6 @@ import numpy as np
 from prts_verify.dynamics.affine import AffineModel
 from prts_verify.errors import DimensionError, PartitionError, UnsupportedExpressionError
 from prts_verify.geometry import Polytope
-from prts_verify.graph import CellId, EdgeClass
 from prts_verify.numeric import VECTOR_NORM_ROUND_REL
 from prts_verify.reach.conditions import (
     CellGeometry,
@@ -40,7 +39,7 @@ from prts_verify.reach.structured import (
     run_jobs,
     table_radii,
 )
-from prts_verify.reach.verdict import EdgeVerdict, _Deferred, new_verdict
+from prts_verify.verdict import CellId, EdgeClass, EdgeVerdict, _Deferred, new_verdict
 
 __all__ = ["GroundTruth", "classify_edge", "classify_edges", "ground_truth"]
 

@@ -30,7 +30,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from prts_verify.errors import DimensionError, OptionError
-from prts_verify.graph import EdgeClass
 from prts_verify.numeric import (
     KKT_SIGN_TOL,
     LP_MARGIN_TOL,
@@ -53,6 +52,7 @@ from prts_verify.reach.conditions import ControlSet, EdgeProblem, Side
 from prts_verify.reach.lp import LPBackend, LPBatch, LPResult, LPStatus, get_backend
 from prts_verify.reach.rigorous import float_up, is_float_exact
 from prts_verify.reach.rows import VertexRows, flatten
+from prts_verify.verdict import EdgeClass
 
 __all__ = ["BatchOutcome", "Decision", "VerdictCode", "decide", "decide_rows"]
 

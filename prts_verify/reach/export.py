@@ -22,9 +22,8 @@ from typing import Any
 
 import numpy as np
 
-from prts_verify.graph import EdgeClass
 from prts_verify.reach.certificates import Certificate, CertificateKind
-from prts_verify.reach.verdict import EdgeVerdict
+from prts_verify.verdict import EdgeClass, EdgeVerdict
 
 __all__ = ["CERTIFICATE_SCHEMA", "certificate_kind", "certificate_record", "edge_records"]
 

@@ -30,13 +30,12 @@ import numpy as np
 from prts_verify.bounds import difference_bounds_batch, matrix_norm_upper
 from prts_verify.dynamics.affine import AffineModel
 from prts_verify.errors import DimensionError, OptionError
-from prts_verify.graph import CellId, EdgeClass
 from prts_verify.numeric import round_up
 from prts_verify.reach.conditions import CellGeometry, ControlSet, EdgeProblem, Soundness, edge_problem
 from prts_verify.reach.decide import _own_radii, _rho, _verdict, _verdicts, ground_truth
 from prts_verify.reach.engine import VerdictCode, decide
 from prts_verify.reach.structured import cell_table, run_jobs
-from prts_verify.verdict import EdgeVerdict, combine
+from prts_verify.verdict import CellId, EdgeClass, EdgeVerdict, combine
 
 __all__ = ["PredictionReport", "combine_verdicts", "predict_all", "predict_edge", "predict_edges", "prediction_problem"]
 

@@ -28,13 +28,12 @@ from fractions import Fraction
 
 import numpy as np
 
-from prts_verify.graph import EdgeClass
 from prts_verify.numeric import LP_TIGHTEN
 from prts_verify.reach.certificates import Certificate, CertificateKind, vertex_control_exact
 from prts_verify.reach.conditions import Side
 from prts_verify.reach.lp import EnumerationBackend, LPBackend, LPBatch, LPStatus
 from prts_verify.reach.rows import flatten
-from prts_verify.reach.verdict import EdgeVerdict
+from prts_verify.verdict import EdgeClass, EdgeVerdict
 
 __all__ = ["balanced_certificate", "balanced_verdict"]
 

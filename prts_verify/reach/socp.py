@@ -75,14 +75,13 @@ import numpy as np
 
 from prts_verify.dynamics.affine import AffineModel
 from prts_verify.errors import CertificateError, MissingDependencyError
-from prts_verify.graph import EdgeClass
 from prts_verify.numeric import SCALE_FLOOR, SOCP_TIGHTEN
 from prts_verify.reach.certificates import CertificateKind
 from prts_verify.reach.conditions import EdgeProblem
 from prts_verify.reach.lp import LPStatus, clarabel_status
 from prts_verify.reach.predict import prediction_problem
 from prts_verify.reach.rigorous import sqrt_upper
-from prts_verify.verdict import EdgeVerdict
+from prts_verify.verdict import EdgeClass, EdgeVerdict
 
 __all__ = ["SocpCertificate", "decide_socp", "predict_edge_socp", "socp_vertex_value", "solve_socp"]
 

@@ -20,9 +20,8 @@ from fractions import Fraction
 import numpy as np
 
 from prts_verify.errors import DimensionError
-from prts_verify.graph import EdgeClass
 from prts_verify.reach.rigorous import float_up
-from prts_verify.reach.verdict import EdgeVerdict
+from prts_verify.verdict import EdgeClass, EdgeVerdict
 
 __all__ = ["time_bound"]
 

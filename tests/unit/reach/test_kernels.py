@@ -10,7 +10,7 @@ from prts_verify.graph import EdgeClass
 from prts_verify.reach.certificates import check_controls_float, check_farkas_float
 from prts_verify.reach.conditions import ControlSet
 from prts_verify.reach.rows import VertexRows, row_terms_planar
-from prts_verify.reach.verdict import EdgeVerdict, deferred, new_verdict
+from prts_verify.verdict import EdgeVerdict, deferred, new_verdict
 from tests.unit.reach.oracles import check_controls_float_reference, check_farkas_float_reference, row_terms
 
 
