@@ -7,13 +7,39 @@ never exposes its model (``f, g``, MJCF, terrain) to the planner.
 from __future__ import annotations
 
 import enum
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["Environment", "Observation", "Policy", "Rollout", "RolloutReason", "StepResult"]
+from prts_verify.errors import DimensionError, NonFiniteError
+
+__all__ = ["Environment", "Observation", "Policy", "Rollout", "RolloutReason", "StepResult", "positive_number"]
+
+
+def positive_number(value: object, name: str, *, allow_inf: bool = False) -> float:
+    """``value`` as a float > 0 (``inf`` only with ``allow_inf``), or a typed error naming ``name``.
+
+    The worlds' one check of their positive settings (time steps, tolerances, sizes).
+
+    Raises
+    ------
+    NonFiniteError
+        NaN, or an infinity not allowed.
+    DimensionError
+        Not a number, or not positive.
+    """
+    try:
+        v = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError) as e:
+        raise DimensionError(f"{name}: expected a positive number, got {value!r}") from e
+    if math.isnan(v) or (math.isinf(v) and not allow_inf):
+        raise NonFiniteError(f"{name}: expected a finite number, got {v!r}")
+    if v <= 0:
+        raise DimensionError(f"{name}: expected a positive number, got {v!r}")
+    return v
 
 Policy = Callable[[np.ndarray], np.ndarray]
 """A state feedback ``u = policy(x)``; ``x`` has shape (n,), the result (m,)."""

@@ -39,7 +39,7 @@ import mujoco
 import numpy as np
 
 from prts_verify.envs import rollout
-from prts_verify.envs.base import Observation, Policy, Rollout, RolloutReason, StepResult
+from prts_verify.envs.base import Observation, Policy, Rollout, RolloutReason, StepResult, positive_number
 from prts_verify.envs.probe import LipschitzEstimate, LocalFit, estimate_lipschitz, identify_local
 from prts_verify.envs.render import RenderResult, render_mjcf
 from prts_verify.envs.settings import DEFAULT_TERRAIN, ROVER, RobotKind, RobotSettings, TerrainSettings
@@ -146,15 +146,6 @@ def _vector(value: object, n: int, name: str) -> np.ndarray:
     return arr
 
 
-def _positive(name: str, value: float) -> float:
-    v = float(value)
-    if not math.isfinite(v):
-        raise NonFiniteError(f"MuJoCoWorld: {name} must be finite, got {v!r}")
-    if v <= 0:
-        raise DimensionError(f"MuJoCoWorld: {name} must be positive, got {v!r}")
-    return v
-
-
 def _steps_of(duration: float, dt_physics: float, name: str) -> int:
     """Number of physics steps in ``duration``; it must be a positive multiple of the step."""
     d = float(duration)
@@ -243,14 +234,14 @@ class MuJoCoWorld:
         if not isinstance(robot, RobotSettings):
             raise DimensionError(f"MuJoCoWorld: robot must be a RobotSettings, got {type(robot).__name__}")
         self._robot = robot
-        self._dt = _positive("dt_physics", dt_physics)
+        self._dt = positive_number(dt_physics, "MuJoCoWorld: dt_physics")
         self._control_steps = _steps_of(control_dt, self._dt, "MuJoCoWorld: control_dt")
         self._radius = robot.radius
         self._mass = robot.mass
-        self._stuck_window = _positive("stuck_window", stuck_window)
-        self._stuck_distance = _positive("stuck_distance", stuck_distance)
-        self._fall_clearance = _positive("fall_clearance", fall_clearance)
-        self._max_speed = _positive("max_speed", max_speed)
+        self._stuck_window = positive_number(stuck_window, "MuJoCoWorld: stuck_window")
+        self._stuck_distance = positive_number(stuck_distance, "MuJoCoWorld: stuck_distance")
+        self._fall_clearance = positive_number(fall_clearance, "MuJoCoWorld: fall_clearance")
+        self._max_speed = positive_number(max_speed, "MuJoCoWorld: max_speed")
         noise = float(velocity_noise)
         if not math.isfinite(noise) or noise < 0:
             raise DimensionError(f"MuJoCoWorld: velocity_noise must be finite and >= 0, got {noise!r}")

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from prts_verify.envs.base import Observation, Policy, Rollout, RolloutReason, StepResult
+from prts_verify.envs.base import Observation, Policy, Rollout, RolloutReason, StepResult, positive_number
 from prts_verify.errors import DimensionError, NonFiniteError, ResetNeededError, SimulationDivergedError
 from prts_verify.numeric import SIM_ATOL, SIM_EVENT_TOL, SIM_RTOL
 
@@ -54,18 +54,6 @@ def _vector(value: object, length: int, name: str) -> np.ndarray:
     if not np.all(np.isfinite(arr)):
         raise NonFiniteError(f"{name}: expected finite entries, got {arr}")
     return arr
-
-
-def _positive(value: object, name: str, *, allow_inf: bool = False) -> float:
-    try:
-        v = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError) as e:
-        raise DimensionError(f"{name}: expected a positive number, got {value!r}") from e
-    if math.isnan(v) or (math.isinf(v) and not allow_inf):
-        raise NonFiniteError(f"{name}: expected a finite number, got {v!r}")
-    if v <= 0:
-        raise DimensionError(f"{name}: expected a positive number, got {v!r}")
-    return v
 
 
 def _region(region: object, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -181,13 +169,13 @@ class ODEWorld:
         self._upper = _vector(upper, n, "domain upper")
         if not np.all(self._lower < self._upper):
             raise DimensionError(f"domain: expected lower < upper, got {self._lower} and {self._upper}")
-        self._rtol = _positive(rtol, "rtol")
-        self._atol = _positive(atol, "atol")
+        self._rtol = positive_number(rtol, "rtol")
+        self._atol = positive_number(atol, "atol")
         noise_f = float(noise)
         if not math.isfinite(noise_f) or noise_f < 0:
             raise DimensionError(f"noise: expected a finite standard deviation >= 0, got {noise!r}")
         self._noise = noise_f
-        self._max_speed = _positive(max_speed, "max_speed", allow_inf=True)
+        self._max_speed = positive_number(max_speed, "max_speed", allow_inf=True)
         if method not in _METHODS:
             raise DimensionError(f"method: expected one of {_METHODS}, got {method!r}")
         self._method = method
@@ -274,7 +262,7 @@ class ODEWorld:
         """
         self._require_reset()
         ua = _vector(u, self._m, "u")
-        dt_f = _positive(dt, "dt")
+        dt_f = positive_number(dt, "dt")
         done = self._dopri_step(ua, dt_f)
         if done is None:
             sol = self._solve(lambda _t, x: self._velocity(x, ua), dt_f, events=None, t_eval=None)
@@ -371,8 +359,8 @@ class ODEWorld:
         if not callable(policy):
             raise DimensionError(f"policy: expected a callable x -> u, got {policy!r}")
         H, h = _region(region, self._n)
-        t_max_f = _positive(t_max, "t_max")
-        rec = _positive(record_dt, "record_dt")
+        t_max_f = positive_number(t_max, "t_max")
+        rec = positive_number(record_dt, "record_dt")
         x0 = self._x.copy()
         t0 = self._t
 

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from prts_verify.envs.base import positive_number
 from prts_verify.envs.settings import DEFAULT_TERRAIN, TerrainSettings
 from prts_verify.errors import DimensionError, NonFiniteError
 from prts_verify.numeric import GEOM_TOL, readonly
@@ -140,15 +141,6 @@ def _box(lower: object, upper: object) -> tuple[np.ndarray, np.ndarray]:
     return lo, hi
 
 
-def _positive(name: str, value: float) -> float:
-    v = float(value)
-    if not math.isfinite(v):
-        raise NonFiniteError(f"terrain: {name} must be finite, got {v!r}")
-    if v <= 0:
-        raise DimensionError(f"terrain: {name} must be positive, got {v!r}")
-    return v
-
-
 def generate_terrain(
     lower: object,
     upper: object,
@@ -188,8 +180,8 @@ def generate_terrain(
     margin = float(margin)
     if not math.isfinite(margin) or margin < 0:
         raise DimensionError(f"terrain: margin must be a finite number >= 0, got {margin!r}")
-    tile_size = _positive("tile_size", tile_size)
-    bump_width = _positive("bump_width", bump_width)
+    tile_size = positive_number(tile_size, "terrain: tile_size")
+    bump_width = positive_number(bump_width, "terrain: bump_width")
     bump_height = float(bump_height)
     if not math.isfinite(bump_height) or bump_height < 0:
         raise DimensionError(f"terrain: bump_height must be finite and >= 0, got {bump_height!r}")
@@ -228,7 +220,7 @@ def generate_terrain(
     X, Y = np.meshgrid(xs, ys)
     H = np.zeros_like(X)
     for b in bump_list:
-        w = _positive("Bump.width", b.width)
+        w = positive_number(b.width, "terrain: Bump.width")
         if not math.isfinite(b.height):
             raise NonFiniteError(f"terrain: bump height must be finite, got {b.height!r}")
         H += b.height * np.exp(-((X - b.center[0]) ** 2 + (Y - b.center[1]) ** 2) / (2 * w * w))
