@@ -275,8 +275,8 @@ def _add_reach(sub: argparse._SubParsersAction) -> None:
         description="Exit code 1 when any verdict contradicts the ground truth (a soundness bug).",
     )
     p.add_argument("file", help="problem file or shipped problem name")
-    p.add_argument("--bounds", choices=["paper", "tight"], default="tight", help="Appendix A bounds (SPEC erratum 4)")
-    p.add_argument("--soundness", choices=["pwa", "nonlinear"], default="pwa", help="guarantee level (SPEC section 1)")
+    p.add_argument("--bounds", choices=["paper", "tight"], default="tight", help="Appendix A bounds (docs/specification.md#erratum-4)")
+    p.add_argument("--soundness", choices=["pwa", "nonlinear"], default="pwa", help="guarantee level (docs/specification.md#soundness-levels)")
     p.add_argument("--formulation", choices=["l1", "socp"], default="l1",
                    help="B-term of Prop. 1: eps_B ||n|| ||u||_1 (batched LPs) or, in addition, the tighter "
                         "eps_B ||n|| ||u||_2 (one SOCP per edge the L1 form leaves uncertain; exact check)")
@@ -324,9 +324,7 @@ def _cmd_check_certificates(args: argparse.Namespace) -> int:
 def _cmd_mission(args: argparse.Namespace) -> int:
     import time
 
-    from prts_verify.planning import PlannerConfig
-    from prts_verify.planning.algorithm1 import Mission
-    from prts_verify.planning.worlds import make_world
+    from prts_verify.planning.prepare import prepare_mission
     from prts_verify.problems import load_problem
     from prts_verify.problems.check import check_budget
 
@@ -335,30 +333,19 @@ def _cmd_mission(args: argparse.Namespace) -> int:
     check_budget(problem, "mission", force=args.force)
     gate = gate_constants(problem, allow=args.allow_unproved) if args.env == "ode" else {}
     t0 = time.perf_counter()
-    if args.seed is None:
-        args.seed = problem.mission.seed if problem.mission is not None else 0
     print(f"building the {args.env} world for {problem.name!r} ...", flush=True)
-    setup = make_world(problem, args.env, seed=args.seed, drift=args.drift, robot=args.robot)
-    for note in setup.notes:
-        print(f"  {note}")
-    # The world's overrides, then what the command line states (an unset flag keeps the world's).
-    given = {"seed": args.seed, "bounds": args.bounds, "soundness": args.soundness, "planner": args.planner}
-    overrides = {**setup.planner_overrides, **{k: v for k, v in given.items() if v is not None}}
-    cfg = PlannerConfig.from_problem(problem, **overrides)
-    gt_edges = None
-    if setup.true_system is None and not args.no_ground_truth:
-        print("identifying every cell centre for the ground truth of Fig. 1 (left) ...", flush=True)
-        gt_edges = setup.ground_truth(problem, seed=args.seed)
-    print(f"running Algorithm 1 (planner={cfg.planner}, bounds={cfg.bounds}, soundness={cfg.soundness}, seed={cfg.seed}) ...", flush=True)
-    mission = Mission(
-        problem,
-        setup.env,
-        cfg,
-        env_name=setup.name,
-        true_system=setup.true_system,
-        ground_truth_edges=gt_edges,
-        progress=(lambda line: print("  " + line, flush=True)) if not args.quiet else None,
+    # One composition for the command line and the sweep: the world's defaults, then the problem
+    # file's [mission] keys, then the flags stated here (an unset flag keeps the file's).
+    prepared = prepare_mission(
+        problem, args.env, seed=args.seed, drift=args.drift, robot=args.robot,
+        settings={"bounds": args.bounds, "soundness": args.soundness, "planner": args.planner},
+        ground_truth=not args.no_ground_truth,
+        on_world=lambda world: print("".join(f"  {note}\n" for note in world.notes), end="", flush=True),
+        on_ground_truth=lambda: print("identifying every cell centre for the ground truth of Fig. 1 (left) ...", flush=True),
     )
+    setup, cfg = prepared.setup, prepared.config
+    print(f"running Algorithm 1 (planner={cfg.planner}, bounds={cfg.bounds}, soundness={cfg.soundness}, seed={cfg.seed}) ...", flush=True)
+    mission = prepared.mission(progress=(lambda line: print("  " + line, flush=True)) if not args.quiet else None)
     try:
         res = mission.run()
     except KeyboardInterrupt:
@@ -394,7 +381,7 @@ def _cmd_mission(args: argparse.Namespace) -> int:
     )
     print(f"wrote {path} and {len(figs)} figure files in {out}")
     sinks = "" if s["sink_entries"] is None else f", {s['sink_entries']} sink entries"
-    # The last line says how the mission ended and why (SPEC erratum 12).
+    # The last line says how the mission ended and why (docs/specification.md#erratum-12).
     print(f"ended {s['status']}: {res.log.ending.get('reason', '')}{sinks}")
     if res.status != "reached":
         # the notes say why (e.g. a rank-deficient identification); they must not hide in the JSON
@@ -643,7 +630,7 @@ def _add_campaigns(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--family", choices=["random", "adversarial"], default="random",
                    help="random systems and shipped problems, or adversarial scales (coordinates up to 1e10, "
                         "widths down to 1e-6, exact ties) checked against an exact rational oracle")
-    p.add_argument("--json", metavar="OUT", help="result JSON (SPEC section 4); checkpoint and reproducers beside it")
+    p.add_argument("--json", metavar="OUT", help="result JSON (docs/specification.md#section-4); checkpoint and reproducers beside it")
     p.set_defaults(func=_cmd_soundness)
     p = sub.add_parser("sweep", help="mission sweep: many reachable (start, target) pairs and seeds, a table and a plot")
     p.add_argument("file", help="problem file or shipped problem name")

@@ -44,8 +44,8 @@ def _problem(source: str) -> Any:
 
 
 class PairsKind(enum.Enum):
-    """Which (start, target) pairs a sweep draws: any reachable pair, detour pairs only (SPEC section 4),
-    or start cells only, toward the problem's own target."""
+    """Which (start, target) pairs a sweep draws: any reachable pair, detour pairs only
+    (docs/specification.md#detour-pairs), or start cells only, toward the problem's own target."""
 
     RANDOM = "random"
     DETOUR = "detour"
@@ -148,8 +148,8 @@ def choose_pairs(problem: Any, k: int, seed: int = 0, *, edges: list | None = No
 
     Returns a list of ``{"start": x0, "target": x*, "start_cell", "target_cell", "hops",
     "manhattan", "detour"}`` (``hops``: the ground-truth shortest path length in cells, with
-    ``spec`` the length of the shortest accepting run; ``detour``: a detour pair of SPEC
-    section 4), plus ``"formula"`` with ``spec``.
+    ``spec`` the length of the shortest accepting run; ``detour``: a detour pair,
+    docs/specification.md#detour-pairs), plus ``"formula"`` with ``spec``.
 
     Parameters
     ----------
@@ -293,8 +293,7 @@ def run_mission_task(source: str, pair_index: int, pair: dict[str, Any], seed: i
     env_name : str
         World of the mission (``"ode"`` or ``"mujoco"``).
     """
-    from prts_verify.planning import PlannerConfig, run_mission
-    from prts_verify.planning.worlds import make_world
+    from prts_verify.planning.prepare import prepare_mission
 
     problem = _problem(source)
     spec = sweep_specification(problem, formula)
@@ -303,17 +302,12 @@ def run_mission_task(source: str, pair_index: int, pair: dict[str, Any], seed: i
         from prts_verify.specs import SpecGoal
 
         goal = SpecGoal(spec.retarget(problem.partition.locate(pair["target"])), problem.partition.cells)
-    setup = make_world(problem, env_name, seed=int(seed))
-    overrides: dict[str, Any] = {"bounds": bounds, "soundness": soundness, "seed": int(seed), "planner": planner,
-                                 "sysid_dt": setup.sysid_dt}
-    gt_edges = None
-    if setup.name != "ode":
-        overrides = {**setup.planner_overrides, **overrides}  # the world's overrides; the sweep's settings win
-        gt_edges = setup.ground_truth(problem, seed=int(seed))
-    cfg = PlannerConfig.from_problem(problem, **overrides)
+    # the same composition as `prts-verify mission`; the sweep's axes are the settings stated
+    prepared = prepare_mission(problem, env_name, seed=int(seed),
+                               settings={"bounds": bounds, "soundness": soundness, "planner": planner})
+    setup = prepared.setup
     t0 = time.perf_counter()
-    res = run_mission(problem, setup.env, cfg, env_name=setup.name, true_system=setup.true_system,
-                      ground_truth_edges=gt_edges, start=pair["start"], target=pair["target"], goal=goal)
+    res = prepared.mission(start=pair["start"], target=pair["target"], goal=goal).run()
     wall = time.perf_counter() - t0
     log = res.log
     log.wall_time = wall
@@ -359,8 +353,8 @@ class SweepResult:
     def summary(self) -> list[dict[str, Any]]:
         """Per (planner, bounds, soundness): runs, success rate (all and detour pairs), sink entries, means.
 
-        ``sink_entry_rate`` is the fraction of missions with at least one sink entry (SPEC
-        section 4); ``sink_entries`` their total. ``violated_rate``: missions ended ``violated``
+        ``sink_entry_rate`` is the fraction of missions with at least one sink entry
+        (docs/specification.md#sink-entries); ``sink_entries`` their total. ``violated_rate``: missions ended ``violated``
         (the trace can no longer satisfy the formula); ``safety_violations``: entries into
         forbidden cells, summed.
         """
@@ -416,7 +410,7 @@ class SweepResult:
                 "rows": [{k: v for k, v in r.items() if k not in drop} for r in self.rows]}
 
     def to_json(self) -> dict[str, Any]:
-        """The SPEC section 4 ``sweep`` object (summary per setting, rows, pairs)."""
+        """The ``sweep`` object of docs/specification.md#section-4 (summary per setting, rows, pairs)."""
         return {"problem": self.problem, "pairs": self.pairs, "seeds": self.seeds, "settings": self.settings,
                 "summary": self.summary(), "rows": self.rows, "wall_time": self.wall_time}
 
@@ -452,7 +446,7 @@ def run_sweep(
         Settings swept (every combination); planners: ``"cautious"`` (default), ``"paper"``
         (Algorithm 1 as written), ``"recoverable"``.
     pairs_kind : {"random", "detour", "starts"}
-        Any ground-truth-reachable pair, detour pairs only (SPEC section 4), or start cells only
+        Any ground-truth-reachable pair, detour pairs only (docs/specification.md#detour-pairs), or start cells only
         toward the problem's ``[mission].target`` (:func:`choose_pairs`).
     formula : str, optional
         An LTLf formula over the problem's labels to run every mission under; default: the

@@ -2,5 +2,6 @@
 
 from prts_verify.planning.algorithm1 import MissionResult, PlannerConfig, run_mission
 from prts_verify.planning.log import MissionLog, load_log
+from prts_verify.planning.prepare import PreparedMission, prepare_mission
 
-__all__ = ["MissionLog", "MissionResult", "PlannerConfig", "load_log", "run_mission"]
+__all__ = ["MissionLog", "MissionResult", "PlannerConfig", "PreparedMission", "load_log", "prepare_mission", "run_mission"]

@@ -7,7 +7,7 @@ and predictions (Propositions 1-2) for the still-uncertain edges of unexplored c
 the new reference; ask the planner for the next move (:mod:`prts_verify.planning.planners`:
 the paper's Dijkstra and ``Path(1)``, or the default planner that explores only where a
 certified way back exists); synthesize a feedback law valid on the
-whole current cell toward ``Path(1)`` (SPEC erratum 12: in the *current* cell); run it in
+whole current cell toward ``Path(1)`` (in the *current* cell, docs/specification.md#erratum-12); run it in
 the world until the state leaves the cell or a time budget derived from ``T0`` runs out;
 carry on from the cell actually entered. When the target cell is reached, a final
 approach drives the state toward the target *state* ``x*`` (Problem 1, not only
@@ -23,7 +23,7 @@ The loop always ends, with one of the statuses
   without leaving the cell (the ``ending`` says which);
 - ``budget_exhausted`` -- ``max_iterations`` or the simulated-time budget ran out;
 - ``left_domain``, ``diverged``, ``fell`` -- the world ended the run (its log is saved);
-- ``violated`` -- the trace can no longer satisfy the problem's specification (SPEC section 5).
+- ``violated`` -- the trace can no longer satisfy the problem's specification (docs/specification.md#section-5).
 
 This module does no mathematics of its own; it calls ``dynamics.sysid``, ``reach``,
 ``graph`` and the world.
@@ -34,7 +34,7 @@ from __future__ import annotations
 import enum
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -85,9 +85,9 @@ class PlannerConfig:
     Parameters
     ----------
     bounds : {"paper", "tight"}
-        Appendix A bounds for Propositions 1-2 (SPEC erratum 4).
+        Appendix A bounds for Propositions 1-2 (docs/specification.md#erratum-4).
     soundness : {"pwa", "nonlinear"}
-        Guarantee level of every verdict (SPEC section 1).
+        Guarantee level of every verdict (docs/specification.md#soundness-levels).
     gamma : float
         ``gamma`` of eq. (unknown weight); the paper uses 100.
     sysid_samples, sysid_dt, sysid_u_scale : Algorithm 2's ``N``, ``T`` and input size.
@@ -98,7 +98,8 @@ class PlannerConfig:
     certain_weight : {"constant", "t0"}
         Weight of CERTAIN edges (the paper's experiment: constant).
     combine : {"all", "latest"}
-        Combine predictions of every explored reference (SPEC) or the paper's latest one.
+        Combine predictions of every explored reference (docs/specification.md#edge-classes) or the paper's
+        latest one.
     max_iterations : int or None
         Loop budget; default ``2 * number of cells``.
     stuck_limit : int
@@ -138,8 +139,8 @@ class PlannerConfig:
         sink coming; ``paper``: none, it never reads the hints).
     bounce_limit : int
         After the state has entered a cell and come straight back this many times over one
-        edge, the search avoids that edge (SPEC erratum 11: an edge of the model that the true
-        system cannot follow; without this the mission chatters until its budget is spent).
+        edge, the search avoids that edge (docs/specification.md#erratum-11: an edge of the model that
+        the true system cannot follow; without this the mission chatters until its budget is spent).
     lp_backend : str
         LP backend of the reach layer (``"enumeration"``: batched; ``"clarabel"``: one solver
         call per LP, the naive baseline of ``benchmarks/bench_mission.py``).
@@ -224,9 +225,22 @@ class PlannerConfig:
         make_planner(self.planner)  # a typo in the planner's name fails here, not mid-mission
 
     @classmethod
-    def from_problem(cls, problem: Problem, **overrides: Any) -> PlannerConfig:
-        """The mission settings of a problem file, with explicit overrides."""
-        kw: dict[str, Any] = {}
+    def from_problem(cls, problem: Problem, defaults: Mapping[str, Any] | None = None, **overrides: Any) -> PlannerConfig:
+        """The mission settings of a problem file, with explicit overrides.
+
+        A later source wins: the class defaults, then ``defaults`` (what a world needs, e.g.
+        its identification step), then the problem file's ``[mission]`` keys, then
+        ``overrides`` (``None`` values are ignored). :func:`prts_verify.planning.prepare.prepare_mission`
+        composes a mission this way for the command line and the sweep.
+
+        Parameters
+        ----------
+        problem : Problem
+            Its ``[mission]`` table, when it has one.
+        defaults : mapping, optional
+            Fields that replace the class defaults but yield to the problem file.
+        """
+        kw: dict[str, Any] = dict(defaults or {})
         M = problem.mission
         if M is not None:
             kw.update(gamma=M.gamma, sysid_samples=M.sysid_samples, seed=M.seed, bounds=M.bounds, soundness=M.soundness)
@@ -289,7 +303,7 @@ def _timed(v: EdgeVerdict, *, bounds: str | None = None) -> EdgeVerdict:
 
 
 class MissionStatus(enum.StrEnum):
-    """How a mission stands (SPEC section 4 ``status``); a ``str`` so logs and tests read it plainly."""
+    """How a mission stands (``status`` in docs/specification.md#section-4); a ``str`` so logs and tests read it plainly."""
 
     RUNNING = "running"
     REACHED = "reached"
@@ -299,7 +313,7 @@ class MissionStatus(enum.StrEnum):
     LEFT_DOMAIN = "left_domain"
     DIVERGED = "diverged"
     FELL = "fell"
-    VIOLATED = "violated"  # the trace can no longer satisfy the specification (SPEC section 5)
+    VIOLATED = "violated"  # the trace can no longer satisfy the specification (docs/specification.md#section-5)
 
 
 _WORLD_ENDINGS = {"left_domain": MissionStatus.LEFT_DOMAIN, "diverged": MissionStatus.DIVERGED, "fell": MissionStatus.FELL}
@@ -621,7 +635,7 @@ class Mission:
     def run_segment(self, it: int, choice: Choice, t_it: float, t_upd: float, t_search: float) -> None:
         """Run the feedback toward ``choice.next_cell`` until the state leaves the cell or time runs out.
 
-        A CERTAIN own-model edge runs the synthesized certified feedback (SPEC erratum 8); any
+        A CERTAIN own-model edge runs the synthesized certified feedback (docs/specification.md#erratum-8); any
         other edge (a numerical tie the exact check could not settle) runs an approach law,
         recorded as uncertified. ``it`` is the iteration number; ``t_it``, ``t_upd`` and
         ``t_search`` the wall-clock stamps of the iteration's start, of the end of the graph update
@@ -868,7 +882,7 @@ class Mission:
         self.slips[cell] = tuple(nb for i, nb in nbs.items() if weak[i])
 
     def final_approach(self) -> None:
-        """Drive the state toward ``x*`` inside the goal cell (Problem 1, SPEC erratum 12)."""
+        """Drive the state toward ``x*`` inside the goal cell (Problem 1, docs/specification.md#erratum-12)."""
         st = self.state
         try:
             if st.current not in st.models:
@@ -1081,8 +1095,8 @@ def run_mission(
 
     Notes
     -----
-    Paper: Algorithm 1; SPEC erratum 12 (controller in the current cell, the cell actually
-    entered becomes current, a status when there is no path, a final approach to ``x*``).
+    Paper: Algorithm 1; docs/specification.md#erratum-12 (controller in the current cell, the cell
+    actually entered becomes current, a status when there is no path, a final approach to ``x*``).
     """
     return Mission(
         problem, env, config, env_name=env_name, true_system=true_system, progress=progress, start=start,
@@ -1091,7 +1105,7 @@ def run_mission(
 
 
 def _default_goal(problem: Problem, target_cell: Any) -> Goal:
-    """``F target`` unless the problem file states a ``[specification]`` (SPEC section 5)."""
+    """``F target`` unless the problem file states a ``[specification]`` (docs/specification.md#section-5)."""
     spec = getattr(problem, "specification", None)
     if spec is not None and spec.explicit:
         from prts_verify.specs import SpecGoal

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from prts_verify.planning import PlannerConfig, run_mission
+from prts_verify.planning import PlannerConfig, prepare_mission, run_mission
 from prts_verify.planning.worlds import make_world
 from prts_verify.problems import builtin_problem, parse_problem
 
@@ -27,10 +27,12 @@ def test_paper_mission_in_mujoco_reaches_the_target():
 @pytest.mark.mujoco
 def test_pendulum_mjcf_mission_reaches():
     problem = builtin_problem("pendulum_mujoco")
-    setup = make_world(problem, "mujoco", seed=0, probe_grid=3)
-    assert "pendulum_mujoco.xml" in setup.notes[0]
-    cfg = PlannerConfig.from_problem(problem, **setup.planner_overrides)
-    res = run_mission(problem, setup.env, cfg, env_name="mujoco")
+    prepared = prepare_mission(problem, "mujoco", seed=0, world_options={"probe_grid": 3})
+    assert "pendulum_mujoco.xml" in prepared.setup.notes[0]
+    # the file's sysid_dt (0.02 s), not the model's control period (the world's default, 0.01 s)
+    assert prepared.config.sysid_dt == problem.mission.sysid_dt == 0.02
+    assert prepared.setup.planner_overrides["sysid_dt"] == 0.01
+    res = prepared.mission().run()
     assert res.status == "reached", (res.log.summary(), res.log.notes)
 
 
