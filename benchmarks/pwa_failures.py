@@ -1,4 +1,4 @@
-"""How often CERTAIN edges at soundness="pwa" fail on the TRUE nonlinear paper system (SPEC erratum 11).
+"""How often CERTAIN edges at soundness="pwa" fail on the TRUE nonlinear paper system (erratum 11, docs/specification.md#erratum-11).
 
 For CERTAIN edges of the paper's ground truth (centre linearizations, ``soundness="pwa"``) the
 piecewise-affine law of the certificate is run on the true ``f(x) + g(x) u`` from random starts

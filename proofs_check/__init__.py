@@ -5,7 +5,7 @@ Run ``python -m proofs_check`` (options ``--samples N``, default 10^4 random sys
 integrals; randomized checks on systems with Lipschitz constants known by construction
 (:mod:`prts_verify.dynamics.random_systems`) cover the inequalities, and report how tight each
 bound is (the largest ratio actual / bound). Findings are errata confirmed by a
-counterexample (SPEC section 2). See ``docs/proofs_check.md``.
+counterexample (docs/specification.md#section-2). See ``docs/proofs_check.md``.
 """
 
 from __future__ import annotations

@@ -33,7 +33,7 @@ class CheckResult:
     name : str
         Named after the step (``appendix_a_eps_c``, ``erratum4_identity``, ...).
     lemma : str
-        Where it is in the paper / SPEC.
+        Where it is in the paper or in docs/specification.md.
     kind : CheckKind
     status : Status
     detail : str
@@ -43,7 +43,7 @@ class CheckResult:
     worst_ratio : float or None
         Largest observed ``actual / bound`` (<= 1 means the bound held; near 1 means tight).
     errata : tuple of int
-        SPEC section 2 errata this check confirms.
+        Errata of docs/specification.md#section-2 that this check confirms.
     """
 
     name: str
@@ -77,7 +77,7 @@ def format_table(results: list[CheckResult]) -> str:
         lines.append(f"[{r.status.value}] {r.name}: {r.detail}")
     errata = sorted({e for r in results if r.passed for e in r.errata})
     lines.append("")
-    lines.append("Errata confirmed (SPEC section 2): " + (", ".join(str(e) for e in errata) if errata else "none"))
+    lines.append("Errata confirmed (docs/specification.md#section-2): " + (", ".join(str(e) for e in errata) if errata else "none"))
     n_fail = sum(not r.passed for r in results)
     lines.append(f"{len(results) - n_fail} passed, {n_fail} failed")
     return "\n".join(lines)

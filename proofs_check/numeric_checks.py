@@ -301,20 +301,20 @@ def numeric_checks(
         _ratio_check("prop1_vertex_term_paper", "Prop. 1, eps_A||v|| + eps_c", cat(lambda g: g.vterm),
                      cat(lambda g: g.delta_paper), N, "||(A_s v + c_s) - (A_r v + c_r)|| <= eps_A ||v|| + eps_c",
                      cat(lambda g: g.mag_vterm), tol=tol),
-        _ratio_check("erratum4_taylor_remainder", "SPEC erratum 4, ||R||", cat(lambda g: g.taylor),
+        _ratio_check("erratum4_taylor_remainder", "docs/specification.md#erratum-4, ||R||", cat(lambda g: g.taylor),
                      cat(lambda g: 0.5 * g.L_df * g.d**2), N, "||f(x_s) - f(x_r) - A_r (x_s - x_r)|| <= L_df d^2/2",
                      cat(lambda g: g.mag_taylor), tol=tol, errata=(4,)),
-        _ratio_check("erratum4_tight_delta", "SPEC erratum 4, delta(v)", cat(lambda g: g.vterm),
+        _ratio_check("erratum4_tight_delta", "docs/specification.md#erratum-4, delta(v)", cat(lambda g: g.vterm),
                      cat(lambda g: g.delta_tight), N, "||(A_s v + c_s) - (A_r v + c_r)|| <= L_df d^2/2 + L_df d ||v - x_s||",
                      cat(lambda g: g.mag_vterm), tol=tol, errata=(4,)),
     ]
     tight, paper = cat(lambda g: g.delta_tight), cat(lambda g: g.delta_paper)
-    r = _ratio_check("erratum4_tight_le_paper", "SPEC erratum 4, tight <= paper", tight, paper, N,
+    r = _ratio_check("erratum4_tight_le_paper", "docs/specification.md#erratum-4, tight <= paper", tight, paper, N,
                      "delta_tight(v) <= eps_A ||v|| + eps_c", np.zeros_like(tight), tol=tol, errata=(4,))
     med = float(np.median(tight / paper))
     out.append(CheckResult(**{**r.__dict__, "detail": r.detail + f"; median tight/paper = {med:.3g}"}))
     out.append(
-        _ratio_check("nonlinear_margin", "SPEC sec. 1, rho", cat(lambda g: g.margin_actual),
+        _ratio_check("nonlinear_margin", "docs/specification.md#soundness-levels, rho", cat(lambda g: g.margin_actual),
                      cat(lambda g: g.margin_bound), N,
                      "||f(x)+g(x)u - (A x + B u + c)|| <= L_df R^2/2 + L_g R ||u||max",
                      cat(lambda g: g.mag_margin), tol=tol)

@@ -113,7 +113,7 @@ def check_taylor_integral_erratum3() -> CheckResult:
 
 
 def check_erratum4_identity(n: int = 3) -> CheckResult:
-    """SPEC erratum 4: (A_2 v + c_2) - (A_1 v + c_1) = R + (A_2 - A_1)(v - x_2),
+    """docs/specification.md#erratum-4: (A_2 v + c_2) - (A_1 v + c_1) = R + (A_2 - A_1)(v - x_2),
     R = f(x_2) - f(x_1) - A_1 (x_2 - x_1)."""
     F1, F2, x1, x2, v = _vec("F1_", n), _vec("F2_", n), _vec("xa", n), _vec("xb", n), _vec("v", n)
     A1, A2 = _mat("A1", n, n), _mat("A2", n, n)
@@ -122,7 +122,7 @@ def check_erratum4_identity(n: int = 3) -> CheckResult:
     ok = _is_zero((A2 * v + c2) - (A1 * v + c1) - (R + (A2 - A1) * (v - x2)))
     return _result(
         "erratum4_identity",
-        "SPEC erratum 4",
+        "docs/specification.md#erratum-4",
         ok,
         f"(A2 v + c2) - (A1 v + c1) = R + (A2 - A1)(v - x2) for generic n = {n}",
         errata=(4,),
@@ -150,7 +150,7 @@ def check_taylor_remainder_integral() -> CheckResult:
     ok_ends = _is_zero(antider.subs(t, 1) - antider.subs(t, 0) - R)
     return _result(
         "erratum4_taylor_remainder_integral",
-        "SPEC erratum 4, ||R|| <= L d^2/2",
+        "docs/specification.md#erratum-4, ||R|| <= L d^2/2",
         ok_int and ok_form and ok_ends,
         "int_0^1 L t d^2 dt = L d^2/2; R = int_0^1 (grad f(x1+th) - A1) h dt (checked on a nonlinear f)",
         errata=(4,),
@@ -214,7 +214,7 @@ def check_narrow_reduces_to_simple(n: int = 2, m: int = 2) -> CheckResult:
 
 
 def check_nonlinear_residual_decomposition(n: int = 3, m: int = 2) -> CheckResult:
-    """SPEC section 1, nonlinear soundness: f(x) + g(x)u - (A x + B u + c) =
+    """docs/specification.md#soundness-levels, nonlinear soundness: f(x) + g(x)u - (A x + B u + c) =
     [f(x) - f(x_e) - A(x - x_e)] + (g(x) - g(x_e)) u for the centre linearization."""
     Fx, Fe, x, xe = _vec("Fx", n), _vec("Fe", n), _vec("x", n), _vec("xe", n)
     Gx, Ge, A = _mat("Gx", n, m), _mat("Ge", n, m), _mat("A", n, n)
@@ -224,7 +224,7 @@ def check_nonlinear_residual_decomposition(n: int = 3, m: int = 2) -> CheckResul
     rhs = (Fx - Fe - A * (x - xe)) + (Gx - Ge) * u
     return _result(
         "nonlinear_residual_decomposition",
-        "SPEC sec. 1, nonlinear level",
+        "docs/specification.md#soundness-levels, nonlinear",
         _is_zero(lhs - rhs),
         "true velocity minus centre model = Taylor remainder of f + (g(x) - g(x_e)) u",
     )

@@ -1,6 +1,6 @@
 """Appendix A: bounds on the difference of two centre linearizations, paper's and tightened.
 
-Notation (SPEC section 2, erratum 6): ``r`` is the *reference* cell (explored, its model is
+Notation (docs/specification.md#erratum-6): ``r`` is the *reference* cell (explored, its model is
 known), ``s`` the *source* cell (unexplored) whose exit edges are predicted;
 :math:`(A_r, B_r, c_r)` and :math:`(A_s, B_s, c_s)` are the centre linearizations
 (eq. (piecewise affine)) at the centres :math:`x_r` and :math:`x_s`, and
@@ -23,8 +23,8 @@ Derivation of :math:`\\varepsilon_c`: :math:`f(x_s) - f(x_r) = \\int_0^1 \\nabla
 inequality give :math:`\\varepsilon_c`. The vertex term of Prop. 1 is
 :math:`\\|(A_s v + c_s) - (A_r v + c_r)\\| \\le \\varepsilon_A \\|v\\| + \\varepsilon_c`.
 
-Tightened bound (SPEC erratum 4)
---------------------------------
+Tightened bound (docs/specification.md#erratum-4)
+-------------------------------------------------
 With :math:`R = f(x_s) - f(x_r) - A_r (x_s - x_r)`, the identity
 
 .. math::  (A_s v + c_s) - (A_r v + c_r) = R + (A_s - A_r)(v - x_s)
@@ -65,7 +65,8 @@ __all__ = ["BoundKind", "DifferenceBound", "difference_bound", "difference_bound
 
 
 class BoundKind(enum.StrEnum):
-    """Which difference bound: the paper's Appendix A (``"paper"``) or SPEC erratum 4 (``"tight"``)."""
+    """Which difference bound: the paper's Appendix A (``"paper"``) or the tight one
+    (``"tight"``, docs/specification.md#erratum-4)."""
 
     PAPER = "paper"
     TIGHT = "tight"
@@ -239,7 +240,7 @@ def difference_bound(
 
     Notes
     -----
-    Paper: Appendix A (erratum 3 on the integrand); SPEC erratum 4 for ``"tight"``. The bound
+    Paper: Appendix A (erratum 3 on the integrand); docs/specification.md#erratum-4 for ``"tight"``. The bound
     on :math:`\\|c_s - c_r\\|` uses :math:`\\|A_r\\|` of the *given* ``A_r``; when ``A_r`` is the
     float Jacobian its rounding error is NOT covered by the rounding-up margin (it scales with
     :math:`|x|`, not with the bound): pass it as ``A_r_err``.
@@ -362,7 +363,7 @@ def nonlinear_margin(R: float, L_df: float, L_g: float, u_norm_max: float) -> fl
 
     Notes
     -----
-    SPEC section 1, "Soundness levels" (``nonlinear``). Derivation: the residual is
+    docs/specification.md#soundness-levels (``nonlinear``). Derivation: the residual is
     :math:`[f(x) - f(x_e) - \\nabla f(x_e)(x - x_e)] + [g(x) - g(x_e)] u`; the first term is the
     Taylor remainder :math:`\\le \\tfrac12 L_{df}\\|x - x_e\\|^2` (as for :math:`R` in erratum 4),
     the second :math:`\\le L_g \\|x - x_e\\| \\|u\\|` (Assumption 2).

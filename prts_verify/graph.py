@@ -100,7 +100,7 @@ def _positive_finite(value: object, name: str) -> float:
 
 
 def _jsonable(cid: CellId) -> Any:
-    """Cell id as JSON: tuples become lists (SPEC section 4), ints stay ints."""
+    """Cell id as JSON: tuples become lists (docs/specification.md#section-4), ints stay ints."""
     if isinstance(cid, tuple):
         return [_jsonable(c) for c in cid]
     if isinstance(cid, np.integer):
@@ -119,14 +119,14 @@ class PredictiveGraph:
     Parameters
     ----------
     candidate_edges : iterable of (s, t)
-        Ordered pairs of cells sharing a facet (SPEC "Edges"); extra items of a tuple (such as
+        Ordered pairs of cells sharing a facet (docs/specification.md#edges); extra items of a tuple (such as
         the facet index of ``Partition.candidate_edges()``) are ignored. Their order fixes the
         adjacency order used for tie-breaking.
     centers : dict[CellId, array_like]
         The centre of every cell (its linearization point ``x_e``), all of one dimension.
         The key order is the node order.
     cell_width : float
-        :math:`\\delta`, the floor of the distance ``d`` (SPEC erratum 7), e.g. the smallest
+        :math:`\\delta`, the floor of the distance ``d`` (docs/specification.md#erratum-7), e.g. the smallest
         side of a grid cell.
     certain_weight : {"constant", "t0"}
         Weight of CERTAIN edges: 1, as in the paper's experiment, or the edge's ``T0`` bound
@@ -134,7 +134,7 @@ class PredictiveGraph:
     gamma : float
         :math:`\\gamma > 0` of eq. (unknown weight).
     w_bar_default : float
-        :math:`\\bar w_e` before any CERTAIN edge exists (SPEC erratum 7).
+        :math:`\\bar w_e` before any CERTAIN edge exists (docs/specification.md#erratum-7).
     combine : {"all", "latest"}
         See :class:`Combine`.
 
@@ -152,14 +152,14 @@ class PredictiveGraph:
     *Distances.* ``d`` is the Euclidean distance between cell centres, as the paper defines it.
     It is 0 when the target ``t`` is itself explored (about a quarter of the uncertain edges in
     the paper's example), which would make the weight infinite; it is floored at one cell width
-    ``delta``, the distance scale of adjacent cells (SPEC erratum 7).
+    ``delta``, the distance scale of adjacent cells (docs/specification.md#erratum-7).
 
     *Mean of inverse distances.* The formula averages ``1/d`` over ``V_explored``, so uncertain
     edges whose target lies *near* explored cells are the *expensive* ones; the planner is
     pushed towards targets far from known dynamics. Since ``w_u`` scales with ``gamma`` while
     certain weights do not, a *smaller* ``gamma`` makes uncertain edges cheaper, i.e. makes the
     planner explore more -- the paper's sentence after eq. (unknown weight) says the opposite
-    (SPEC erratum 7).
+    (docs/specification.md#erratum-7).
 
     *bar w_e* is the mean weight of the CERTAIN edges currently in the graph (1 for constant
     weights), ``w_bar_default`` while there is none.
@@ -388,7 +388,7 @@ class PredictiveGraph:
             The (usually unexplored) source cell; if it is explored, its own verdict stays in
             force and the prediction is only kept for the record.
         reference : CellId
-            An explored cell other than ``source`` (Prop. 1-2 roles, SPEC erratum 6).
+            An explored cell other than ``source`` (Prop. 1-2 roles, docs/specification.md#erratum-6).
         verdicts : mapping t -> EdgeVerdict or EdgeClass
             As in :meth:`update_own`, stored with ``reference``; the default reason reads
             ``"Prop. 1/2 from r"``.

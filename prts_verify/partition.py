@@ -3,7 +3,7 @@
 Two kinds share one interface (:class:`Partition`):
 
 - :class:`GridPartition` -- an axis-aligned n-D grid; cell ids are integer tuples
-  ``(i_1, ..., i_n)`` counting along ``x_k`` from 0 at ``lower_k`` (SPEC section 1).
+  ``(i_1, ..., i_n)`` counting along ``x_k`` from 0 at ``lower_k`` (docs/specification.md#cells).
 - :class:`PolytopePartition` -- a list of polytopes, validated exactly (interiors
   disjoint, union equal to the domain, facet-to-facet); cell ids are ``0..N-1``.
 
@@ -38,7 +38,9 @@ def _is_index(v: object) -> bool:
 
 
 def direction_name(facet: int, n: int) -> str:
-    """Grid facet name of SPEC section 1: ``+k``/``-k`` (``E``/``W``/``N``/``S`` in 2-D).
+    """Grid facet name ``+k``/``-k`` (``E``/``W``/``N``/``S`` in 2-D).
+
+    The names are those of docs/specification.md#facets-and-directions.
 
     Parameters
     ----------
@@ -92,7 +94,7 @@ class Partition:
         return iter(self.cells)
 
     def center(self, cid: CellId) -> tuple[Fraction, ...]:
-        """Linearization centre ``x_e`` of a cell: the vertex centroid (SPEC section 1).
+        """Linearization centre ``x_e`` of a cell: the vertex centroid (docs/specification.md#cells).
 
         Parameters
         ----------
@@ -256,7 +258,7 @@ class GridPartition(Partition):
         return P
 
     def center(self, cid: CellId) -> tuple[Fraction, ...]:
-        """The exact centre of a grid cell (SPEC section 1).
+        """The exact centre of a grid cell (docs/specification.md#cells).
 
         Parameters
         ----------

@@ -3,7 +3,7 @@
 One record type, :class:`EdgeVerdict`, serves every layer: the reach module returns it for each
 classified exit (own model, Prop. 1-2 from a reference), the planner adds the ``T0`` bound, and
 the predictive graph stores it as it is, stamped with the reference and the iteration. The
-combination of several references' verdicts for one edge (SPEC "Edge classes") is written
+combination of several references' verdicts for one edge (docs/specification.md#edge-classes) is written
 once, in :func:`combine`, for the graph and for ``reach.predict``.
 
 This module sits below ``graph`` and ``reach`` (pyproject ``[tool.importlinter]``) and knows no
@@ -37,11 +37,11 @@ CellId = Hashable
 
 
 class EdgeClass(enum.Enum):
-    """Class of a candidate edge ``s -> t`` (SPEC "Edge classes").
+    """Class of a candidate edge ``s -> t`` (docs/specification.md#edge-classes).
 
     ``CERTAIN``: a vertex-control certificate is proved to exist; ``ABSENT``: proved that no
     certificate *of this form* exists (the vertex conditions (1a)-(2b) are only sufficient,
-    SPEC erratum 2 -- never read it as "provably unreachable"); ``UNCERTAIN``: neither.
+    docs/specification.md#erratum-2 -- never read it as "provably unreachable"); ``UNCERTAIN``: neither.
     """
 
     CERTAIN = "certain"
@@ -63,9 +63,9 @@ _OPPOSITE = {EdgeClass.CERTAIN, EdgeClass.ABSENT}
 class Combine(enum.Enum):
     """How predictions for an unexplored source from several references are combined.
 
-    ``ALL``: CERTAIN if any reference proves it, ABSENT if any proves absence (SPEC "Edge
-    classes"); ``LATEST``: the paper's single-reference rule, the reference identified last
-    overrides the earlier ones.
+    ``ALL``: CERTAIN if any reference proves it, ABSENT if any proves absence
+    (docs/specification.md#edge-classes); ``LATEST``: the paper's single-reference rule, the
+    reference identified last overrides the earlier ones.
     """
 
     ALL = "all"
@@ -140,7 +140,7 @@ class EdgeVerdict:
         own-model decisions; the graph stamps the source itself on those.
     slack_lower : float
         Rigorous lower bound of the (narrowed) exit-facet velocity at every vertex (CERTAIN only;
-        the ``c1`` of the time bound, SPEC erratum 9); NaN otherwise.
+        the ``c1`` of the time bound, docs/specification.md#erratum-9); NaN otherwise.
     t0 : float or None
         Upper bound on the time to leave through the facet (paper eq. (time bound)); set by the
         planner on CERTAIN verdicts, the graph's ``certain_weight="t0"`` weight.
@@ -259,7 +259,7 @@ _UNDECIDED = EdgeVerdict.bare(EdgeClass.UNCERTAIN)
 
 
 def combine(verdicts: Sequence[EdgeVerdict], rule: Combine = Combine.ALL) -> Combination:
-    """Combine the verdicts of several references on one edge (SPEC "Edge classes").
+    """Combine the verdicts of several references on one edge (docs/specification.md#edge-classes).
 
     .. math::
 
@@ -288,7 +288,7 @@ def combine(verdicts: Sequence[EdgeVerdict], rule: Combine = Combine.ALL) -> Com
 
     Notes
     -----
-    Paper: Prop. 1 (CERTAIN), Prop. 2 (ABSENT), Algorithm 1 "Update G_s"; SPEC "Edge classes".
+    Paper: Prop. 1 (CERTAIN), Prop. 2 (ABSENT), Algorithm 1 "Update G_s"; docs/specification.md#edge-classes.
     Every reference's verdict is sound relative to its own model, so any one proof decides;
     two opposite proofs mean a model, a bound or the code is wrong, and neither is relied on.
 

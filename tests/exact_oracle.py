@@ -6,7 +6,7 @@ evaluation at the exact centre), and the vertex LPs decided by enumerating the v
 (bounded) feasible polygon of the controls. Nothing is imported from ``prts_verify``, so a bug in
 the package's rows, rounding or LP code cannot hide itself here.
 
-Edge semantics (SPEC section 1): ``s -> t`` exists when at every vertex ``v`` of ``s`` some
+Edge semantics (docs/specification.md#edges): ``s -> t`` exists when at every vertex ``v`` of ``s`` some
 ``u in P_u`` has ``n_e^T (A v + B u + c) > margin`` and ``n_i^T (A v + B u + c) <= -margin`` for
 the other facets ``i`` at ``v`` (``margin = ||n|| rho`` at the nonlinear level, 0 at ``pwa``).
 """
@@ -97,7 +97,7 @@ def edge_exists(A: list[list[Q]], B: list[list[Q]], c: list[Q], lo: list[Q], hi:
     hu = list(u_hi) + [-x for x in u_lo]
     for v in box_vertices(lo, hi):
         drift = [sum(A[i][j] * v[j] for j in range(n)) + c[i] for i in range(n)]
-        # the strict exit row holds at EVERY vertex (condition (1a), SPEC erratum 2)
+        # the strict exit row holds at EVERY vertex (condition (1a), docs/specification.md#erratum-2)
         a = [exit_sign * B[exit_axis][k] for k in range(m)]
         r = exit_sign * drift[exit_axis] - margin
         G, h = list(Gu), list(hu)

@@ -33,7 +33,7 @@ _MIN_WALL_TIME = 1e-12
 
 @dataclass(frozen=True, eq=False)
 class CampaignResult:
-    """Aggregate of a campaign; ``to_json`` has the SPEC section 4 keys of ``soundness``."""
+    """Aggregate of a campaign; ``to_json`` has the ``soundness`` keys of docs/specification.md#section-4."""
 
     settings: CampaignSettings
     cases: int
@@ -93,7 +93,8 @@ class CampaignResult:
         }
 
     def to_json(self) -> dict[str, Any]:
-        """The SPEC section 4 ``soundness`` object, with throughput and the reproducing command."""
+        """The ``soundness`` object of docs/specification.md#section-4, with throughput and the
+        reproducing command."""
         d = self.deterministic_json()
         for vc, f in zip(d["violation_cases"], self.reproducer_files or [None] * len(self.violations)):
             vc["file"] = f

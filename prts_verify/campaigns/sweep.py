@@ -354,7 +354,8 @@ class SweepResult:
         """Per (planner, bounds, soundness): runs, success rate (all and detour pairs), sink entries, means.
 
         ``sink_entry_rate`` is the fraction of missions with at least one sink entry
-        (docs/specification.md#sink-entries); ``sink_entries`` their total. ``violated_rate``: missions ended ``violated``
+        (docs/specification.md#sink-entries); ``sink_entries`` their total.
+        ``violated_rate``: missions ended ``violated``
         (the trace can no longer satisfy the formula); ``safety_violations``: entries into
         forbidden cells, summed.
         """
@@ -446,8 +447,8 @@ def run_sweep(
         Settings swept (every combination); planners: ``"cautious"`` (default), ``"paper"``
         (Algorithm 1 as written), ``"recoverable"``.
     pairs_kind : {"random", "detour", "starts"}
-        Any ground-truth-reachable pair, detour pairs only (docs/specification.md#detour-pairs), or start cells only
-        toward the problem's ``[mission].target`` (:func:`choose_pairs`).
+        Any ground-truth-reachable pair, detour pairs only (docs/specification.md#detour-pairs),
+        or start cells only toward the problem's ``[mission].target`` (:func:`choose_pairs`).
     formula : str, optional
         An LTLf formula over the problem's labels to run every mission under; default: the
         problem's ``[specification]``, if any (:func:`sweep_specification`). Pairs are drawn

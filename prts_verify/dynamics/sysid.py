@@ -1,13 +1,13 @@
 """Affine system identification (paper Algorithm 2), numerically stable, with an error bound.
 
 The agent excites the world with small random inputs for ``N`` steps of length ``dt``,
-records ``(x_i, u_i, xdot_i)`` (state and velocity at the end of each step, SPEC/Environment
-protocol) and regresses the velocity on the local regressor
+records ``(x_i, u_i, xdot_i)`` (state and velocity at the end of each step, as in the
+``Environment`` protocol of docs/ARCHITECTURE.md) and regresses the velocity on the local regressor
 :math:`z_i = [x_i - x_c;\\ u_i;\\ 1]` around the cell centre :math:`x_c`:
 
 .. math::  \\dot x_i \\approx A (x_i - x_c) + B u_i + c_{loc},\\qquad c = c_{loc} - A x_c .
 
-Differences from the paper's Algorithm 2 (SPEC erratum 10): the paper solves the normal
+Differences from the paper's Algorithm 2 (docs/specification.md#erratum-10): the paper solves the normal
 equations :math:`\\dot X X^\\top (X X^\\top)^{-1}` on :math:`[x; u; 1]`, whose condition number is
 the square of an already bad one (1e8-1e12 in the example). Here the regressor is local (the
 constant column is not swamped by :math:`x_c`), its columns are scaled to unit max-norm, and
@@ -364,7 +364,7 @@ def identify(
 
     Notes
     -----
-    Paper: Appendix B, Algorithm 2; SPEC erratum 10. Without noise and for an affine world
+    Paper: Appendix B, Algorithm 2; docs/specification.md#erratum-10. Without noise and for an affine world
     the fit is exact up to rounding. With velocity noise :math:`\\sigma`, the coefficient
     error is about :math:`\\sigma \\|Z^+\\|_F` per state (``Z`` the unscaled regressor): small
     excitation (``u_scale``, ``dt``) makes :math:`\\|Z^+\\|` large and the error grows
@@ -555,7 +555,7 @@ def velocity_error_bound(
     solve is added as a first-order term :math:`\\kappa\\, p\\, N\\, u\\, \\|\\hat\\Theta\\|_F \\|z\\|`
     (``kappa`` the scaled condition number, ``u`` the unit roundoff), and the rounding of
     :math:`c = c_{loc} - A x_c` is added exactly. Large bounds are returned as they are: with
-    small excitation they can exceed the Lipschitz margins (SPEC erratum 10).
+    small excitation they can exceed the Lipschitz margins (docs/specification.md#erratum-10).
     """
     ident = identification
     n, m = ident.n, ident.m

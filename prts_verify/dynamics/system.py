@@ -341,7 +341,7 @@ class ControlAffineSystem:
         Parameters
         ----------
         x_e : (n,) array
-            The linearization centre (the cell centre, SPEC section 1).
+            The linearization centre (the cell centre, docs/specification.md#cells).
 
         Returns
         -------

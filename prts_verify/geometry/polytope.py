@@ -289,8 +289,9 @@ class Polytope:
     def box(cls, lower: object, upper: object) -> Polytope:
         """The box ``[lower_1, upper_1] x ... x [lower_n, upper_n]`` (exact bounds).
 
-        Facet ``2k`` is the ``-x_k`` side (paper/SPEC name ``-k``), facet ``2k + 1`` the
-        ``+x_k`` side. Built in closed form, without calling cdd, so large grids are cheap.
+        Facet ``2k`` is the ``-x_k`` side (named ``-k``, docs/specification.md#facets-and-directions),
+        facet ``2k + 1`` the ``+x_k`` side. Built in closed form, without calling cdd, so large
+        grids are cheap.
 
         Parameters
         ----------
@@ -458,7 +459,7 @@ class Polytope:
         The *pulling* triangulation: cone the lowest-index vertex over a triangulation of
         every facet not containing it, recursively. Simplices meet face to face, so a law
         affine on each simplex and fixed at the vertices is continuous on the polytope
-        (needed for the piecewise-affine feedback of SPEC erratum 8).
+        (needed for the piecewise-affine feedback of docs/specification.md#erratum-8).
         """
         return self._triangulation
 

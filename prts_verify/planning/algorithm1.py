@@ -23,7 +23,8 @@ The loop always ends, with one of the statuses
   without leaving the cell (the ``ending`` says which);
 - ``budget_exhausted`` -- ``max_iterations`` or the simulated-time budget ran out;
 - ``left_domain``, ``diverged``, ``fell`` -- the world ended the run (its log is saved);
-- ``violated`` -- the trace can no longer satisfy the problem's specification (docs/specification.md#section-5).
+- ``violated`` -- the trace can no longer satisfy the problem's specification
+  (docs/specification.md#section-5).
 
 This module does no mathematics of its own; it calls ``dynamics.sysid``, ``reach``,
 ``graph`` and the world.
@@ -303,7 +304,8 @@ def _timed(v: EdgeVerdict, *, bounds: str | None = None) -> EdgeVerdict:
 
 
 class MissionStatus(enum.StrEnum):
-    """How a mission stands (``status`` in docs/specification.md#section-4); a ``str`` so logs and tests read it plainly."""
+    """How a mission stands (``status`` in docs/specification.md#section-4); a ``str`` so logs and
+    tests read it plainly."""
 
     RUNNING = "running"
     REACHED = "reached"
@@ -313,7 +315,8 @@ class MissionStatus(enum.StrEnum):
     LEFT_DOMAIN = "left_domain"
     DIVERGED = "diverged"
     FELL = "fell"
-    VIOLATED = "violated"  # the trace can no longer satisfy the specification (docs/specification.md#section-5)
+    # the trace can no longer satisfy the specification (docs/specification.md#section-5)
+    VIOLATED = "violated"
 
 
 _WORLD_ENDINGS = {"left_domain": MissionStatus.LEFT_DOMAIN, "diverged": MissionStatus.DIVERGED, "fell": MissionStatus.FELL}
@@ -635,11 +638,11 @@ class Mission:
     def run_segment(self, it: int, choice: Choice, t_it: float, t_upd: float, t_search: float) -> None:
         """Run the feedback toward ``choice.next_cell`` until the state leaves the cell or time runs out.
 
-        A CERTAIN own-model edge runs the synthesized certified feedback (docs/specification.md#erratum-8); any
-        other edge (a numerical tie the exact check could not settle) runs an approach law,
-        recorded as uncertified. ``it`` is the iteration number; ``t_it``, ``t_upd`` and
-        ``t_search`` the wall-clock stamps of the iteration's start, of the end of the graph update
-        and of the end of the search (the log's timings).
+        A CERTAIN own-model edge runs the synthesized certified feedback
+        (docs/specification.md#erratum-8); any other edge (a numerical tie the exact check could
+        not settle) runs an approach law, recorded as uncertified. ``it`` is the iteration number;
+        ``t_it``, ``t_upd`` and ``t_search`` the wall-clock stamps of the iteration's start, of the
+        end of the graph update and of the end of the search (the log's timings).
         """
         st, cfg, part = self.state, self.cfg, self.part
         cur, nxt = st.current, choice.next_cell
@@ -882,7 +885,8 @@ class Mission:
         self.slips[cell] = tuple(nb for i, nb in nbs.items() if weak[i])
 
     def final_approach(self) -> None:
-        """Drive the state toward ``x*`` inside the goal cell (Problem 1, docs/specification.md#erratum-12)."""
+        """Drive the state toward ``x*`` inside the goal cell (Problem 1,
+        docs/specification.md#erratum-12)."""
         st = self.state
         try:
             if st.current not in st.models:

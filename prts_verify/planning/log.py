@@ -2,7 +2,7 @@
 
 A log directory holds
 
-- ``mission.json`` -- the summary of SPEC section 4 (``status``, ``cells``,
+- ``mission.json`` -- the summary of docs/specification.md#section-4 (``status``, ``cells``,
   ``identifications``, ``unintended_transitions``, ``final_distance``, ``sim_time``,
   ``wall_time``, ``log``) plus the iterations (planned paths, graph snapshots, timings),
   the identified models with their diagnostics, flips and conflicts, and the ground truth;
@@ -55,7 +55,7 @@ def software_versions() -> dict[str, str]:
 
 
 def cell_key(cid: Any) -> Any:
-    """JSON form of a cell id: int tuples become lists (SPEC section 4).
+    """JSON form of a cell id: int tuples become lists (docs/specification.md#section-4).
 
     Parameters
     ----------
@@ -209,7 +209,7 @@ class MissionLog:
     notes: list[str] = field(default_factory=list)
     planner: str = "paper"
     # Why the mission ended: {"status", "reason", and for no_path the optimistic reachability
-    # from the current cell and from earlier cells} (SPEC erratum 12, honest endings).
+    # from the current cell and from earlier cells} (honest endings, docs/specification.md#erratum-12).
     ending: dict[str, Any] = field(default_factory=dict)
     # Moves of the state into a cell from which the goal is unreachable in the ground truth
     # (an evaluation measure, never used to plan; None when no ground truth is known).
@@ -223,7 +223,7 @@ class MissionLog:
     software: dict[str, str] = field(default_factory=software_versions)
 
     def summary(self) -> dict[str, Any]:
-        """The keys of SPEC section 4 for ``mission.json``."""
+        """The keys of ``mission.json`` (docs/specification.md#section-4)."""
         return {
             "problem": self.problem_name,
             "env": self.env,
@@ -245,7 +245,8 @@ class MissionLog:
         }
 
     def to_json(self) -> dict[str, Any]:
-        """The mission summary (SPEC section 4 ``mission`` keys) and the iteration records."""
+        """The mission summary (the ``mission`` keys of docs/specification.md#section-4) and the
+        iteration records."""
         d = self.summary()
         d.update(
             {

@@ -90,8 +90,8 @@ class Goal(Protocol):
     """What the mission must reach, as the search sees it.
 
     ``is_goal(cell)`` ends the navigation (the final approach follows); ``forbidden(cell)``
-    cells are never planned into. A specification (SPEC section 5) plugs in here without
-    touching the loop: ``on_enter(cell)`` is called for every cell the state enters (the start
+    cells are never planned into. A specification (docs/specification.md#section-5) plugs in here
+    without touching the loop: ``on_enter(cell)`` is called for every cell the state enters (the start
     cell first) and returns a reason when the goal can no longer be met (status ``violated``);
     ``approach_target(cell)`` says whether the final approach to ``x*`` follows. A goal may
     also have ``observe(edges, current)`` (optional, :class:`prts_verify.specs.SpecGoal` does):
@@ -195,7 +195,7 @@ class Choice:
 
 @dataclass(frozen=True)
 class NoMove:
-    """No move is planned, and why (SPEC erratum 12: the mission ends with a status).
+    """No move is planned, and why (the mission ends with a status, docs/specification.md#erratum-12).
 
     ``reachable_optimistic``: the goal is reachable from the current cell in the optimistic graph
     (uncertain edges allowed, ABSENT and avoided edges not); ``reachable_ignoring_avoided``: the
@@ -372,7 +372,7 @@ class RecoverablePlanner:
         g, c = view.graph, view.current
         targets = view.goal.goal_cells(g.nodes)
         # Own weights, not eq. (unknown weight): that one makes uncertain edges far from the
-        # explored cells the cheap ones (SPEC erratum 7) and pulls the search away from known
+        # explored cells the cheap ones (docs/specification.md#erratum-7) and pulls the search away from known
         # dynamics. Here an uncertain edge costs a fixed multiple of a certain one.
         W = {e: self._weight(g.edge_class(*e), view.hints.get(e))
              for e in _usable_weights(view) if view.tried_count(e) < self.retries}

@@ -329,11 +329,12 @@ def true_ground_truth(problem: Problem, system: Any = None, *, soundness: str = 
 
     ``"pwa"``: the vertex conditions under the true centre linearizations
     (:func:`prts_verify.reach.ground_truth`, Fig. 1 left). ``"nonlinear"``: the same
-    linearizations classified with the nonlinear margin ``rho`` (SPEC section 1) -- the edges a
-    planner working at ``nonlinear`` can ever certify, even with a perfect model. A sweep at
-    ``nonlinear`` draws its pairs from this set and counts sink entries against it; drawing them
-    from the ``pwa`` set would count tasks that no certified plan can solve (on the paper's grid
-    888 of the 1041 ``pwa`` edges survive).
+    linearizations classified with the nonlinear margin ``rho``
+    (docs/specification.md#soundness-levels) -- the edges a planner working at ``nonlinear``
+    can ever certify, even with a perfect model. A sweep at ``nonlinear`` draws its pairs from
+    this set and counts sink entries against it; drawing them from the ``pwa`` set would count
+    tasks that no certified plan can solve (on the paper's grid 888 of the 1041 ``pwa`` edges
+    survive).
 
     Parameters
     ----------
@@ -342,7 +343,7 @@ def true_ground_truth(problem: Problem, system: Any = None, *, soundness: str = 
     system : ControlAffineSystem, optional
         The true dynamics ``f, g`` (default: ``problem.system()``).
     soundness : {"pwa", "nonlinear"}
-        The soundness level (SPEC section 1).
+        The soundness level (docs/specification.md#soundness-levels).
     L_df, L_g : float, optional
         Lipschitz constants of ``grad f`` and ``g`` (Assumption 2) for ``rho`` at
         ``nonlinear``; default the problem's (unused at ``pwa``).

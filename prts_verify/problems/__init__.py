@@ -1,4 +1,4 @@
-"""Problem files (SPEC section 3) and the problems shipped with the toolbox."""
+"""Problem files (docs/specification.md#section-3) and the problems shipped with the toolbox."""
 
 from prts_verify.problems.loader import (
     BUILTIN_DIR,

@@ -1,4 +1,4 @@
-"""Problem files (SPEC section 3): TOML in, validated :class:`Problem` out.
+"""Problem files (docs/specification.md#section-3): TOML in, validated :class:`Problem` out.
 
 A problem states the system ``xdot = f(x) + g(x) u`` as formula strings over declared
 symbols, its assumed Lipschitz constants ``L_df``, ``L_g`` (Assumption 2), the partition
@@ -90,7 +90,8 @@ class Problem:
     description: str = ""
     source: str = ""
     raw: Mapping[str, Any] = field(default_factory=dict, repr=False)
-    specification: Specification | None = None  # [labels] / [specification] (SPEC section 5); None: F target
+    # [labels] / [specification] (docs/specification.md#section-5); None: F target
+    specification: Specification | None = None
     world: MuJoCoModelSpec | None = None  # the [world.mujoco] table (prts_verify.problems.world_table)
 
     @property
@@ -398,7 +399,7 @@ def parse_problem(doc: Mapping[str, Any], *, source: str = "") -> Problem:
 
 
 def load_problem(path: str | Path) -> Problem:
-    """Read and validate a problem file (SPEC section 3).
+    """Read and validate a problem file (docs/specification.md#section-3).
 
     Parameters
     ----------

@@ -4,7 +4,7 @@
 valid when, for every vertex ``j``, the narrowed strict row is :math:`> 0`, every narrowed
 non-strict row is :math:`\\le 0` (both evaluated with the exact :math:`|u_j|`, so the
 :math:`t \\ge |u|` relaxation of Prop. 1 plays no role in the check) and :math:`u_j \\in P_u`.
-By Prop. 1 (SPEC erratum 5) the true source system then satisfies (1a)-(2b) with the same
+By Prop. 1 (docs/specification.md#erratum-5) the true source system then satisfies (1a)-(2b) with the same
 controls.
 
 **ABSENT** (robust Lagrangian / Farkas form). For one vertex ``j`` and every closed orthant

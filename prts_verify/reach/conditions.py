@@ -62,7 +62,7 @@ Row = tuple[Fraction, ...]
 
 
 class Soundness(enum.Enum):
-    """What a CERTAIN verdict is relative to (SPEC section 1, "Soundness levels")."""
+    """What a CERTAIN verdict is relative to (docs/specification.md#soundness-levels)."""
 
     PWA = "pwa"
     NONLINEAR = "nonlinear"
@@ -74,7 +74,7 @@ class Soundness(enum.Enum):
         Parameters
         ----------
         value : Soundness or str
-            A member, or its name ``"pwa"`` / ``"nonlinear"`` (SPEC section 1).
+            A member, or its name ``"pwa"`` / ``"nonlinear"`` (docs/specification.md#soundness-levels).
         """
         if isinstance(value, cls):
             return value
@@ -257,7 +257,8 @@ class ControlSet:
         ----------
         sigma : tuple of m ints +-1, or None
             The orthant :math:`\\{\\sigma_k u_k \\ge 0\\}` (one of :attr:`signs`; the fixed sign
-            of Prop. 1-2's ``u^k / |u^k|``, SPEC erratum 5); None for all of ``P_u``.
+            of Prop. 1-2's ``u^k / |u^k|``, docs/specification.md#erratum-5); None for all of
+            ``P_u``.
         """
         return self._pieces.get(sigma, None) if sigma is not None else self.polytope.vertices
 
@@ -418,7 +419,8 @@ _GEOMS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 def nonlinear_rho(cell: CellGeometry, x_e: np.ndarray, P_u: ControlSet, L_df: float, L_g: float,
                   *, x_err: float = 0.0) -> float:
-    """Rigorous :math:`\\rho = L_{df} R^2/2 + L_g R \\max_{P_u}\\|u\\|` for one cell (SPEC section 1).
+    """Rigorous :math:`\\rho = L_{df} R^2/2 + L_g R \\max_{P_u}\\|u\\|` for one cell
+    (docs/specification.md#soundness-levels).
 
     ``R`` is the largest distance from the centre ``x_e`` to the cell's vertices, bounded above
     exactly in rationals before :func:`prts_verify.bounds.nonlinear_margin` rounds the formula up.
@@ -465,7 +467,8 @@ class EdgeProblem:
     Attributes
     ----------
     cell : CellGeometry
-        The source cell (for Prop. 1-2: the *unexplored* cell ``s``, SPEC erratum 6).
+        The source cell (for Prop. 1-2: the *unexplored* cell ``s``,
+        docs/specification.md#erratum-6).
     exit_facet : int
         Index ``e`` of the exit facet in ``cell``.
     model : AffineModel

@@ -1,10 +1,10 @@
 """Own-model decisions: the vertex conditions (1a)-(2b) under a cell's own affine model.
 
 Used for explored cells (identified model) and for the ground truth (true centre
-linearizations, SPEC section 1). At ``soundness="nonlinear"`` the CERTAIN side is tightened by
-``||n_i|| rho`` so that the certificate holds for the true ``f(x) + g(x) u`` in the cell;
-ABSENT always refers to the model itself (SPEC erratum 2: "no vertex-control certificate of
-this form exists"), so it is not tightened.
+linearizations, docs/specification.md#ground-truth). At ``soundness="nonlinear"`` the CERTAIN side is
+tightened by ``||n_i|| rho`` so that the certificate holds for the true ``f(x) + g(x) u`` in the cell;
+ABSENT always refers to the model itself (docs/specification.md#erratum-2: "no vertex-control
+certificate of this form exists"), so it is not tightened.
 """
 
 from __future__ import annotations
@@ -98,7 +98,7 @@ def classify_edge(
 
     Notes
     -----
-    Paper: conditions (1a)-(2b) with SPEC erratum 2.
+    Paper: conditions (1a)-(2b), corrected as in docs/specification.md#erratum-2.
     """
     sound = Soundness.parse(soundness)
     U = ControlSet.parse(P_u)
@@ -262,7 +262,8 @@ def _fill(out: dict, todo: list, cls: np.ndarray, marg: np.ndarray, slack: np.nd
 
 @dataclass(frozen=True, eq=False)
 class GroundTruth:
-    """Ground-truth edge set (SPEC section 1) with its verdicts; ``to_json`` gives SPEC section 4."""
+    """Ground-truth edge set (docs/specification.md#ground-truth) with its verdicts; ``to_json`` gives the
+    ``ground-truth`` object of docs/specification.md#section-4."""
 
     problem: str
     verdicts: dict[tuple[CellId, CellId], EdgeVerdict]
@@ -282,7 +283,7 @@ class GroundTruth:
         return out
 
     def to_json(self) -> dict[str, Any]:
-        """The SPEC section 4 ``ground-truth`` object."""
+        """The ``ground-truth`` object of docs/specification.md#section-4."""
         c = self.counts()
         return {
             "problem": self.problem,
@@ -343,7 +344,7 @@ def ground_truth(partition: Any, system: Any, P_u: object, *, name: str = "", ba
 
     Notes
     -----
-    Paper: Fig. 1 (left); eq. (piecewise affine) at every cell centre (SPEC section 1).
+    Paper: Fig. 1 (left); eq. (piecewise affine) at every cell centre (docs/specification.md#ground-truth).
     """
     table = cell_table(partition)
     lm = LinearizedModels.of(system, table.cells, table.centers, table.center_err)

@@ -1,15 +1,15 @@
 """The batched decision engine: LP proposals for many vertex systems, then certificates.
 
-Float proposes, exact disposes (STYLE.md). For a list of :class:`EdgeProblem` s:
+Float proposes, exact disposes (docs/ARCHITECTURE.md#layers-and-style). For a list of :class:`EdgeProblem` s:
 
 1. **CERTAIN side** (narrowed rows). For every vertex, maximize the narrowed strict row over
    the non-strict rows and ``P_u``, both tightened by ``LP_TIGHTEN`` (relative to the row
    size) so that the float optimum satisfies them exactly and not just to solver tolerance.
    With ``eps_B > 0`` the narrowed set is the union over the ``2^m`` closed sign orthants of
    linear pieces (``|u| = sigma * u`` there), solved either piecewise (``formulation=
-   "orthant"``) or as the single LP in ``(u, t)``, ``t >= |u|`` (``"t"``; SPEC erratum 5 says
-   they are equal, and the tests check it). An edge is CERTAIN when every vertex control
-   passes the rigorous check.
+   "orthant"``) or as the single LP in ``(u, t)``, ``t >= |u|`` (``"t"``;
+   docs/specification.md#erratum-5 says they are equal, and the tests check it). An edge is
+   CERTAIN when every vertex control passes the rigorous check.
 2. **ABSENT side** (expanded rows), for edges not CERTAIN. For every vertex and orthant piece,
    the dual LP :math:`\\min_{y \\ge 0} \\max_w (a - G^\\top y)^\\top w - y^\\top r_G` proposes
    Farkas multipliers (capped, so an infeasible non-strict part gives large multipliers and a
@@ -483,7 +483,7 @@ def decide_rows(
         ``problem_of(k)`` -> the :class:`EdgeProblem` of problem ``k`` (exact re-checks only).
     backend, formulation, exact_fallback, tighten, absent
         As for :func:`decide`: the proposal LP solver (verified, never trusted); ``"orthant"``
-        or ``"t"`` for the narrowed union of Prop. 1 (SPEC erratum 5); whether to re-check in
+        or ``"t"`` for the narrowed union of Prop. 1 (docs/specification.md#erratum-5); whether to re-check in
         rationals what the rigorous float path cannot decide; the relative tightening of the
         non-strict rows and ``P_u`` in the proposal LPs; whether to try Prop. 2 (ABSENT).
 
@@ -494,7 +494,8 @@ def decide_rows(
 
     Notes
     -----
-    Paper: conditions (1a)-(2b), Prop. 1 (narrow ineq), Prop. 2 (expand ineq); SPEC errata 2, 5.
+    Paper: conditions (1a)-(2b), Prop. 1 (narrow ineq), Prop. 2 (expand ineq), corrected as in
+    docs/specification.md#erratum-2 and docs/specification.md#erratum-5.
     """
     if formulation not in ("orthant", "t"):
         raise OptionError(f"formulation must be 'orthant' or 't', got {formulation!r}")
@@ -843,7 +844,8 @@ def decide(
 
     Notes
     -----
-    Paper: conditions (1a)-(2b), Prop. 1 (narrow ineq), Prop. 2 (expand ineq); SPEC errata 2, 5.
+    Paper: conditions (1a)-(2b), Prop. 1 (narrow ineq), Prop. 2 (expand ineq), corrected as in
+    docs/specification.md#erratum-2 and docs/specification.md#erratum-5.
     """
     if formulation not in ("orthant", "t"):
         raise OptionError(f"formulation must be 'orthant' or 't', got {formulation!r}")

@@ -1,4 +1,5 @@
-"""Feedback synthesis from certified vertex controls (paper eq. (controller), SPEC erratum 8).
+"""Feedback synthesis from certified vertex controls (paper eq. (controller);
+docs/specification.md#erratum-8).
 
 One affine law fitted to ``n + 1`` vertices of a non-simplex cell can leave ``P_u`` or break the
 conditions at the other vertices (erratum 8). The sound construction used here is the
@@ -115,7 +116,7 @@ def synthesize_feedback(certificate: Certificate) -> FeedbackLaw:
 
     Notes
     -----
-    Paper: eq. (controller), per simplex of the triangulation (SPEC erratum 8).
+    Paper: eq. (controller), per simplex of the triangulation (docs/specification.md#erratum-8).
     """
     if not isinstance(certificate, Certificate) or certificate.kind is not CertificateKind.VERTEX_CONTROLS:
         raise CertificateError("synthesize_feedback needs a vertex-controls (CERTAIN) certificate")
@@ -147,7 +148,7 @@ class ApproachLaw:
     closed loop is :math:`\\dot x = k (x^* - x)`. The projection onto a box ``P_u`` is
     coordinatewise clipping. This law carries no certificate: it is the best effort of the
     identified model inside the target cell, and the mission reports the distance reached
-    (SPEC erratum 12).
+    (docs/specification.md#erratum-12).
     """
 
     A: np.ndarray
@@ -188,7 +189,8 @@ def approach_law(model, P_u: object, x_star: object, *, gain: float = 4.0) -> Ap
 # ----------------------------------------------------------------------------- single affine law
 @dataclass(frozen=True, eq=False)
 class AffineFeedback:
-    """One affine law :math:`u = F x + g` on the whole cell (SPEC erratum 8, the LP in ``(F, g)``).
+    """One affine law :math:`u = F x + g` on the whole cell (the LP in ``(F, g)`` of
+    docs/specification.md#erratum-8).
 
     Its vertex controls :math:`u_j = F v_j + g` were checked exactly (rationals) against the
     (narrowed) vertex conditions and ``P_u``; since ``u`` and the closed-loop model velocity are
@@ -233,7 +235,7 @@ def synthesize_affine_feedback(certificate_or_problem: object, *, backend: objec
                u_j \\in P_u,\\ t_j \\ge |u_j|
 
     with the narrowed rows of the problem (``|u|`` replaced by ``t``, Prop. 1 as one LP,
-    SPEC erratum 5). The answer is checked exactly at every vertex with the exact ``|u_j|``.
+    docs/specification.md#erratum-5). The answer is checked exactly at every vertex with the exact ``|u_j|``.
 
     Parameters
     ----------

@@ -1,10 +1,11 @@
-"""Predicted reachability of unexplored cells: Propositions 1 and 2 (SPEC errata 5, 6).
+"""Predicted reachability of unexplored cells: Propositions 1 and 2
+(docs/specification.md#erratum-5, docs/specification.md#erratum-6).
 
 For an unexplored source cell ``s`` and an explored reference ``r``, the rows are formed with
 the vertices and facets of ``s`` and the model ``(A_r, B_r, c_r)`` of ``r``, perturbed by the
 Appendix A bounds of the pair: :math:`\\varepsilon_B \\ge \\|B_s - B_r\\|` and
 :math:`\\delta_j \\ge \\|(A_s v_j + c_s) - (A_r v_j + c_r)\\|` (``bounds="paper"``:
-:math:`\\varepsilon_A\\|v_j\\| + \\varepsilon_c`; ``"tight"``: SPEC erratum 4).
+:math:`\\varepsilon_A\\|v_j\\| + \\varepsilon_c`; ``"tight"``: docs/specification.md#erratum-4).
 
 * Prop. 1 (narrowed set feasible at every vertex) => CERTAIN for the true centre model of ``s``;
   solved as one LP per vertex in ``(u, t)``, ``t >= |u|``, or as the union of its ``2^m``
@@ -101,7 +102,8 @@ def predict_edge(
         Proposal LP solver (verified, never trusted; :func:`prts_verify.reach.engine.decide`).
     formulation : {"orthant", "t"}
         How Prop. 1's union over the ``2^m`` sign orthants is solved: one LP per orthant or
-        the single LP with ``t >= |u|`` (SPEC erratum 5; equal answers).
+        the single LP with ``t >= |u|`` (docs/specification.md#erratum-5; equal
+        answers).
 
     Returns
     -------
@@ -114,7 +116,8 @@ def predict_edge(
 
     Notes
     -----
-    Paper: Prop. 1 eq. (narrow ineq), Prop. 2 eq. (expand ineq); SPEC errata 5, 6.
+    Paper: Prop. 1 eq. (narrow ineq), Prop. 2 eq. (expand ineq); roles and orthants as in
+    docs/specification.md#erratum-5 and docs/specification.md#erratum-6.
     """
     prob = prediction_problem(cell_s, exit_facet, model_r, bound, P_u, rho=rho)
     dec = decide([prob], backend=backend, formulation=formulation)[0]
@@ -153,7 +156,8 @@ def prediction_problem(cell_s: Any, exit_facet: int, model_r: AffineModel, bound
 
     Notes
     -----
-    Paper: Prop. 1 eq. (narrow ineq), Prop. 2 eq. (expand ineq), Appendix A; SPEC errata 4-6.
+    Paper: Prop. 1 eq. (narrow ineq), Prop. 2 eq. (expand ineq), Appendix A; corrected as in
+    docs/specification.md#erratum-4, docs/specification.md#erratum-5 and docs/specification.md#erratum-6.
     """
     geom = cell_s if isinstance(cell_s, CellGeometry) else CellGeometry.of(cell_s)
     if not hasattr(bound, "eps_B") or not hasattr(bound, "delta"):
@@ -207,7 +211,7 @@ def predict_edges(
     Notes
     -----
     The bounds relate the *true centre linearizations* of ``r`` and ``s``; with an identified
-    reference model the identification error is not covered (SPEC erratum 10).
+    reference model the identification error is not covered (docs/specification.md#erratum-10).
     """
     sound = Soundness.parse(soundness)
     U = ControlSet.parse(P_u)
@@ -357,7 +361,7 @@ def predict_edges(
 def combine_verdicts(
     verdicts: Mapping[tuple[CellId, CellId, CellId], EdgeVerdict],
 ) -> tuple[dict[tuple[CellId, CellId], EdgeClass], list[tuple[CellId, CellId]]]:
-    """Combine the verdicts of all references per edge (SPEC "Edge classes").
+    """Combine the verdicts of all references per edge (docs/specification.md#edge-classes).
 
     Returns ``(classes, conflicts)``: CERTAIN if any reference proves it, ABSENT if any proves
     absence; edges where both happen are listed in ``conflicts`` (a bug to report) and kept
@@ -385,7 +389,7 @@ def _counts(classes: Iterable[EdgeClass]) -> dict[str, int]:
 
 @dataclass(frozen=True, eq=False)
 class PredictionReport:
-    """What ``prts-verify predict`` prints (SPEC section 4)."""
+    """What ``prts-verify predict`` prints (docs/specification.md#section-4)."""
 
     bounds: str
     soundness: str
@@ -400,7 +404,7 @@ class PredictionReport:
         return [k for k, v in self.verdicts.items() if v.edge_class.contradicts(self.truth[(k[1], k[2])])]
 
     def to_json(self) -> dict[str, Any]:
-        """The SPEC section 4 ``predict`` object."""
+        """The ``predict`` object of docs/specification.md#section-4."""
         c = _counts(v.edge_class for v in self.verdicts.values())
         cc = _counts(self.combined.values())
         cu = sum(v.contradicts(self.truth[k]) for k, v in self.combined.items())
@@ -483,7 +487,7 @@ def predict_all(
     Returns
     -------
     PredictionReport
-        ``to_json()`` has the SPEC section 4 keys.
+        ``to_json()`` has the keys of docs/specification.md#section-4.
     """
     sound = Soundness.parse(soundness)
     gt = truth if truth is not None else ground_truth(partition, system, P_u, backend=backend)

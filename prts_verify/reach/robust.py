@@ -4,7 +4,7 @@ The classification LP maximizes the exit-facet velocity, so its optimum puts the
 rows ``n_i^T xdot <= 0`` *at equality* (up to the tiny tightening of
 :data:`~prts_verify.numeric.LP_TIGHTEN`). Any certificate proves the edge, but a law built
 from such controls sends the true system out through a side facet at the first model error
-(SPEC erratum 11). For *synthesis* we therefore re-solve, per vertex,
+(docs/specification.md#erratum-11). For *synthesis* we therefore re-solve, per vertex,
 
 .. math::
 

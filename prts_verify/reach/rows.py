@@ -1,6 +1,6 @@
 """Flat, vectorized vertex rows of many :class:`EdgeProblem` s at once.
 
-Vertices share no variables (SPEC erratum 5), so every (edge, vertex) pair is an independent
+Vertices share no variables (docs/specification.md#erratum-5), so every (edge, vertex) pair is an independent
 tiny system in ``u``. :func:`flatten` stacks them into :class:`VertexRows` blocks, one per
 number ``R`` of non-strict rows (``|W_j \\ {e}|``), so that one numpy call handles thousands.
 """
@@ -69,9 +69,9 @@ class VertexRows:
             rows raised by ``||n|| (delta + rho)``, the B-term against the control) or
             ``EXPANDED`` (Prop. 2, eq. (expand ineq): the opposite signs, by ``||n|| delta``).
         sigma : (m,) float array of +-1, or None
-            The fixed sign of the orthant piece, so that ``|u| = sigma * u`` there (SPEC
-            erratum 5); None leaves out the ``eps_B`` term (the block has ``eps_B = 0``, or
-            the caller adds it through ``t >= |u|``, the engine's ``"t"`` formulation).
+            The fixed sign of the orthant piece, so that ``|u| = sigma * u`` there
+            (docs/specification.md#erratum-5); None leaves out the ``eps_B`` term (the block has
+            ``eps_B = 0``, or the caller adds it through ``t >= |u|``, the engine's ``"t"`` formulation).
 
         Returns
         -------

@@ -1,4 +1,5 @@
-"""Prop. 1 with the tighter B-term :math:`\\varepsilon_B \\|n\\| \\|u\\|_2` (SPEC erratum 5): one SOCP per vertex.
+"""Prop. 1 with the tighter B-term :math:`\\varepsilon_B \\|n\\| \\|u\\|_2`: one SOCP per vertex
+(docs/specification.md#erratum-5).
 
 Why
 ---
@@ -50,7 +51,7 @@ makes the check at least as permissive as the L1 check on the same ``u`` even wh
 root rounds up). CERTAIN needs every strict row ``> 0`` and every non-strict row ``<= 0`` at every
 vertex; the :class:`SocpCertificate` (problem + controls) repeats that check from scratch in
 :meth:`SocpCertificate.verify`. The verdict's ``slack_lower`` is the exact minimum strict-row
-value rounded down (a valid ``c1`` of the time bound, SPEC erratum 9). This option only ever
+value rounded down (a valid ``c1`` of the time bound, docs/specification.md#erratum-9). This option only ever
 proves CERTAIN: everything else is UNCERTAIN (ABSENT stays with Prop. 2, whose union is not
 convex).
 
@@ -145,7 +146,7 @@ def socp_vertex_value(problem: EdgeProblem, j: int, u: object, *, exact: tuple |
 
     Notes
     -----
-    Paper: Prop. 1 (narrow ineq) with the B-term ``eps_B ||n|| ||u||_2`` (SPEC erratum 5).
+    Paper: Prop. 1 (narrow ineq) with the B-term ``eps_B ||n|| ||u||_2`` (docs/specification.md#erratum-5).
     """
     ua = np.asarray(u, dtype=np.float64).reshape(-1)
     if ua.shape != (problem.model.m,) or not np.all(np.isfinite(ua)):
@@ -356,8 +357,8 @@ def decide_socp(prob: EdgeProblem) -> EdgeVerdict:
 
     Notes
     -----
-    Paper: Prop. 1 (narrow ineq) with the tighter B-term ``eps_B ||n|| ||u||_2`` (SPEC
-    erratum 5); never ABSENT (Prop. 2's union is not convex).
+    Paper: Prop. 1 (narrow ineq) with the tighter B-term ``eps_B ||n|| ||u||_2``
+    (docs/specification.md#erratum-5); never ABSENT (Prop. 2's union is not convex).
     """
     geom, model_r = prob.cell, prob.model
     facet = int(prob.exit_facet)

@@ -250,9 +250,11 @@ class JobResults:
         Each job's ``eps_B`` (Appendix A: ``L_g ||x_2 - x_1||``), the B-term of Prop. 1-2.
     delta : (N, max M) float array or None
         Per-vertex perturbation ``delta(v_j)`` of each job (Appendix A's ``eps_A ||v|| +
-        eps_c`` or SPEC erratum 4's tight bound, plus any model enclosure); None means zeros.
+        eps_c`` or the tight bound of docs/specification.md#erratum-4, plus any model enclosure); None
+        means zeros.
     rho : (N,) float array
-        Each job's nonlinearity margin (SPEC section 1, ``nonlinear`` soundness; 0 for ``pwa``).
+        Each job's nonlinearity margin (``nonlinear`` soundness, docs/specification.md#soundness-levels;
+        0 for ``pwa``).
     """
 
     def __init__(self, partition: Any, cells: list, facet: np.ndarray, models: list, model_idx: np.ndarray,
@@ -332,8 +334,8 @@ def run_jobs(
         Proposal LP solver (:func:`prts_verify.reach.lp.get_backend`); its answers are
         verified, never trusted.
     formulation : {"orthant", "t"}
-        How the narrowed union over the ``2^m`` sign orthants of Prop. 1 is solved (SPEC
-        erratum 5; :func:`prts_verify.reach.engine.decide`).
+        How the narrowed union over the ``2^m`` sign orthants of Prop. 1 is solved
+        (docs/specification.md#erratum-5; :func:`prts_verify.reach.engine.decide`).
     chunk : int
         Jobs per engine call (:data:`CHUNK_JOBS`), reduced for cells with more than 4
         vertices so that the vertex systems per call stay bounded.

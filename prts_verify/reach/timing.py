@@ -1,4 +1,5 @@
-"""Upper bound of the time to reach the exit facet (paper Sec. IV-B, SPEC erratum 9).
+"""Upper bound of the time to reach the exit facet (paper Sec. IV-B;
+docs/specification.md#erratum-9).
 
 Under the piecewise-affine law of :mod:`prts_verify.reach.feedback`,
 :math:`\\tfrac{d}{dt} n_e^\\top x \\ge c_1` on the whole cell, with :math:`c_1` the rigorous lower

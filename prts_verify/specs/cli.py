@@ -23,7 +23,7 @@ def add_spec_command(sub: argparse._SubParsersAction, write_json: Callable[[str 
     load_problem : callable
         ``load_problem(source) -> Problem``, the CLI's problem loader.
     """
-    p = sub.add_parser("spec", help="print a problem's labelled cells and the automaton of its formula (SPEC section 5)")
+    p = sub.add_parser("spec", help="print a problem's labelled cells and the automaton of its formula (docs/specification.md#section-5)")
     p.add_argument("file", help="problem file or shipped problem name (e.g. 'paper_reach_avoid')")
     p.add_argument("--formula", default=None, help="check this LTLf formula against the file's labels instead")
     p.add_argument("--json", default=None, help="also write the report as JSON")

@@ -40,11 +40,12 @@ def test_strong_drift_absent_against_it_certain_with_it():
 
 
 def test_shared_orthant_reading_of_prop2_is_unsound():
-    """Documented counterexample (SPEC erratum 5): xdot2 = (x2 - 1/2) + u2, xdot1 = u1, exit +x1.
+    """Documented counterexample: xdot2 = (x2 - 1/2) + u2, xdot1 = u1, exit +x1.
 
     Vertex (0,0) needs u2 >= 1/2 (stay above x2 = 0), vertex (0,1) needs u2 <= -1/2: the edge
     exists (CERTAIN, verified), yet every sign orthant *shared by all vertices* is infeasible,
-    so the single-orthant reading of Prop. 2 would declare it ABSENT."""
+    so the single-orthant reading of Prop. 2 would declare it ABSENT
+    (docs/specification.md#erratum-5)."""
     A = np.array([[0.0, 0.0], [0.0, 1.0]])
     model = AffineModel(A, np.eye(2), np.array([0.0, -0.5]))
     v = classify_edge(SQUARE, 1, model, U1)

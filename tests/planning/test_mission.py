@@ -29,7 +29,7 @@ def _mission(problem, system, **overrides):
 # With the paper's bounds Prop. 1-2 decide a third of the edges (tight: three quarters), the
 # planner leans on uncertain edges and, at the paper's gamma = 100, walks west along a row into
 # the sink cell (0, 8), where the drift cannot be resisted (status no_path; see the README).
-# A smaller gamma makes it explore near known dynamics (SPEC erratum 7) and it reaches.
+# A smaller gamma makes it explore near known dynamics (docs/specification.md#erratum-7) and it reaches.
 @pytest.fixture(scope="module", params=[("tight", 100.0), ("paper", 1.0)], ids=["tight", "paper-gamma1"])
 def paper_mission(request, paper):
     problem, system = paper

@@ -1,6 +1,6 @@
 """Soundness campaigns: zero violations on a tiny campaign, determinism under chunking,
-resume == uninterrupted, SPEC section 4 keys, reproducers, and a negative control (understated
-Lipschitz constants) showing that every check can fail."""
+resume == uninterrupted, the keys of docs/specification.md#section-4, reproducers, and a negative
+control (understated Lipschitz constants) showing that every check can fail."""
 
 from __future__ import annotations
 

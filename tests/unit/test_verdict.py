@@ -1,6 +1,6 @@
-"""The one verdict type and the one combination rule (``prts_verify/verdict.py``, SPEC "Edge
-classes"): the rule's cases, its tie-breaks, and that the graph and ``reach.predict`` -- its two
-users -- reach the same classes and conflicts on the same verdicts."""
+"""The one verdict type and the one combination rule (``prts_verify/verdict.py``,
+docs/specification.md#edge-classes): the rule's cases, its tie-breaks, and that the graph and
+``reach.predict`` -- its two users -- reach the same classes and conflicts on the same verdicts."""
 
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
-"""Prop. 1 with the ``eps_B ||n|| ||u||_2`` B-term (SPEC erratum 5, ``reach/socp.py``): never more
-conservative than the L1 form, sound for the true source model, exactly re-verifiable, and
+"""Prop. 1 with the ``eps_B ||n|| ||u||_2`` B-term (docs/specification.md#erratum-5, ``reach/socp.py``):
+never more conservative than the L1 form, sound for the true source model, exactly re-verifiable, and
 robust to a lying solver."""
 
 from __future__ import annotations
