@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from prts_verify.cells import cell_to_json
 from prts_verify.errors import DimensionError, GraphError, NonFiniteError
 from prts_verify.verdict import CellId, Combination, Combine, EdgeClass, EdgeVerdict, combine
 
@@ -97,15 +98,6 @@ def _positive_finite(value: object, name: str) -> float:
     if v <= 0:
         raise GraphError(f"{name}: expected a positive number, got {v!r}")
     return v
-
-
-def _jsonable(cid: CellId) -> Any:
-    """Cell id as JSON: tuples become lists (docs/specification.md#section-4), ints stay ints."""
-    if isinstance(cid, tuple):
-        return [_jsonable(c) for c in cid]
-    if isinstance(cid, np.integer):
-        return int(cid)
-    return cid
 
 
 class PredictiveGraph:
@@ -321,7 +313,7 @@ class PredictiveGraph:
         """Plain JSON-able ``{"[s, t]": class name}`` of every candidate edge (cell ids as lists)."""
         keys = self.__dict__.get("_snapshot_keys")
         if keys is None:  # a mission logs one snapshot per iteration: encode the edges once
-            keys = self.__dict__["_snapshot_keys"] = [json.dumps([_jsonable(s), _jsonable(t)]) for s, t in self._edges]
+            keys = self.__dict__["_snapshot_keys"] = [json.dumps([cell_to_json(s), cell_to_json(t)]) for s, t in self._edges]
         info = self._info
         return {k: info[e].edge_class.name for k, e in zip(keys, self._edges)}
 

@@ -15,20 +15,20 @@ a documented, deterministic rule.
 from __future__ import annotations
 
 import math
-from collections.abc import Hashable, Iterator, Sequence
+from collections.abc import Iterator, Sequence
 from fractions import Fraction
 from functools import cached_property
 from itertools import product
 
 import numpy as np
 
+from prts_verify.cells import CellId
 from prts_verify.errors import DimensionError, OutsideDomainError, PartitionError
 from prts_verify.geometry import Polytope
 from prts_verify.numeric import readonly, to_fraction_vector
 
 __all__ = ["CellId", "GridPartition", "Partition", "PolytopePartition", "direction_name"]
 
-CellId = Hashable
 Edge = tuple[CellId, CellId, int]
 
 

@@ -15,10 +15,11 @@ from __future__ import annotations
 
 import enum
 import math
-from collections.abc import Hashable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, fields
 from typing import Any
 
+from prts_verify.cells import CellId, cell_to_json
 from prts_verify.errors import OptionError
 
 __all__ = [
@@ -32,8 +33,6 @@ __all__ = [
     "new_verdict",
 ]
 
-CellId = Hashable
-"""An opaque cell id: an int tuple ``(i_1, ..., i_n)`` on grids, an int otherwise."""
 
 
 class EdgeClass(enum.Enum):
@@ -109,10 +108,6 @@ class _LazyCertificate:
 
     def __set__(self, obj: Any, value: Any) -> None:
         obj.__dict__[self.key] = value
-
-
-def _jsonable_cell(c: object) -> object:
-    return list(c) if isinstance(c, tuple) else c
 
 
 @dataclass(frozen=True, eq=False)
@@ -196,13 +191,13 @@ class EdgeVerdict:
     def to_json(self) -> dict[str, Any]:
         """The verdict as a JSON object (cells as lists)."""
         return {
-            "source": _jsonable_cell(self.source),
-            "target": _jsonable_cell(self.target),
+            "source": cell_to_json(self.source),
+            "target": cell_to_json(self.target),
             "facet": self.facet,
             "class": self.edge_class.value,
             "margin": None if math.isnan(self.margin) or math.isinf(self.margin) else self.margin,
             "reason": self.reason,
-            "reference": _jsonable_cell(self.reference),
+            "reference": cell_to_json(self.reference),
         }
 
     def __repr__(self) -> str:

@@ -41,6 +41,7 @@ from typing import Any
 
 import numpy as np
 
+from prts_verify.cells import cell_to_json
 from prts_verify.dynamics.affine import AffineModel
 from prts_verify.dynamics.sysid import identify
 from prts_verify.envs.base import Environment
@@ -52,7 +53,7 @@ from prts_verify.errors import (
     SimulationDivergedError,
 )
 from prts_verify.graph import EdgeClass, EdgeVerdict, PredictiveGraph
-from prts_verify.planning.log import IdentificationRecord, IterationRecord, MissionLog, cell_key
+from prts_verify.planning.log import IdentificationRecord, IterationRecord, MissionLog
 from prts_verify.planning.planners import (
     Choice,
     Goal,
@@ -447,7 +448,7 @@ class Mission:
             gt_pairs = [(s, t) for s, t in ground_truth_edges]
         self._gt_good: set | None = None
         if gt_pairs is not None:
-            self.log.ground_truth = [[cell_key(s), cell_key(t)] for s, t in gt_pairs]
+            self.log.ground_truth = [[cell_to_json(s), cell_to_json(t)] for s, t in gt_pairs]
             self._gt_good = _cells_reaching(gt_pairs, self.goal.goal_cells(part.cells))
             self.log.sink_entries = 0
         self.centers = {c: part.center_float(c) for c in part.cells}
@@ -568,7 +569,7 @@ class Mission:
             if base is None or bool(part.cell(cur).contains_float(self.env.state)):
                 self.log.notes.append(f"iteration {it}: identification in {cur} failed: {e}")
                 st.end(MissionStatus.STUCK, f"identification in {cur} failed (rank-deficient or unusable data): {e}",
-                       cell=cell_key(cur))
+                       cell=cell_to_json(cur))
                 return False
             # A transit crossed the cell before it was determined: it stays unexplored.
             _record_world(self.env, st.ts, st.xs, st.us)
@@ -697,7 +698,7 @@ class Mission:
                 return
             st.end(MissionStatus.STUCK,
                    f"the state could not be moved out of {cur} toward {nxt}: {st.failures} segments in a row ended "
-                   "inside the cell (re-identified each time)", cell=cell_key(cur))
+                   "inside the cell (re-identified each time)", cell=cell_to_json(cur))
             return
         if entered is not None:
             # The rest of the planned path: the transit law of the cell entered heads for its next cell.
@@ -971,7 +972,7 @@ class Mission:
         violation = self.goal.on_enter(cell)
         log.cells.append(cell)
         if violation and st.status is MissionStatus.RUNNING:
-            st.end(MissionStatus.VIOLATED, violation, cell=cell_key(cell))
+            st.end(MissionStatus.VIOLATED, violation, cell=cell_to_json(cell))
         if cell not in st.visited:
             st.visited.append(cell)
         st.just_entered = True
@@ -979,7 +980,7 @@ class Mission:
         if self._gt_good is not None and a in self._gt_good and cell not in self._gt_good:
             log.sink_entries = (log.sink_entries or 0) + 1
             log.sink_entry_records.append(
-                {"from": cell_key(a), "to": cell_key(cell), "planned": planned, "iteration": st.iteration - 1,
+                {"from": cell_to_json(a), "to": cell_to_json(cell), "planned": planned, "iteration": st.iteration - 1,
                  "move_kind": log.iterations[-1].move_kind if planned and log.iterations else None}
             )
 
@@ -997,7 +998,7 @@ class Mission:
 
     def _end_no_path(self, it: int, nm: NoMove, t_it: float, t_upd: float, t_search: float) -> None:
         st = self.state
-        visited_ok = [cell_key(c) for c in nm.reachable_from_visited if c != st.current]
+        visited_ok = [cell_to_json(c) for c in nm.reachable_from_visited if c != st.current]
         if nm.reachable_optimistic:
             where = "the goal is still reachable from here in the optimistic graph"
         elif nm.reachable_ignoring_avoided:
@@ -1008,7 +1009,7 @@ class Mission:
                    if visited_ok else "; it is unreachable from every visited cell")
         st.end(MissionStatus.NO_PATH, f"{nm.reason}: {where}{earlier}",
                reachable_optimistic=nm.reachable_optimistic, reachable_ignoring_avoided=nm.reachable_ignoring_avoided,
-               reachable_from_visited=visited_ok, cell=cell_key(st.current))
+               reachable_from_visited=visited_ok, cell=cell_to_json(st.current))
         self.log.iterations.append(
             _it_record(it, st.current, None, None, None, None, False, 0.0, "no_path", self.graph, t_it, t_upd, t_search,
                        reason_text=st.ending["reason"])
@@ -1291,7 +1292,7 @@ def _it_record(it, cell, path, nxt, entered, edge_class, certified, seg, reason,
 
 def _jsonable(rec: Any) -> dict[str, Any]:
     """A Flip or Conflict of the graph as plain JSON (edge classes by name, no certificates)."""
-    out: dict[str, Any] = {"edge": [cell_key(c) for c in rec.edge], "iteration": rec.iteration}
+    out: dict[str, Any] = {"edge": [cell_to_json(c) for c in rec.edge], "iteration": rec.iteration}
     for name in ("old", "new", "certain", "absent"):
         info = getattr(rec, name, None)
         if info is not None:

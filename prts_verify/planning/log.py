@@ -26,10 +26,10 @@ from typing import Any
 
 import numpy as np
 
+from prts_verify.cells import cell_from_json, cell_to_json
 from prts_verify.errors import PrtsError
 
-__all__ = ["MissionLog", "IterationRecord", "IdentificationRecord", "load_log", "cell_key", "parse_cell",
-           "software_versions"]
+__all__ = ["MissionLog", "IterationRecord", "IdentificationRecord", "load_log", "software_versions"]
 
 #: The distributions whose versions decide a mission's floating-point results (the lock pins them).
 _NUMERIC_DISTRIBUTIONS = ("prts_verify", "numpy", "scipy", "mujoco", "cvxpy", "clarabel", "highspy", "pycddlib",
@@ -54,33 +54,6 @@ def software_versions() -> dict[str, str]:
     return out
 
 
-def cell_key(cid: Any) -> Any:
-    """JSON form of a cell id: int tuples become lists (docs/specification.md#section-4).
-
-    Parameters
-    ----------
-    cid : tuple of int, int or other cell id
-        A grid cell id ``(i_1, ..., i_n)`` (becomes a list of Python ints), a general
-        partition's cell number (a Python int, numpy integers included), or anything else,
-        passed through unchanged.
-    """
-    if isinstance(cid, tuple):
-        return [int(i) for i in cid]
-    return int(cid) if isinstance(cid, (int, np.integer)) else cid
-
-
-def parse_cell(obj: Any) -> Any:
-    """Inverse of :func:`cell_key`.
-
-    Parameters
-    ----------
-    obj : list of int, int or other JSON value
-        A cell id read from JSON: a list becomes the grid cell id tuple, anything else is
-        returned unchanged.
-    """
-    return tuple(int(i) for i in obj) if isinstance(obj, list) else obj
-
-
 @dataclass(frozen=True)
 class IdentificationRecord:
     """One run of Algorithm 2 in one cell."""
@@ -96,7 +69,7 @@ class IdentificationRecord:
     def to_json(self) -> dict[str, Any]:
         """The record as a JSON object."""
         return {
-            "cell": cell_key(self.cell),
+            "cell": cell_to_json(self.cell),
             "center": self.center,
             "A": self.A,
             "B": self.B,
@@ -114,7 +87,7 @@ class IdentificationRecord:
         d : dict
             A JSON object with the keys of :meth:`to_json` (``model_error`` may be missing).
         """
-        return cls(parse_cell(d["cell"]), d["center"], d["A"], d["B"], d["c"], d["diagnostics"], d.get("model_error"))
+        return cls(cell_from_json(d["cell"]), d["center"], d["A"], d["B"], d["c"], d["diagnostics"], d.get("model_error"))
 
 
 @dataclass(frozen=True)
@@ -142,10 +115,10 @@ class IterationRecord:
             "move_kind": self.move_kind,
             "reason": self.reason,
             "index": self.index,
-            "cell": cell_key(self.cell),
-            "path": None if self.path is None else [cell_key(c) for c in self.path],
-            "next_cell": cell_key(self.next_cell) if self.next_cell is not None else None,
-            "entered": cell_key(self.entered) if self.entered is not None else None,
+            "cell": cell_to_json(self.cell),
+            "path": None if self.path is None else [cell_to_json(c) for c in self.path],
+            "next_cell": cell_to_json(self.next_cell) if self.next_cell is not None else None,
+            "entered": cell_to_json(self.entered) if self.entered is not None else None,
             "edge_class": self.edge_class,
             "certified": self.certified,
             "segment_time": self.segment_time,
@@ -167,10 +140,10 @@ class IterationRecord:
         """
         return cls(
             d["index"],
-            parse_cell(d["cell"]),
-            None if d["path"] is None else [parse_cell(c) for c in d["path"]],
-            parse_cell(d["next_cell"]) if d["next_cell"] is not None else None,
-            parse_cell(d["entered"]) if d["entered"] is not None else None,
+            cell_from_json(d["cell"]),
+            None if d["path"] is None else [cell_from_json(c) for c in d["path"]],
+            cell_from_json(d["next_cell"]) if d["next_cell"] is not None else None,
+            cell_from_json(d["entered"]) if d["entered"] is not None else None,
             d["edge_class"],
             d["certified"],
             d["segment_time"],
@@ -229,7 +202,7 @@ class MissionLog:
             "env": self.env,
             "schema": "prts-verify/1",
             "status": self.status,
-            "cells": [cell_key(c) for c in self.cells],
+            "cells": [cell_to_json(c) for c in self.cells],
             "identifications": len(self.identifications),
             "unintended_transitions": self.unintended_transitions,
             "safety_violations": self.safety_violations,
@@ -344,7 +317,7 @@ def load_log(path: str | Path) -> MissionLog:
         start=data["start"],
         target=data["target"],
         status=data["status"],
-        cells=[parse_cell(c) for c in data["cells"]],
+        cells=[cell_from_json(c) for c in data["cells"]],
         identifications=[IdentificationRecord.from_json(r) for r in data["identification_records"]],
         iterations=[IterationRecord.from_json(r) for r in data["iterations"]],
         unintended_transitions=data["unintended_transitions"],

@@ -36,10 +36,11 @@ from __future__ import annotations
 import enum
 import heapq
 import math
-from collections.abc import Callable, Hashable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
+from prts_verify.cells import CellId
 from prts_verify.errors import GraphError
 from prts_verify.graph import EdgeClass, PredictiveGraph
 
@@ -58,7 +59,6 @@ __all__ = [
     "make_planner",
 ]
 
-CellId = Hashable
 
 
 class PlannerKind(enum.Enum):

@@ -24,13 +24,13 @@ identified linearization. Any other entry into a forbidden cell is an unintended
 
 from __future__ import annotations
 
-from collections.abc import Hashable, Iterable, Mapping
+from collections.abc import Iterable, Mapping
 
+from prts_verify.cells import CellId
 from prts_verify.specs.labels import TARGET, Specification
 
 __all__ = ["SpecGoal"]
 
-CellId = Hashable
 
 
 class SpecGoal:

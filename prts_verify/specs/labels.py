@@ -12,12 +12,13 @@ Without ``[specification]`` the formula is ``F target``: today's missions.
 
 from __future__ import annotations
 
-from collections.abc import Hashable, Iterable, Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from fractions import Fraction
 from types import MappingProxyType
 from typing import Any
 
+from prts_verify.cells import CellId
 from prts_verify.errors import ProblemFileError, PrtsError
 from prts_verify.geometry import Polytope
 from prts_verify.numeric import to_exact_fraction
@@ -26,7 +27,6 @@ from prts_verify.specs.automaton import LABEL_NAME, RESERVED_NAMES, Automaton, p
 
 __all__ = ["Labelling", "Specification", "parse_specification", "DEFAULT_FORMULA", "TARGET"]
 
-CellId = Hashable
 
 #: The predefined label: the cell containing the mission's target ``x*``.
 TARGET = "target"

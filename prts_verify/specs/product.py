@@ -13,14 +13,14 @@ from __future__ import annotations
 import heapq
 import math
 from collections import deque
-from collections.abc import Hashable, Iterable, Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
+from prts_verify.cells import CellId
 from prts_verify.specs.labels import Specification
 
 __all__ = ["ProductRun", "accepting_distances", "accepting_run"]
 
-CellId = Hashable
 
 
 @dataclass(frozen=True)

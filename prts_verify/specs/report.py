@@ -2,17 +2,13 @@
 
 from __future__ import annotations
 
-from collections.abc import Hashable
 from typing import Any
 
+from prts_verify.cells import cell_to_json
 from prts_verify.specs.labels import Specification
 from prts_verify.specs.product import accepting_run
 
 __all__ = ["spec_report", "format_spec_report"]
-
-
-def _key(c: Hashable) -> Any:
-    return [int(v) for v in c] if isinstance(c, tuple) else c
 
 
 def spec_report(spec: Specification, partition: Any, start: Any = None) -> dict[str, Any]:
@@ -32,7 +28,7 @@ def spec_report(spec: Specification, partition: Any, start: Any = None) -> dict[
         "formula": spec.formula,
         "explicit": spec.explicit,
         "normalized": A.formula,
-        "labels": {name: sorted(_key(c) for c in cells) for name, cells in sorted(spec.labelling.cells.items())},
+        "labels": {name: sorted(cell_to_json(c) for c in cells) for name, cells in sorted(spec.labelling.cells.items())},
         "automaton": {
             "atoms": list(A.atoms),
             "states": A.num_states,
@@ -44,9 +40,9 @@ def spec_report(spec: Specification, partition: Any, start: Any = None) -> dict[
     }
     if start is not None:
         run = accepting_run(spec, start, partition.candidate_edges())
-        out["start_cell"] = _key(start)
+        out["start_cell"] = cell_to_json(start)
         out["structural_run"] = None if run is None else {
-            "cells": [_key(c) for c in run.cells], "states": list(run.states), "moves": len(run.cells) - 1}
+            "cells": [cell_to_json(c) for c in run.cells], "states": list(run.states), "moves": len(run.cells) - 1}
     return out
 
 

@@ -18,7 +18,8 @@ import numpy as np
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
-from prts_verify.planning.log import IterationRecord, MissionLog, parse_cell
+from prts_verify.cells import cell_from_json
+from prts_verify.planning.log import IterationRecord, MissionLog
 from prts_verify.viz.figures import (
     COLORS,
     _axis_names,
@@ -124,7 +125,7 @@ def figure_planners(logs: Mapping[str, MissionLog], *, trapped: str | None = Non
         draw_partition(ax, part, start_cell=start_cell, target_cell=target_cell, axis_names=names)
         _trajectory(ax, lg)
         for rec in lg.sink_entry_records:
-            ax.plot(*part.center_float(parse_cell(rec["to"])), "x", color=_FATAL, ms=9, mew=2, zorder=5)
+            ax.plot(*part.center_float(cell_from_json(rec["to"])), "x", color=_FATAL, ms=9, mew=2, zorder=5)
         sinks = "" if lg.sink_entries is None else f", {lg.sink_entries} sink entr{'y' if lg.sink_entries == 1 else 'ies'}"
         ax.set_title(f"{title}: {lg.status}\n{len(lg.cells)} cells{sinks}", fontsize=9)
     return fig

@@ -28,8 +28,9 @@ from matplotlib.collections import PolyCollection
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
+from prts_verify.cells import cell_from_json
 from prts_verify.errors import DimensionError
-from prts_verify.planning.log import MissionLog, parse_cell
+from prts_verify.planning.log import MissionLog
 
 __all__ = ["figure1", "figure2", "draw_partition", "draw_edges", "save_figure", "clean_figures", "parse_snapshot", "COLORS",
            "FIGURE_FILES"]
@@ -75,7 +76,7 @@ def parse_snapshot(snapshot: Mapping[str, str]) -> dict[tuple[Any, Any], str]:
     out = {}
     for k, v in snapshot.items():
         s, t = json.loads(k)
-        out[(parse_cell(s), parse_cell(t))] = v.upper()
+        out[(cell_from_json(s), cell_from_json(t))] = v.upper()
     return out
 
 
@@ -193,7 +194,7 @@ def figure1(log: MissionLog, *, iteration: int = -1, ground_truth_caption: str |
 
     ax = axes[0]
     draw_partition(ax, part, start_cell=start_cell, target_cell=target_cell, axis_names=names)
-    gt = [(parse_cell(s), parse_cell(t)) for s, t in (log.ground_truth or [])]
+    gt = [(cell_from_json(s), cell_from_json(t)) for s, t in (log.ground_truth or [])]
     k = draw_edges(ax, part, gt, color=COLORS["certain"])
     if log.ground_truth is None:
         ax.set_title("ground truth not recorded for this mission", fontsize=9)
