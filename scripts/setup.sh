@@ -49,7 +49,7 @@ if [ "${1:-}" = "--latest" ]; then
   quiet "$VENV/bin/python" -m pip install -q --upgrade pip
   quiet "$VENV/bin/python" -m pip install -q --upgrade --upgrade-strategy eager -e '.[test,notebooks,distributed]'
   "$VENV/bin/python" -m ipykernel install --sys-prefix --name python3 >/dev/null
-  "$VENV/bin/python" -m pip freeze --exclude-editable > "$VENV/freeze.txt"
+  "$VENV/bin/python" -m pip freeze --all --exclude-editable > "$VENV/freeze.txt"
   echo "setup: $VENV holds $(wc -l < "$VENV/freeze.txt") packages (list: $VENV/freeze.txt); against the lock:"
   "$VENV/bin/python" scripts/lock_diff.py requirements/lock.txt "$VENV/freeze.txt"
   exit 0
