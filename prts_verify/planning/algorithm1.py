@@ -35,7 +35,7 @@ from __future__ import annotations
 import enum
 import math
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -48,18 +48,20 @@ from prts_verify.envs.base import Environment
 from prts_verify.errors import (
     DimensionError,
     IdentificationError,
-    NonFiniteError,
     OutsideDomainError,
     SimulationDivergedError,
 )
 from prts_verify.graph import EdgeClass, EdgeVerdict, PredictiveGraph
+from prts_verify.planning.config import PlannerConfig
+from prts_verify.planning.laws import HoldLaw
 from prts_verify.planning.log import IdentificationRecord, IterationRecord, MissionLog
+from prts_verify.planning.lookahead import NominalLookahead
+from prts_verify.planning.observer import SinkObserver, ground_truth_edges_at
 from prts_verify.planning.planners import (
     Choice,
     Goal,
     NoMove,
     Planner,
-    PlannerKind,
     SearchView,
     TargetCellGoal,
     make_planner,
@@ -69,193 +71,13 @@ from prts_verify.reach import (
     ControlSet,
     approach_law,
     classify_edges,
-    ground_truth,
     predict_edges,
     synthesize_feedback,
     time_bound,
 )
-from prts_verify.reach.feedback import ApproachLaw
 from prts_verify.reach.robust import balanced_verdict
 
-__all__ = ["HoldLaw", "Mission", "MissionResult", "MissionState", "MissionStatus", "PlannerConfig", "run_mission"]
-
-
-@dataclass(frozen=True)
-class PlannerConfig:
-    """Settings of Algorithm 1 (defaults: the paper's experiment where it states them).
-
-    Parameters
-    ----------
-    bounds : {"paper", "tight"}
-        Appendix A bounds for Propositions 1-2 (docs/specification.md#erratum-4).
-    soundness : {"pwa", "nonlinear"}
-        Guarantee level of every verdict (docs/specification.md#soundness-levels).
-    gamma : float
-        ``gamma`` of eq. (unknown weight); the paper uses 100.
-    sysid_samples, sysid_dt, sysid_u_scale : Algorithm 2's ``N``, ``T`` and input size.
-    sysid_ridge : float
-        Tikhonov weight on ``A`` (:func:`prts_verify.dynamics.sysid.fit_affine`); 0 in the ODE world.
-    sysid_hold : bool
-        Steer toward the cell centre at every identification step (see ``identify``).
-    certain_weight : {"constant", "t0"}
-        Weight of CERTAIN edges (the paper's experiment: constant).
-    combine : {"all", "latest"}
-        Combine predictions of every explored reference (docs/specification.md#edge-classes) or the paper's
-        latest one.
-    max_iterations : int or None
-        Loop budget; default ``2 * number of cells``.
-    stuck_limit : int
-        Consecutive segments that end without leaving the cell before the status ``stuck``
-        (each failed segment re-identifies the cell from where the state is).
-    segment_factor, segment_floor, segment_cap : float
-        A segment runs for at most ``clip(segment_factor * T0, segment_floor, segment_cap)``
-        seconds (``T0`` from eq. (time bound); erratum 9).
-    sim_time_budget : float
-        Total simulated seconds before ``budget_exhausted``.
-    final_approach : bool
-        Drive to ``x*`` inside the target cell (Problem 1).
-    final_time : float
-        Duration of the final approach.
-    final_gain : float
-        Proportional gain of the final approach (1/s).
-    seed : int
-        Seeds every random choice of the planner (identification excitation).
-    L_df, L_g : float or None
-        Lipschitz constants; default: the problem's stated ones.
-    ground_truth : bool
-        Record the ground-truth edge set in the log when the world's true model is known.
-    balanced_controls : bool
-        Interpolate re-centred certified vertex controls (:mod:`prts_verify.reach.robust`)
-        instead of the classification LP's, whose invariance rows sit at equality.
-    planner : {"paper", "cautious", "recoverable"}
-        How the next move is chosen (:mod:`prts_verify.planning.planners`): ``"cautious"``
-        (default: it reaches more often than Algorithm 1 on every measured problem, see
-        docs/planning.md) ranks by a nominal lookahead and never plans into a predicted sink;
-        ``"paper"`` is Algorithm 1 as written (Dijkstra, ``Path(1)``) and reproduces the
-        paper's numbers; ``"recoverable"`` explores only where a certified way back exists.
-    lookahead_radius : float or None
-        After each identification, classify the edges of unexplored cells within this many
-        cell widths under nominal models (a lookahead for the planner's ranking only, never an
-        edge class; 0 disables). ``None``: the planner's own default (``recoverable``: 2, as
-        measured in docs/planning.md; ``cautious``: the whole grid, which it needs to see a
-        sink coming; ``paper``: none, it never reads the hints).
-    bounce_limit : int
-        After the state has entered a cell and come straight back this many times over one
-        edge, the search avoids that edge (docs/specification.md#erratum-11: an edge of the model that
-        the true system cannot follow; without this the mission chatters until its budget is spent).
-    lp_backend : str
-        LP backend of the reach layer (``"enumeration"``: batched; ``"clarabel"``: one solver
-        call per LP, the naive baseline of ``benchmarks/bench_mission.py``).
-    settle_time : float
-        On entering an unexplored cell, steer toward its centre for this long with the
-        model of the cell the state came from, before identifying (0 disables).
-    settle_law : {"clip", "hold"}
-        The settling law: ``"clip"`` clips the approach law's control coordinatewise (the
-        earlier behaviour); ``"hold"`` (:class:`HoldLaw`) cancels the drift first and scales
-        the correction toward the centre so the control stays in ``P_u`` without turning its
-        direction. Neither is certified.
-    predict_radius : float or None
-        After each identification, predict (Prop. 1-2) the uncertain edges of unexplored
-        cells whose centres lie within this distance of the new reference (``None``: all).
-        The bounds grow with the distance ``d``, so far cells are rarely decided; this keeps
-        each update proportional to a neighbourhood, not to the whole partition.
-    transit : bool or None
-        On entering an unexplored cell along a planned path, skip settling and identify it
-        under the feedback a *nominal* model certifies toward the next cell of the path (the
-        nearest identified model with its input matrix moved along the fitted gradient of
-        ``g``, as in the lookahead), with Algorithm 2's excitation added. Where the controls
-        can barely hold the state (a drift close to their authority), holding it at the
-        centre lets it slide out sideways, often into a sink, while a reach-control law toward
-        the exit keeps it off the side facets -- the way the true edge exists (a rush through
-        the cell). Not certified: the nominal model is a guess, so this is an exploration,
-        and a cell left before it is identified stays unexplored. ``None``: the planner's
-        default (``cautious``: on; the others: off, Algorithm 1 as written).
-    lookahead_curvature : bool
-        The nominal lookahead also extrapolates the drift to second order, with ``dA/dx``
-        fitted to the identified ``A`` like the gradient of ``g`` (``False``: the nearest
-        model's ``A`` and ``c`` as they are).
-    lookahead_soundness : {"pwa", "nonlinear"} or None
-        The level at which the lookahead classifies nominal models (default ``"nonlinear"``;
-        ``None``: the mission's own). A nominal model is a guess whose error nothing bounds, so
-        even a ``"pwa"`` mission asks it for a certificate with the margin ``rho`` before
-        calling an edge plausible (measured at ``pwa``: vortex detour pairs 30 % -> 70 %, the
-        paper's 20 pairs 85 % -> 90 %, no change at ``"nonlinear"``).
-    transit_ridge : float
-        Tikhonov weight pulling a transit identification's ``A`` toward the neighbouring
-        model's (:func:`~prts_verify.dynamics.sysid.identify` ``anchor_ridge``): the samples of
-        a crossing lie near one line and barely determine ``A`` across it.
-    """
-
-    bounds: str = "tight"
-    soundness: str = "pwa"
-    gamma: float = 100.0
-    sysid_samples: int = 100
-    sysid_dt: float = 0.001
-    sysid_u_scale: float = 0.5
-    sysid_ridge: float = 0.0
-    sysid_hold: bool = False
-    certain_weight: str = "constant"
-    combine: str = "all"
-    max_iterations: int | None = None
-    stuck_limit: int = 3
-    segment_factor: float = 2.0
-    segment_floor: float = 0.5
-    segment_cap: float = 30.0
-    sim_time_budget: float = 600.0
-    final_approach: bool = True
-    final_time: float = 3.0
-    final_gain: float = 4.0
-    seed: int = 0
-    L_df: float | None = None
-    L_g: float | None = None
-    ground_truth: bool = True
-    predict_radius: float | None = 6.0
-    balanced_controls: bool = True
-    settle_time: float = 0.3
-    lp_backend: str = "enumeration"
-    bounce_limit: int = 3
-    planner: str = "cautious"
-    lookahead_radius: float | None = None
-    settle_law: str = "clip"
-    slip_fraction: float = 0.15
-    transit: bool | None = None
-    transit_ridge: float = 1.0
-    lookahead_curvature: bool = True
-    lookahead_soundness: str | None = "nonlinear"
-
-    def __post_init__(self) -> None:
-        make_planner(self.planner)  # a typo in the planner's name fails here, not mid-mission
-
-    @classmethod
-    def from_problem(cls, problem: Problem, defaults: Mapping[str, Any] | None = None, **overrides: Any) -> PlannerConfig:
-        """The mission settings of a problem file, with explicit overrides.
-
-        A later source wins: the class defaults, then ``defaults`` (what a world needs, e.g.
-        its identification step), then the problem file's ``[mission]`` keys, then
-        ``overrides`` (``None`` values are ignored). :func:`prts_verify.planning.prepare.prepare_mission`
-        composes a mission this way for the command line and the sweep.
-
-        Parameters
-        ----------
-        problem : Problem
-            Its ``[mission]`` table, when it has one.
-        defaults : mapping, optional
-            Fields that replace the class defaults but yield to the problem file.
-        """
-        kw: dict[str, Any] = dict(defaults or {})
-        M = problem.mission
-        if M is not None:
-            kw.update(gamma=M.gamma, sysid_samples=M.sysid_samples, seed=M.seed, bounds=M.bounds, soundness=M.soundness)
-            if M.sysid_dt is not None:
-                kw["sysid_dt"] = M.sysid_dt
-            if M.sysid_u_scale is not None:
-                kw["sysid_u_scale"] = M.sysid_u_scale
-            if M.max_iterations is not None:
-                kw["max_iterations"] = M.max_iterations
-            if getattr(M, "planner", None) is not None:
-                kw["planner"] = M.planner
-        kw.update({k: v for k, v in overrides.items() if v is not None})
-        return cls(**kw)
+__all__ = ["Mission", "MissionResult", "MissionState", "MissionStatus", "run_mission"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -420,9 +242,11 @@ class Mission:
         self.L_df = problem.L_df if cfg.L_df is None else cfg.L_df
         self.L_g = problem.L_g if cfg.L_g is None else cfg.L_g
         self.max_it = cfg.max_iterations or 2 * len(part.cells)
-        self.lookahead_radius = (cfg.lookahead_radius if cfg.lookahead_radius is not None
-                                 else _LOOKAHEAD.get(self.planner.kind, 0.0))
-        self.transit = bool(cfg.transit if cfg.transit is not None else self.planner.kind in _TRANSIT)
+        # What the planner declares it needs (its lookahead, transit identification); the
+        # config overrides either. The loop never asks which planner it runs.
+        needs = self.planner.needs
+        lookahead_radius = cfg.lookahead_radius if cfg.lookahead_radius is not None else needs.lookahead_radius
+        self.transit = bool(cfg.transit if cfg.transit is not None else needs.transit)
         self.say = progress or (lambda _msg: None)
         self.wall0 = time.perf_counter()
         self.log = MissionLog(
@@ -437,19 +261,15 @@ class Mission:
         self.P_u = ControlSet.from_polytope(problem.P_u)
         gt_pairs = None
         if true_system is not None and cfg.ground_truth:
-            # At the mission's own soundness level: under "nonlinear" an edge of the pwa ground
-            # truth that no nonlinear certificate can cover is not a way out of a sink.
-            gt = ground_truth(part, true_system, self.P_u, name=problem.name)
-            gt_pairs = gt.existing
-            if cfg.soundness != "pwa":
-                nl = classify_edges(part, gt.models, self.P_u, soundness=cfg.soundness, L_df=self.L_df, L_g=self.L_g)
-                gt_pairs = [e for e, v in nl.items() if v.edge_class is EdgeClass.CERTAIN]
+            gt_pairs = ground_truth_edges_at(part, true_system, self.P_u, soundness=cfg.soundness, L_df=self.L_df,
+                                             L_g=self.L_g, name=problem.name)
         elif ground_truth_edges is not None:
             gt_pairs = [(s, t) for s, t in ground_truth_edges]
-        self._gt_good: set | None = None
+        # The evaluation's observer: the ground truth stays out of everything the planner reads.
+        self.observer: SinkObserver | None = None
         if gt_pairs is not None:
-            self.log.ground_truth = [[cell_to_json(s), cell_to_json(t)] for s, t in gt_pairs]
-            self._gt_good = _cells_reaching(gt_pairs, self.goal.goal_cells(part.cells))
+            self.observer = SinkObserver(gt_pairs, self.goal.goal_cells(part.cells))
+            self.log.ground_truth = [[cell_to_json(s), cell_to_json(t)] for s, t in self.observer.edges]
             self.log.sink_entries = 0
         self.centers = {c: part.center_float(c) for c in part.cells}
         self.graph = PredictiveGraph(
@@ -460,19 +280,8 @@ class Mission:
             gamma=cfg.gamma,
             combine=cfg.combine,
         )
-        self.hints: dict[tuple[Any, Any], EdgeClass] = {}
-        self.nominal: dict[Any, AffineModel] = {}
-        self.hint_margins: dict[tuple[Any, Any], float] = {}
-        self.slips: dict[Any, tuple[Any, ...]] = {}
-        self.unholdable: set[Any] = set()  # cells with a facet the (own or nominal) model can barely push off
-        self._u_box = _box_bounds(problem)
-        self._hint_dist: dict[Any, float] = {}
-        self._hint_G: np.ndarray | None = None
-        self._hint_H: np.ndarray | None = None
-        # Facet normals and neighbours per cell, for the slip test (read once, not per model).
-        self._facets = {c: (np.asarray(part.cell(c).A_float), part.neighbors(c)) for c in part.cells}
-        self._cell_list = list(part.cells)
-        self._center_arr = np.array([self.centers[c] for c in self._cell_list])
+        self.lookahead = NominalLookahead(part, self.centers, self.P_u, _box_bounds(problem), cfg, L_df=self.L_df,
+                                          L_g=self.L_g, radius=lookahead_radius, cell_width=_cell_width(part))
         self.state = MissionState(current=start_cell)
         st = self.state
         st.ts, st.xs, st.us = [np.array([0.0])], [x0[None, :]], [np.zeros((1, problem.m))]
@@ -630,9 +439,9 @@ class Mission:
             visited=tuple(st.visited),
             avoided=frozenset(st.avoided),
             tried=tuple(st.tried),
-            hints=self.hints,
-            hint_margins=self.hint_margins,
-            slips=self.slips,
+            hints=self.lookahead.hints,
+            hint_margins=self.lookahead.hint_margins,
+            slips=self.lookahead.slips,
         )
         return self.planner.choose(view)
 
@@ -689,7 +498,7 @@ class Mission:
         if st.status is not MissionStatus.RUNNING:
             return
         if st.failures >= cfg.stuck_limit:
-            if self.planner.kind is not PlannerKind.PAPER and (cur, nxt) not in st.avoided:
+            if self.planner.needs.reroutes_stuck_moves and (cur, nxt) not in st.avoided:
                 # The state can be held here but not moved toward nxt: plan around that edge
                 # (the paper's loop, kept as it was for planner="paper", ends the mission).
                 st.avoided.add((cur, nxt))
@@ -769,7 +578,7 @@ class Mission:
             backend=cfg.lp_backend,
         )
         st.own_verdicts[cell] = own
-        self._note_weak_facets(cell, ident.model)
+        self.lookahead.note_weak_facets(cell, ident.model)
         graph.update_own(cell, {t: _timed(v) for (_s, t), v in own.items()})
         # Predict only what can still change: unexplored sources near the new reference that
         # still have an uncertain edge (Prop. 1-2 weaken with the distance d to the reference).
@@ -799,91 +608,9 @@ class Mission:
                 by_source.setdefault(s, {})[t] = _timed(v, bounds=cfg.bounds)
             for s, vs in by_source.items():
                 graph.update_predicted(s, cell, vs)
-        if self.lookahead_radius > 0:
-            # The paper's planner never reads the hints: do not pay for them.
-            self._nominal_lookahead(cell, ident.model)
-
-    def _nominal_lookahead(self, cell: Any, model: AffineModel) -> None:
-        """Classify the edges of unexplored cells near ``cell`` under *nominal* models (a guess).
-
-        The nominal model of an unexplored cell ``s`` is the nearest explored model ``(A, B, c)``
-        with its input matrix moved along the gradient of ``g`` fitted to all identified
-        ``B`` so far (:func:`_input_gradient`): an affine model has a constant ``B``, so
-        extrapolating it alone cannot see the control authority fade (on the paper's example
-        ``g_11 = 1 + 0.02 x_1``: the drift of 4.5 cannot be beaten westward of a certain column,
-        and the nearest model's extrapolation called every such edge CERTAIN, measured). Not a
-        verdict -- nothing bounds a nominal model's error: the planner only ranks moves with it
-        (:class:`~prts_verify.planning.planners.SearchView` ``hints`` and ``hint_margins``).
-        Classified at the mission's soundness level, so at ``"nonlinear"`` a nominal UNCERTAIN
-        means "no nonlinear certificate expected here".
-        """
-        st, cfg, part = self.state, self.cfg, self.part
-        c_r = self.centers[cell]
-        h = _cell_width(part)
-        explored = list(st.models)
-        X = np.array([self.centers[r] for r in explored])
-        G = _input_gradient(X, [st.models[r].B for r in explored])
-        # The drift's curvature the same way (dA/dx fitted to the identified A): an affine
-        # extrapolation cannot see a flow that strengthens with the distance (a vortex's ring).
-        Hc = _input_gradient(X, [st.models[r].A for r in explored]) if cfg.lookahead_curvature else None
-        # Incremental (idea 6): redo every cell in the radius only when the fitted gradient moved
-        # by more than a fifth since the last full pass; otherwise only the cells whose nearest
-        # explored model is now this one (their nominal model changed; the others' hardly).
-        full = _moved(self._hint_G, G) or _moved(self._hint_H, Hc)
-        # All cells at once (a loop over ~400 cells per identification cost more than its LPs).
-        d_all = np.linalg.norm(self._center_arr - c_r, axis=1)
-        explored_mask = np.fromiter((c in st.models for c in self._cell_list), dtype=bool, count=len(self._cell_list))
-        cand = np.flatnonzero(~explored_mask & (d_all <= self.lookahead_radius * h + 1e-9))
-        near_idx = []
-        for j in cand.tolist():
-            s, d = self._cell_list[j], float(d_all[j])
-            closer = d < self._hint_dist.get(s, math.inf)
-            if closer:
-                self._hint_dist[s] = d
-            if full or closer:
-                near_idx.append(j)
-        if full:
-            self._hint_G, self._hint_H = G, Hc
-        if not near_idx:
-            return
-        near = [self._cell_list[j] for j in near_idx]
-        Xs = self._center_arr[near_idx]
-        nearest = np.argmin(np.linalg.norm(X[None, :, :] - Xs[:, None, :], axis=2), axis=1)
-        models = dict(zip(near, nominal_models([st.models[r] for r in explored], X, nearest, Xs, G, Hc)))
-        edges = [(s, t) for s in near for t in self._facets[s][1].values()]
-        verdicts = classify_edges(part, models, self.P_u, soundness=cfg.lookahead_soundness or cfg.soundness, L_df=self.L_df,
-                                  L_g=self.L_g, edges=edges, backend=cfg.lp_backend)
-        for e, v in verdicts.items():
-            self.hints[e] = v.edge_class
-            self.hint_margins[e] = float(v.margin)
-        for s, m in models.items():
-            self._note_weak_facets(s, m)
-            self.nominal[s] = m
-
-    def _note_weak_facets(self, cell: Any, model: AffineModel) -> None:
-        """Record the facets of ``cell`` the controls can barely push away from, under ``model``:
-        the neighbours across them in ``slips[cell]``, and ``cell`` in ``unholdable`` when there
-        is any (the state box's boundary included).
-
-        For each facet ``n_i^T x <= b_i`` of the cell: the largest velocity away from it at the
-        centre, ``r_i = max_{u in P_u} -n_i^T (A x_c + B u + c)``, as a fraction of the control
-        authority ``max_u |n_i^T B u|``. Below ``slip_fraction`` the state cannot be held off
-        that facet for long -- while settling and identifying (Algorithm 2 needs the state to
-        stay in the cell), a side exit of the true system there is likely (measured on the
-        paper's example: every unplanned sink entry of the cautious planner happened that way).
-        A ranking heuristic for the planner (and the transit's trigger), never a verdict.
-        """
-        H, nbs = self._facets[cell]
-        lo, hi = self._u_box
-        drift = model.A @ self.centers[cell] + model.c
-        a = -(H @ model.B)
-        best = -(H @ drift) + np.maximum(a * lo, a * hi).sum(axis=1)
-        auth = np.maximum(np.abs(a * lo), np.abs(a * hi)).sum(axis=1)
-        weak = (auth > 0) & (best < self.cfg.slip_fraction * auth)
-        # A weak facet on the state box's boundary has no neighbour to slip into, but the state
-        # slides out of the box there just the same: such a cell is not holdable (transit).
-        (self.unholdable.add if bool(np.any(weak)) else self.unholdable.discard)(cell)
-        self.slips[cell] = tuple(nb for i, nb in nbs.items() if weak[i])
+        if self.lookahead.radius > 0:
+            # A planner that never reads the hints (the paper's) declares no lookahead: no cost.
+            self.lookahead.update(cell, st.models)
 
     def final_approach(self) -> None:
         """Drive the state toward ``x*`` inside the goal cell (Problem 1,
@@ -928,14 +655,14 @@ class Mission:
         ``PlannerConfig.transit``. A guess, never a verdict of the graph.
         """
         plan = self.state.plan
-        if not self.transit or len(plan) < 2 or plan[0] != cell or cell not in self.nominal:
+        if not self.transit or len(plan) < 2 or plan[0] != cell or cell not in self.lookahead.nominal:
             return None
-        if cell not in self.unholdable or cell in self.state.no_transit:
+        if cell not in self.lookahead.unholdable or cell in self.state.no_transit:
             return None  # the state can be held here (or a transit failed): identify at the centre
         e = (cell, plan[1])
-        if self.hints.get(e) is not EdgeClass.CERTAIN:
+        if self.lookahead.hints.get(e) is not EdgeClass.CERTAIN:
             return None
-        v = classify_edges(self.part, {cell: self.nominal[cell]}, self.P_u, soundness=self.cfg.soundness,
+        v = classify_edges(self.part, {cell: self.lookahead.nominal[cell]}, self.P_u, soundness=self.cfg.soundness,
                            L_df=self.L_df, L_g=self.L_g, edges=[e], backend=self.cfg.lp_backend)[e]
         if v.edge_class is not EdgeClass.CERTAIN:
             return None
@@ -977,12 +704,12 @@ class Mission:
             st.visited.append(cell)
         st.just_entered = True
         self._note_bounce(a, cell)
-        if self._gt_good is not None and a in self._gt_good and cell not in self._gt_good:
-            log.sink_entries = (log.sink_entries or 0) + 1
-            log.sink_entry_records.append(
-                {"from": cell_to_json(a), "to": cell_to_json(cell), "planned": planned, "iteration": st.iteration - 1,
-                 "move_kind": log.iterations[-1].move_kind if planned and log.iterations else None}
-            )
+        if self.observer is not None:
+            record = self.observer.entry(a, cell, planned=planned, iteration=st.iteration - 1,
+                                         move_kind=log.iterations[-1].move_kind if planned and log.iterations else None)
+            if record is not None:
+                log.sink_entries = (log.sink_entries or 0) + 1
+                log.sink_entry_records.append(record)
 
     def _note_bounce(self, a: Any, b: Any) -> None:
         # Bounces: the state entered b from a and came straight back to a. An edge that bounces
@@ -1015,38 +742,6 @@ class Mission:
                        reason_text=st.ending["reason"])
         )
         self.say(f"[{it:3d}] cell {st.current}: {st.ending['reason']}")
-
-
-@dataclass(frozen=True, eq=False)
-class HoldLaw(ApproachLaw):
-    """Settling law: cancel the model's drift, then head for the centre as fast as ``P_u`` allows.
-
-    ``u = u_0 + s u_1`` with ``u_0 = B^+(-(A x + c))`` (the model's drift cancelled, clipped to
-    the box when even that is out of reach) and ``u_1 = B^+ k (x^* - x)``; ``s in [0, 1]`` is the
-    largest step keeping ``u`` in the box. Clipping ``u_0 + u_1`` coordinatewise instead (the
-    plain approach law) turns the closed-loop velocity: near a drift the controls can barely
-    resist, a saturated coordinate gives up exactly the authority that holds the state off the
-    side facet (on the paper's example with ``g``'s cross terms, the state entering a cell of
-    column 6 slid into the sink west of it while "settling", measured). Not certified: a
-    best-effort law for the few tenths of a second before the cell is identified.
-    """
-
-    @classmethod
-    def of(cls, law: Any) -> HoldLaw:
-        """The hold law with the data (model, target, gain, box) of an :class:`ApproachLaw`."""
-        return cls(law.A, law.B_pinv, law.c, law.x_star, law.gain, law.lo, law.hi)
-
-    def __call__(self, x: object) -> np.ndarray:
-        xa = np.asarray(x, dtype=np.float64)
-        u0 = np.clip(-(xa @ self.A.T + self.c) @ self.B_pinv.T, self.lo, self.hi)
-        u1 = (self.gain * (self.x_star - xa)) @ self.B_pinv.T
-        s = 1.0
-        for k in range(u0.shape[0]):
-            if u1[k] > 0:
-                s = min(s, (self.hi[k] - u0[k]) / u1[k])
-            elif u1[k] < 0:
-                s = min(s, (self.lo[k] - u0[k]) / u1[k])
-        return u0 + max(s, 0.0) * u1
 
 
 def run_mission(
@@ -1119,93 +814,7 @@ def _default_goal(problem: Problem, target_cell: Any) -> Goal:
     return TargetCellGoal(target_cell)
 
 
-def _cells_reaching(edges: Any, goals: list[Any]) -> set[Any]:
-    """Cells from which some goal cell is reachable along ``edges`` (goals included)."""
-    into: dict[Any, list[Any]] = {}
-    for s, t in edges:
-        into.setdefault(t, []).append(s)
-    seen = set(goals)
-    stack = list(goals)
-    while stack:
-        u = stack.pop()
-        for s in into.get(u, ()):
-            if s not in seen:
-                seen.add(s)
-                stack.append(s)
-    return seen
-
-
 # ------------------------------------------------------------------------------- helpers
-#: Lookahead radius (cell widths) per planner when the config leaves it open.
-_LOOKAHEAD = {PlannerKind.RECOVERABLE: 2.0, PlannerKind.CAUTIOUS: math.inf, PlannerKind.PAPER: 0.0}
-_TRANSIT = {PlannerKind.CAUTIOUS}
-
-
-def nominal_models(models: list[AffineModel], X: np.ndarray, nearest: np.ndarray, Xs: np.ndarray,
-                   G: np.ndarray | None, H: np.ndarray | None) -> list[AffineModel]:
-    """The lookahead's guesses: cell ``j`` at ``Xs[j]`` from the identified ``models[nearest[j]]`` at ``X[nearest[j]]``.
-
-    ``G[k] = dB/dx_k`` and ``H[k] = dA/dx_k`` are the gradients fitted over the identified
-    models (:func:`_input_gradient`; ``None``: not used). With ``d = Xs[j] - X[nearest[j]]`` the
-    input matrix is ``B + G d`` and the drift is taken to second order,
-    ``f(x_s) ~ f(x_k) + A d + (H d) d / 2`` with the slope ``A + H d`` -- exact for a quadratic
-    drift and an affine ``g``. A guess: nothing bounds its error, it only ranks moves (never a
-    verdict). Vectorized over the cells (the lookahead builds ~280 per identification); the
-    arrays are checked once for the whole batch.
-    """
-    A0 = np.stack([m.A for m in models])[nearest]
-    B0 = np.stack([m.B for m in models])[nearest]
-    c0 = np.stack([m.c for m in models])[nearest]
-    D = Xs - X[nearest]
-    # Stacked matmuls, not einsum/tensordot over the batch: the same BLAS products per cell as
-    # the one-cell formula (tests/planning/test_planners.py), so the guesses are the same to the bit.
-    B = B0 if G is None else B0 + _along(G, D)
-    A, c = A0, c0
-    if H is not None:
-        dA = _along(H, D)
-        f_s = _mv(A0, Xs) + c0 + 0.5 * _mv(dA, D)
-        A = A0 + dA
-        c = f_s - _mv(A, Xs)
-    if not (np.all(np.isfinite(A)) and np.all(np.isfinite(B)) and np.all(np.isfinite(c))):
-        raise NonFiniteError("nominal model: non-finite entries (a diverging fitted gradient)")
-    return [AffineModel.from_checked(A[j], B[j], c[j], Xs[j], "nominal") for j in range(len(Xs))]
-
-
-def _along(G: np.ndarray, D: np.ndarray) -> np.ndarray:
-    """``tensordot(G, d, axes=([0], [0]))`` for every row ``d`` of ``D`` (N, n) -> (N, *G.shape[1:])."""
-    n = G.shape[0]
-    Gt = G.reshape(n, -1).T.copy()  # what tensordot multiplies: (prod(rest), n), C-contiguous
-    return np.matmul(Gt[None], D[:, :, None]).reshape((D.shape[0], *G.shape[1:]))
-
-
-def _mv(M: np.ndarray, V: np.ndarray) -> np.ndarray:
-    """``M[k] @ V[k]`` for every k: (N, n, p) x (N, p) -> (N, n)."""
-    return np.matmul(M, V[:, :, None])[:, :, 0]
-
-
-def _moved(old: np.ndarray | None, new: np.ndarray | None) -> bool:
-    """A fitted gradient appeared, vanished or moved by more than a fifth (the lookahead's full-pass rule)."""
-    if (old is None) != (new is None):
-        return True
-    return new is not None and float(np.linalg.norm(new - old)) > 0.2 * max(float(np.linalg.norm(old)), 1e-12)
-
-
-def _input_gradient(X: np.ndarray, Bs: list[np.ndarray]) -> np.ndarray | None:
-    """Least-squares gradient ``G[k] = dB/dx_k`` of the identified input matrices (``None``: too few).
-
-    Fits ``B_i = B_0 + sum_k X[i, k] G[k]`` over the explored centres, the minimum-norm solution:
-    along directions the centres do not span (a mission along one row) the gradient is 0, along
-    the others it is the data's. Needs two centres (else ``None``: the nearest ``B`` is used as
-    it is).
-    """
-    N, n = X.shape
-    if N < 2:
-        return None
-    R = np.hstack([np.ones((N, 1)), X - X.mean(axis=0)])
-    Y = np.stack([np.asarray(B, dtype=float).ravel() for B in Bs])
-    coef, *_ = np.linalg.lstsq(R, Y, rcond=None)
-    m = np.asarray(Bs[0]).shape
-    return coef[1:].reshape((n, *m))
 
 
 def _problem_text(problem: Problem) -> str:

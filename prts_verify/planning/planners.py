@@ -38,7 +38,7 @@ import heapq
 import math
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any, ClassVar, Protocol
 
 from prts_verify.cells import CellId
 from prts_verify.errors import GraphError
@@ -53,6 +53,7 @@ __all__ = [
     "PaperPlanner",
     "Planner",
     "PlannerKind",
+    "PlannerNeeds",
     "RecoverablePlanner",
     "SearchView",
     "TargetCellGoal",
@@ -210,10 +211,33 @@ class NoMove:
     details: dict[str, Any] = field(default_factory=dict)
 
 
+@dataclass(frozen=True)
+class PlannerNeeds:
+    """What a planner needs the mission loop to run for it (declared by the planner, so the loop
+    never asks which planner it runs).
+
+    Attributes
+    ----------
+    lookahead_radius : float
+        How far from each newly identified cell the nominal lookahead guesses models, in cell
+        widths (0: no lookahead -- the planner never reads the hints; ``inf``: every cell).
+    transit : bool
+        Identify an unholdable cell on the way out of it (``PlannerConfig.transit``).
+    reroutes_stuck_moves : bool
+        A move that failed ``stuck_limit`` times is avoided and the mission goes on (``False``:
+        the mission ends ``stuck``, as the paper's loop does).
+    """
+
+    lookahead_radius: float = 0.0
+    transit: bool = False
+    reroutes_stuck_moves: bool = True
+
+
 class Planner(Protocol):
     """Chooses the next move of a mission."""
 
     kind: PlannerKind
+    needs: PlannerNeeds
 
     def choose(self, view: SearchView) -> Choice | NoMove:
         """The next move out of the current cell, or a :class:`NoMove` saying why there is none.
@@ -321,6 +345,8 @@ class PaperPlanner:
     """Algorithm 1 as the paper writes it: Dijkstra to the target, take ``Path(1)``."""
 
     kind: PlannerKind = PlannerKind.PAPER
+    #: Algorithm 1 as written: no lookahead, no transit, a stuck move ends the mission.
+    needs: ClassVar[PlannerNeeds] = PlannerNeeds(lookahead_radius=0.0, transit=False, reroutes_stuck_moves=False)
 
     def choose(self, view: SearchView) -> Choice | NoMove:
         """Algorithm 1's choice: Dijkstra on the paper's weights, take the first edge of the path (``view``: see :class:`SearchView`)."""
@@ -363,6 +389,8 @@ class RecoverablePlanner:
     uncertain_cost: float = 3.0
     lookahead: bool = True
     kind: PlannerKind = PlannerKind.RECOVERABLE
+    #: Hints two cell widths around each identified cell (its exploration ranks by them).
+    needs: ClassVar[PlannerNeeds] = PlannerNeeds(lookahead_radius=2.0, transit=False)
 
     def _weight(self, edge_class: EdgeClass, hint: EdgeClass | None) -> float:
         return _nominal_weight(edge_class, hint if self.lookahead else None, self.uncertain_cost)
@@ -514,6 +542,8 @@ class CautiousPlanner:
     risk_margin_cost: float = 0.0
     retries: int = 3
     kind: PlannerKind = PlannerKind.CAUTIOUS
+    #: Hints everywhere (its sink test needs them for every cell) and transit identification.
+    needs: ClassVar[PlannerNeeds] = PlannerNeeds(lookahead_radius=math.inf, transit=True)
 
     def _weight(self, certain: set[tuple[CellId, CellId]], e: tuple[CellId, CellId], hint: EdgeClass | None) -> float:
         if e in certain:

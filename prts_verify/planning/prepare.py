@@ -19,7 +19,8 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from prts_verify.planning.algorithm1 import Mission, PlannerConfig
+from prts_verify.planning.algorithm1 import Mission
+from prts_verify.planning.config import PlannerConfig
 from prts_verify.planning.worlds import WorldSetup, make_world
 from prts_verify.problems import Problem
 

@@ -282,7 +282,7 @@ def test_the_nominal_model_is_second_order_exact_for_a_quadratic_drift():
     import sympy as sp
 
     from prts_verify.dynamics.system import ControlAffineSystem
-    from prts_verify.planning.algorithm1 import _input_gradient, nominal_models
+    from prts_verify.planning.lookahead import _input_gradient, nominal_models
 
     x1, x2, u1, u2 = sp.symbols("x1 x2 u1 u2", real=True)
     sys_ = ControlAffineSystem([x1, x2], [u1, u2], [x1 * x2, x1**2],
@@ -365,7 +365,7 @@ def test_the_batched_nominal_models_are_within_their_rounding_bound_of_the_exact
     # lie within the stated rounding bound of the exact rational value of the same formula on the
     # same float operands: a bound that holds on every CPU, SIMD path and BLAS (bitwise equality
     # of the two does not: it held on one machine and failed on another).
-    from prts_verify.planning.algorithm1 import _input_gradient, nominal_models
+    from prts_verify.planning.lookahead import _input_gradient, nominal_models
 
     rng = np.random.default_rng(3)
     X = rng.uniform(-8, 8, size=(7, 2))
@@ -399,7 +399,7 @@ def test_the_lookahead_decides_the_same_with_the_one_cell_nominal_models(monkeyp
     # The decisions built on the guesses (hints, edge classes, planned moves, cells, mission
     # endings) must not depend on how the guesses are computed: the paper mission with the
     # one-cell formula in place of the batch takes the same moves through the same cells.
-    from prts_verify.planning import algorithm1
+    from prts_verify.planning import lookahead
 
     p = load_problem("paper")
     s = p.system()
@@ -419,7 +419,7 @@ def test_the_lookahead_decides_the_same_with_the_one_cell_nominal_models(monkeyp
     def one_cell(models, X, nearest, Xs, G, H):
         return [_nominal_model_reference(models[k], X[k], x, G, H) for k, x in zip(nearest, Xs)]
 
-    monkeypatch.setattr(algorithm1, "nominal_models", one_cell)
+    monkeypatch.setattr(lookahead, "nominal_models", one_cell)
     single = run()
     assert batched.status == "reached"
     assert decisions(batched) == decisions(single)
@@ -427,7 +427,7 @@ def test_the_lookahead_decides_the_same_with_the_one_cell_nominal_models(monkeyp
 
 def test_a_diverging_nominal_batch_is_a_typed_error():
     from prts_verify.errors import NonFiniteError
-    from prts_verify.planning.algorithm1 import nominal_models
+    from prts_verify.planning.lookahead import nominal_models
 
     m = AffineModel(np.eye(2), np.eye(2), np.zeros(2), x_e=np.zeros(2))
     G = np.full((2, 2, 2), np.inf)

@@ -27,6 +27,10 @@ class CheckingPlanner:
     def kind(self):
         return self.inner.kind
 
+    @property
+    def needs(self):
+        return self.inner.needs
+
     def choose(self, view):
         choice = self.inner.choose(view)
         if isinstance(choice, Choice):
