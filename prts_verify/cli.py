@@ -123,8 +123,8 @@ def _add_problem(sub: argparse._SubParsersAction) -> None:
 
 # ----------------------------------------------------------------------------- lipschitz
 def _domain_box(problem) -> tuple[list[float], list[float]]:
-    V = problem.partition.domain.vertices_float
-    return V.min(axis=0).tolist(), V.max(axis=0).tolist()
+    lo, hi = problem.partition.domain.box_float
+    return lo.tolist(), hi.tolist()
 
 
 def _cmd_lipschitz(args: argparse.Namespace) -> int:

@@ -181,8 +181,8 @@ def gate_constants(problem: Any, *, allow: bool, say: Any = print, samples: int 
     """
     from prts_verify.dynamics.lipschitz import check_lipschitz
 
-    V = problem.partition.domain.vertices_float
-    rep = check_lipschitz(problem.system(), V.min(axis=0), V.max(axis=0), problem.L_df, problem.L_g,
+    lo, hi = problem.partition.domain.box_float
+    rep = check_lipschitz(problem.system(), lo, hi, problem.L_df, problem.L_g,
                           samples=samples, seed=0)
     status = "proved" if rep.proven else ("refuted" if not rep.ok else "not proved")
     if not rep.ok:

@@ -399,8 +399,8 @@ class PolytopePartition(Partition):
             bad = [v for v in C.vertices if not self.domain.contains(v)]
             if bad:
                 raise PartitionError(f"cell {k} sticks out of the domain (vertex {tuple(map(str, bad[0]))})")
-        lo = np.array([C.vertices_float.min(axis=0) for C in P])
-        hi = np.array([C.vertices_float.max(axis=0) for C in P])
+        lo = np.array([C.box_float[0] for C in P])
+        hi = np.array([C.box_float[1] for C in P])
         for i in range(len(P)):
             # Bounding boxes prune most pairs; the exact LP decides the rest. The float
             # boxes are compared with <=: rounding is monotone, so exact lo < hi gives

@@ -201,6 +201,5 @@ def _cell_key(c: Any) -> Any:
 
 
 def _cell_box(part: GridPartition, c: tuple[int, ...]) -> dict[str, Any]:
-    P = part.cell(c)
-    V = P.vertices_float
-    return {"id": list(c), "lower": V.min(axis=0).tolist(), "upper": V.max(axis=0).tolist()}
+    lo, hi = part.cell(c).box_float
+    return {"id": list(c), "lower": lo.tolist(), "upper": hi.tolist()}

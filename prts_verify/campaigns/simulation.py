@@ -65,8 +65,7 @@ def _sim_verdict(settings: CampaignSettings, rng: np.random.Generator, world: _W
                  record: Callable[..., None]) -> None:
     _r, s, _t = key
     P = part.cell(s)
-    V = P.vertices_float
-    lo, hi = V.min(axis=0), V.max(axis=0)
+    lo, hi = P.box_float
     for _ in range(settings.starts):
         x0 = lo + (hi - lo) * rng.uniform(0.02, 0.98, len(lo))
         out = _simulate(world, v, P, x0, settings.t_cap)

@@ -229,8 +229,7 @@ def choose_pairs(problem: Any, k: int, seed: int = 0, *, edges: list | None = No
 
 
 def _inner_point(part: Any, c: Any, rng: np.random.Generator) -> list[float]:
-    V = part.cell(c).vertices_float
-    lo, hi = V.min(axis=0), V.max(axis=0)
+    lo, hi = part.cell(c).box_float
     return (lo + (hi - lo) * rng.uniform(0.25, 0.75, len(lo))).tolist()
 
 

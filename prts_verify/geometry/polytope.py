@@ -510,6 +510,16 @@ class Polytope:
         return fractions_to_float(self.vertices)
 
     @cached_property
+    def box_float(self) -> tuple[np.ndarray, np.ndarray]:
+        """The float bounding box ``(lower, upper)`` of the vertices (read-only arrays (n,)).
+
+        The coordinatewise min and max of :attr:`vertices_float`; rounding is monotone, so it is
+        the float image of the exact box (a domain's box, a control box's bounds).
+        """
+        V = self.vertices_float
+        return readonly(V.min(axis=0)), readonly(V.max(axis=0))
+
+    @cached_property
     def centroid_float(self) -> np.ndarray:
         """The vertex centroid as floats (read-only)."""
         return fractions_to_float(self.centroid)

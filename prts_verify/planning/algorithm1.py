@@ -838,8 +838,7 @@ def _cell_width(part: Any) -> float:
 
 
 def _box_bounds(problem: Problem) -> tuple[np.ndarray, np.ndarray]:
-    V = np.asarray(problem.P_u.vertices_float)
-    return V.min(axis=0), V.max(axis=0)
+    return problem.P_u.box_float
 
 
 def _record_world(env: Environment, ts: list, xs: list, us: list) -> None:
@@ -875,8 +874,7 @@ def _locate_state(part: Any, x: Any) -> Any:
 
 
 def _domain_box(part: Any) -> tuple[np.ndarray, np.ndarray]:
-    V = np.asarray(part.domain.vertices_float)
-    return V.min(axis=0), V.max(axis=0)
+    return part.domain.box_float
 
 
 def _it_record(it, cell, path, nxt, entered, edge_class, certified, seg, reason, graph, t_it, t_upd, t_search, *,

@@ -180,8 +180,7 @@ def register_world(entry: WorldEntry) -> None:
 
 
 def _box(problem: Problem) -> tuple[np.ndarray, np.ndarray]:
-    V = np.asarray(problem.partition.domain.vertices_float)
-    return V.min(axis=0), V.max(axis=0)
+    return problem.partition.domain.box_float
 
 
 def make_world(
@@ -414,8 +413,8 @@ def _build_mjcf(problem: Problem, opt: WorldOptions) -> WorldSetup:
     world = MJCFWorld(spec, lo, hi, seed=opt.seed)
     notes = [f"MuJoCo model {spec.model.name}: state {', '.join(map(str, spec.state))}; control {', '.join(spec.control)}; "
              f"control period {spec.control_period:g} s"]
-    V = np.asarray(problem.P_u.vertices_float)
-    spread = float(0.5 * np.max(V.max(axis=0) - V.min(axis=0)))
+    u_lo, u_hi = problem.P_u.box_float
+    spread = float(0.5 * np.max(u_hi - u_lo))
     rep = probe_world(world, problem, opt, u_spread=spread, name=f"the MuJoCo model {spec.model.name}")
     notes.extend(rep.lines())
     dt = spec.control_period
@@ -471,7 +470,6 @@ def identified_ground_truth(
         raise DimensionError(f"identified_ground_truth: samples must be positive, got {samples!r}")
     part = problem.partition
     P_u = ControlSet.from_polytope(problem.P_u)
-    V = np.asarray(problem.P_u.vertices_float)
     models = {}
     from tqdm import tqdm
 
@@ -487,7 +485,7 @@ def identified_ground_truth(
             u_scale=u_scale,
             seed=seed + k,
             cell=(np.asarray(P.A_float), np.asarray(P.b_float)),
-            u_bounds=(V.min(axis=0), V.max(axis=0)),
+            u_bounds=problem.P_u.box_float,
             ridge=ridge,
         )
         models[cid] = ident.model
@@ -520,8 +518,7 @@ def identification_errors(world: Any, problem: Problem, identifications: list[An
     """
     from prts_verify.envs.probe import finite_difference_model
 
-    V = np.asarray(problem.P_u.vertices_float)
-    lo_u, hi_u = V.min(axis=0), V.max(axis=0)
+    lo_u, hi_u = problem.P_u.box_float
     rows = []
     for rec in identifications:
         A, B, c = (np.asarray(v, dtype=float) for v in (rec.A, rec.B, rec.c))

@@ -368,10 +368,9 @@ def parse_problem(doc: Mapping[str, Any], *, source: str = "") -> Problem:
                               soundness=soundness, planner=planner, **opt)
 
     # after the partition: the formulas must be smooth on the state box it covers
-    V = partition.domain.vertices_float
     check_smooth_on_box([(f"system.f[{i}]", e) for i, e in enumerate(f)]
                         + [(f"system.g[{i}][{j}]", e) for i, r in enumerate(g) for j, e in enumerate(r)],
-                        xs, V.min(axis=0), V.max(axis=0))
+                        xs, *partition.domain.box_float)
 
     spec = parse_specification(doc.get("labels"), doc.get("specification"), partition,
                                mission.target if mission is not None else None)

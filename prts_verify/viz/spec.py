@@ -83,7 +83,7 @@ def figure_spec(log: MissionLog, problem: Any = None):
     x = np.asarray(log.x)
     q_of_sample = np.zeros(len(x), dtype=int)
     j = 0
-    lo, hi = np.asarray(part.domain.vertices_float).min(axis=0), np.asarray(part.domain.vertices_float).max(axis=0)
+    lo, hi = part.domain.box_float
     for k, xk in enumerate(x):
         c = part.locate(np.clip(xk, lo, hi))
         if j + 1 < len(log.cells) and c == log.cells[j + 1]:
