@@ -26,6 +26,7 @@ import numpy as np
 
 from prts_verify.envs import rollout
 from prts_verify.envs.base import Observation, Policy, Rollout, StepResult
+from prts_verify.envs.mujoco_base import MuJoCoClock
 from prts_verify.envs.mujoco_world import MuJoCoStepper
 from prts_verify.envs.render import RenderResult, render_mjcf
 from prts_verify.errors import (
@@ -50,7 +51,7 @@ _SNAPSHOT = int(mujoco.mjtState.mjSTATE_INTEGRATION)
 _ONE_DOF = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
 
 
-class MJCFWorld:
+class MJCFWorld(MuJoCoClock):
     """A user's MJCF model behind the :class:`~prts_verify.envs.base.Environment` protocol.
 
     Parameters
@@ -139,21 +140,6 @@ class MJCFWorld:
     def control_dim(self) -> int:
         """Number of controls ``m``."""
         return self._m
-
-    @property
-    def time(self) -> float:
-        """Simulated time since the last ``reset``."""
-        return float(self._data.time)
-
-    @property
-    def dt_physics(self) -> float:
-        """The physics time step of the model."""
-        return self._dt
-
-    @property
-    def control_dt(self) -> float:
-        """The control period: a control is held this long."""
-        return self._control_steps * self._dt
 
     @property
     def settling_time(self) -> float:

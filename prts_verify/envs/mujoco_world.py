@@ -40,6 +40,7 @@ import numpy as np
 
 from prts_verify.envs import rollout
 from prts_verify.envs.base import Observation, Policy, Rollout, RolloutReason, StepResult, positive_number
+from prts_verify.envs.mujoco_base import MuJoCoClock
 from prts_verify.envs.probe import LipschitzEstimate, LocalFit, estimate_lipschitz, identify_local
 from prts_verify.envs.render import RenderResult, render_mjcf
 from prts_verify.envs.settings import DEFAULT_TERRAIN, ROVER, RobotKind, RobotSettings, TerrainSettings
@@ -163,7 +164,7 @@ def _fmt(v: float) -> str:
     return repr(float(v))
 
 
-class MuJoCoWorld:
+class MuJoCoWorld(MuJoCoClock):
     """A MuJoCo terrain world implementing the :class:`~prts_verify.envs.base.Environment` protocol.
 
     State ``x`` is the robot's planar position, control ``u`` its two commands.
@@ -371,11 +372,6 @@ class MuJoCoWorld:
         return 2
 
     @property
-    def time(self) -> float:
-        """Simulated time since the last ``reset``."""
-        return float(self._data.time)
-
-    @property
     def state(self) -> np.ndarray:
         """Planar position ``(x, y)`` of the robot (a fresh copy)."""
         return np.array(self._data.qpos[:2], dtype=np.float64)
@@ -384,16 +380,6 @@ class MuJoCoWorld:
     def velocity(self) -> np.ndarray:
         """Planar velocity (noise-free)."""
         return np.array(self._data.qvel[:2], dtype=np.float64)
-
-    @property
-    def dt_physics(self) -> float:
-        """The physics time step of the model."""
-        return self._dt
-
-    @property
-    def control_dt(self) -> float:
-        """The control period: a control is held this long."""
-        return self._control_steps * self._dt
 
     @property
     def settling_time(self) -> float:
