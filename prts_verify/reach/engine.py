@@ -54,7 +54,7 @@ from prts_verify.reach.rigorous import float_up, is_float_exact
 from prts_verify.reach.rows import VertexRows, flatten
 from prts_verify.verdict import EdgeClass
 
-__all__ = ["BatchOutcome", "Decision", "VerdictCode", "decide", "decide_rows"]
+__all__ = ["BatchOutcome", "Decision", "UncertainReason", "VerdictCode", "decide", "decide_rows"]
 
 # Cap on the normalized Farkas multipliers of the dual LP (rows scaled to max-abs 1). Large
 # enough that an infeasible non-strict part drives the bound far below zero, small enough to
@@ -81,6 +81,23 @@ class VerdictCode(enum.IntEnum):
 
 
 _CERTAIN, _ABSENT, _UNCERTAIN = int(VerdictCode.CERTAIN), int(VerdictCode.ABSENT), int(VerdictCode.UNCERTAIN)
+
+
+class UncertainReason(enum.IntEnum):
+    """Why a problem stayed UNCERTAIN (``BatchOutcome.why``, int8); ``text`` is the verdict's reason."""
+
+    SOLVER_TROUBLE = 0
+    CONTROLS_DID_NOT_VERIFY = 1
+    NARROWED_INFEASIBLE_EXPANDED_FEASIBLE = 2
+    OVERFLOW = 3
+
+    @property
+    def text(self) -> str:
+        """The reason string the verdict carries."""
+        return _WHY[int(self)]
+
+
+_SOLVER, _UNVERIFIED, _BETWEEN, _OVERFLOW = (int(r) for r in UncertainReason)
 
 
 @dataclass(frozen=True, eq=False)
@@ -325,7 +342,7 @@ class BatchOutcome:
     ``cls`` (N,) int8 :class:`VerdictCode` values; ``off`` (N+1,) vertex offsets;
     ``U`` (Ntot, m) proposed narrowed controls; ``marg``/``lower`` (Ntot,) proposed / rigorous
     narrowed slacks; ``ref`` (N,) refuting vertex (-1); ``upper`` (Ntot,) ABSENT bounds;
-    ``ys`` sigma -> (Ntot, Rmax) Farkas multipliers; ``why`` (N,) reason code of UNCERTAIN.
+    ``ys`` sigma -> (Ntot, Rmax) Farkas multipliers; ``why`` (N,) :class:`UncertainReason` of UNCERTAIN.
     """
 
     P_u: ControlSet
@@ -424,6 +441,7 @@ class BatchOutcome:
 
 
 _CLASSES = (EdgeClass.CERTAIN, EdgeClass.ABSENT, EdgeClass.UNCERTAIN)
+# indexed by UncertainReason
 _WHY = (
     "LP solver inaccurate or failed; no verified certificate",
     "positive narrowed margins but the vertex controls did not verify",
@@ -501,7 +519,7 @@ def decide_rows(
         raise OptionError(f"formulation must be 'orthant' or 't', got {formulation!r}")
     be = get_backend(backend)
     N = int(Ms.shape[0])
-    # vertex systems whose numbers are near the float64 limit are not decided (reason 3): drop
+    # vertex systems whose numbers are near the float64 limit are not decided (OVERFLOW): drop
     # every vertex of such a problem before any LP sees it
     over = np.zeros(N, dtype=bool)
     for rows in blocks.values():
@@ -628,8 +646,8 @@ def decide_rows(
         unc = ~certain & ~isab
         anybad = np.logical_or.reduceat(vbad | fbad, off[:-1])
         allpos = np.logical_and.reduceat(marg > 0, off[:-1])
-        why[unc] = np.where(anybad[unc], 0, np.where(allpos[unc], 1, 2))
-        why[unc & over] = 3
+        why[unc] = np.where(anybad[unc], _SOLVER, np.where(allpos[unc], _UNVERIFIED, _BETWEEN))
+        why[unc & over] = _OVERFLOW
     elif rest.size:
         ub = np.where(refuted, upper, np.inf)
         for k in rest.tolist():
@@ -641,13 +659,13 @@ def decide_rows(
             else:
                 s_ = slice(off[k], off[k + 1])
                 if over[k]:
-                    why[k] = 3
+                    why[k] = _OVERFLOW
                 elif vbad[s_].any() or fbad[s_].any():
-                    why[k] = 0
+                    why[k] = _SOLVER
                 elif np.all(marg[s_] > 0):
-                    why[k] = 1
+                    why[k] = _UNVERIFIED
                 else:
-                    why[k] = 2
+                    why[k] = _BETWEEN
     return BatchOutcome(P_u, off, cls, U, marg, lower, ref, upper, ys, why, eps_pos)
 
 

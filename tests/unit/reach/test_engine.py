@@ -178,3 +178,11 @@ def test_general_polytope_control_set_agrees_with_box():
     a = [d.edge_class for d in decide(probs)]
     b = [d.edge_class for d in decide(probs2)]
     assert a == b
+
+
+def test_every_uncertain_reason_has_its_own_text():
+    from prts_verify.reach.engine import UncertainReason
+
+    texts = [r.text for r in UncertainReason]
+    assert len(set(texts)) == len(texts) == 4 and all(texts)
+    assert UncertainReason.OVERFLOW.text.startswith("overflow")
