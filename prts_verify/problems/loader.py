@@ -338,9 +338,14 @@ def parse_problem(doc: Mapping[str, Any], *, source: str = "") -> Problem:
         if not gamma > 0:
             raise ProblemFileError(f"mission.gamma: expected a positive number, got {gamma}")
         N = md.get("sysid_samples", 100)
-        if isinstance(N, bool) or not isinstance(N, int) or N < n + m + 1:
+        # Algorithm 2's fit (dynamics.sysid.identify) has n + m + 1 parameters per row of
+        # [A B c] plus the n m bilinear terms (x - x_c)_k u_l that absorb g's slope: fewer
+        # samples leave it rank deficient and the mission would end stuck after it started.
+        n_par = n + m + 1 + n * m
+        if isinstance(N, bool) or not isinstance(N, int) or N < n_par:
             raise ProblemFileError(
-                f"mission.sysid_samples: expected an integer >= {n + m + 1} (the number of parameters per row of [A B c]), got {N!r}"
+                f"mission.sysid_samples: expected an integer >= {n_par} (n + m + 1 = {n + m + 1} parameters per row "
+                f"of [A B c] and n m = {n * m} bilinear terms of Algorithm 2's fit), got {N!r}"
             )
         opt = {}
         for key in ("sysid_dt", "sysid_u_scale"):

@@ -110,7 +110,10 @@ def test_bad_values_are_named():
     _bad(lambda d: d["mission"].__setitem__("start", [11, 0]), "mission.start: the point .* outside")
     _bad(lambda d: d["mission"].__setitem__("target", [8.5, -8.5]), "start and target are the same")
     _bad(lambda d: d["mission"].__setitem__("gamma", 0), "mission.gamma: expected a positive")
-    _bad(lambda d: d["mission"].__setitem__("sysid_samples", 3), "sysid_samples: expected an integer >= 5")
+    _bad(lambda d: d["mission"].__setitem__("sysid_samples", 3), "sysid_samples: expected an integer >= 9")
+    # n + m + 1 = 5 parameters per row were the old minimum, but the fit has n m = 4 bilinear
+    # terms more: 5 samples passed the loader and the mission then ended stuck
+    _bad(lambda d: d["mission"].__setitem__("sysid_samples", 5), r"sysid_samples: expected an integer >= 9 \(n \+ m \+ 1 = 5")
     _bad(lambda d: d["mission"].__setitem__("bounds", "loose"), "mission.bounds")
     _bad(lambda d: d["control_set"].__setitem__("upper", [-5, 5]), "control_set")
 
