@@ -25,6 +25,7 @@ from prts_verify.cli_support import (
     check_output_file,
     gate_constants,
     heartbeat,
+    non_negative_float,
     non_negative_int,
     positive_int,
 )
@@ -338,7 +339,9 @@ def _cmd_mission(args: argparse.Namespace) -> int:
     # file's [mission] keys, then the flags stated here (an unset flag keeps the file's).
     prepared = prepare_mission(
         problem, args.env, seed=args.seed, drift=args.drift, robot=args.robot,
-        settings={"bounds": args.bounds, "soundness": args.soundness, "planner": args.planner},
+        settings={"bounds": args.bounds, "soundness": args.soundness, "planner": args.planner,
+                  "transit": None if args.transit is None else args.transit == "on",
+                  "lookahead_radius": args.lookahead_radius},
         ground_truth=not args.no_ground_truth,
         on_world=lambda world: print("".join(f"  {note}\n" for note in world.notes), end="", flush=True),
         on_ground_truth=lambda: print("identifying every cell centre for the ground truth of Fig. 1 (left) ...", flush=True),
@@ -473,6 +476,12 @@ def _add_mission(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--planner", choices=["cautious", "recoverable", "paper"], default=None,
                    help="cautious: nominal lookahead, no move into a predicted sink; recoverable: explore only where a "
                    "certified way back exists; paper: Algorithm 1 as written (default: the problem's, else cautious)")
+    p.add_argument("--transit", choices=["on", "off"], default=None,
+                   help="identify a cell the controls cannot hold on the way out of it (default: the problem's, "
+                        "else what the planner needs: on for cautious)")
+    p.add_argument("--lookahead-radius", type=non_negative_float, default=None, metavar="CELLS",
+                   help="how far the nominal lookahead guesses models around each identified cell, in cell widths; "
+                        "0 switches it off (default: the problem's, else what the planner needs)")
     p.add_argument("--out", required=True, help="output directory (mission.json, trajectory.npz, figures)")
     p.add_argument(
         "--drift",

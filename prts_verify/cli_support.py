@@ -28,6 +28,7 @@ __all__ = [
     "check_output_file",
     "gate_constants",
     "heartbeat",
+    "non_negative_float",
     "non_negative_int",
     "positive_int",
 ]
@@ -60,6 +61,23 @@ def non_negative_int(value: str) -> int:
         The command-line text.
     """
     return _int_at_least(value, 0, "a non-negative integer")
+
+
+def non_negative_float(value: str) -> float:
+    """argparse type: a number >= 0, ``inf`` allowed (a radius in cell widths: 0 = off, inf = everywhere).
+
+    Parameters
+    ----------
+    value : str
+        The command-line text.
+    """
+    try:
+        v = float(value)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {value!r}") from e
+    if not v >= 0:  # also NaN
+        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {value!r}")
+    return v
 
 
 def _int_at_least(value: str, low: int, what: str) -> int:

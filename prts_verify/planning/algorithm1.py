@@ -564,6 +564,8 @@ class Mission:
                     "residual_norm": float(ident.residual_norm),
                     "displacement": float(ident.displacement),
                     "samples": int(ident.samples),
+                    # a transit: identified on the way out, under the nominal law toward the plan
+                    "transit": base is not None,
                     "seconds": time.perf_counter() - t_id,
                 },
                 model_error=err,

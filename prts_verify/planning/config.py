@@ -191,5 +191,8 @@ class PlannerConfig:
                 kw["max_iterations"] = M.max_iterations
             if getattr(M, "planner", None) is not None:
                 kw["planner"] = M.planner
+            for key in ("transit", "lookahead_radius"):
+                if getattr(M, key, None) is not None:
+                    kw[key] = getattr(M, key)
         kw.update({k: v for k, v in overrides.items() if v is not None})
         return cls(**kw)

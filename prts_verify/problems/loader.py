@@ -43,7 +43,8 @@ BUILTIN_DIR = Path(__file__).resolve().parent
 _TOP_KEYS = {"name", "description", "system", "partition", "control_set", "mission", "labels", "specification",
              "world"}
 _SYSTEM_KEYS = {"state", "control", "f", "g", "L_df", "L_g"}
-_MISSION_KEYS = {"start", "target", "gamma", "sysid_samples", "sysid_dt", "sysid_u_scale", "seed", "max_iterations", "bounds", "soundness", "planner"}
+_MISSION_KEYS = {"start", "target", "gamma", "sysid_samples", "sysid_dt", "sysid_u_scale", "seed", "max_iterations", "bounds",
+                 "soundness", "planner", "transit", "lookahead_radius"}
 
 
 @dataclass(frozen=True)
@@ -61,6 +62,8 @@ class MissionSpec:
     bounds: str = "tight"
     soundness: str = "pwa"
     planner: str | None = None  # None: the planner's default
+    transit: bool | None = None  # None: what the planner needs
+    lookahead_radius: float | None = None  # cell widths; None: what the planner needs
 
     @property
     def start_float(self) -> np.ndarray:
@@ -369,8 +372,16 @@ def parse_problem(doc: Mapping[str, Any], *, source: str = "") -> Problem:
         planner = md.get("planner")
         if planner is not None and planner not in ("paper", "recoverable", "cautious"):
             raise ProblemFileError(f"mission.planner: expected 'paper', 'recoverable' or 'cautious', got {planner!r}")
+        transit = md.get("transit")
+        if transit is not None and not isinstance(transit, bool):
+            raise ProblemFileError(f"mission.transit: expected true or false, got {transit!r}")
+        if "lookahead_radius" in md:
+            r = float(_exact_number(md["lookahead_radius"], "mission.lookahead_radius"))
+            if not r >= 0:
+                raise ProblemFileError(f"mission.lookahead_radius: expected a number >= 0 (cell widths; 0 = off), got {r}")
+            opt["lookahead_radius"] = r
         mission = MissionSpec(start, target, gamma, N, seed=seed, max_iterations=max_it, bounds=bounds,
-                              soundness=soundness, planner=planner, **opt)
+                              soundness=soundness, planner=planner, transit=transit, **opt)
 
     # after the partition: the formulas must be smooth on the state box it covers
     check_smooth_on_box([(f"system.f[{i}]", e) for i, e in enumerate(f)]

@@ -83,3 +83,39 @@ def test_the_command_line_and_the_sweep_run_the_file_s_sysid_dt(small, tmp_path)
     row = run_mission_task(str(small), 0, pair, 3, "paper", "pwa", str(tmp_path / "sweep"))
     swept = json.loads((tmp_path / "sweep" / "missions" / "pair000_seed3_cautious_paper_pwa" / "mission.json").read_text())
     assert row["status"] == cli["status"] and swept["config"]["sysid_dt"] == 0.002
+
+
+def test_transit_and_the_lookahead_switch_off_from_the_file_and_the_command_line(small, tmp_path):
+    # Issue of a new user's Van der Pol: neither the problem file nor the CLI could turn transit
+    # identification off. Now both can, and the lookahead too; an unset key keeps the planner's needs.
+    import tomllib
+
+    doc = tomllib.loads(small.read_text(encoding="utf-8"))
+    assert PlannerConfig.from_problem(parse_problem(doc)).transit is None  # the planner decides
+    doc["mission"].update(transit=False, lookahead_radius=0)
+    cfg = PlannerConfig.from_problem(parse_problem(doc))
+    assert cfg.transit is False and cfg.lookahead_radius == 0.0
+    for bad, match in (({"transit": "no"}, "mission.transit"), ({"lookahead_radius": -1}, "mission.lookahead_radius")):
+        d = tomllib.loads(small.read_text(encoding="utf-8"))
+        d["mission"].update(bad)
+        with pytest.raises(Exception, match=match):
+            parse_problem(d)
+    out = tmp_path / "run"
+    assert main(["mission", str(small), "--env", "ode", "--out", str(out), "--quiet", "--transit", "off",
+                 "--lookahead-radius", "0"]) == 0
+    cfg_json = json.loads((out / "mission.json").read_text())["config"]
+    assert cfg_json["transit"] is False and cfg_json["lookahead_radius"] == 0.0
+    with pytest.raises(SystemExit):
+        main(["mission", str(small), "--out", str(out), "--lookahead-radius", "-2"])
+
+
+@pytest.mark.slow
+def test_transit_identifications_are_marked_in_the_log():
+    # The paper's mission with the default planner identifies some cells in transit; with
+    # transit off none is, and every record says which it was.
+    from prts_verify.problems import load_problem
+
+    problem = load_problem("paper")
+    logs = {t: prepare_mission(problem, "ode", settings={"transit": t}).mission().run().log for t in (None, False)}
+    marks = {t: [r.diagnostics["transit"] for r in log.identifications] for t, log in logs.items()}
+    assert any(marks[None]) and not any(marks[False])
