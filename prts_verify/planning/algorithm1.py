@@ -280,6 +280,7 @@ class Mission:
             gamma=cfg.gamma,
             combine=cfg.combine,
         )
+        self._approach_left_box: bool | None = None  # set by final_approach (None: it failed)
         self.lookahead = NominalLookahead(part, self.centers, self.P_u, _box_bounds(problem), cfg, L_df=self.L_df,
                                           L_g=self.L_g, radius=lookahead_radius, cell_width=_cell_width(part))
         self.state = MissionState(current=start_cell)
@@ -625,17 +626,22 @@ class Mission:
             dom = self.part.domain
             roll = self.env.run_feedback(law, t_max=self.cfg.final_time, region=(np.asarray(dom.A_float), np.asarray(dom.b_float)))
             _append_rollout(roll, st.ts, st.xs, st.us)
+            self._approach_left_box = bool(roll.exited)
         except (IdentificationError, SimulationDivergedError) as e:
             self.log.notes.append(f"final approach failed: {e}")
+            self._approach_left_box = None
 
     def finish(self) -> MissionResult:
         """Final approach when reached; close the log (ending, trajectory, times)."""
         st, log = self.state, self.log
-        if st.status is MissionStatus.REACHED and self.cfg.final_approach and self.goal.approach_target(st.current):
+        approached = st.status is MissionStatus.REACHED and self.cfg.final_approach and self.goal.approach_target(st.current)
+        if approached:
             self.final_approach()
         final = np.asarray(self.env.state, dtype=float)
         log.status = st.status.value
         log.ending = dict(st.ending) or {"status": st.status.value, "reason": ""}
+        if approached:
+            self._say_how_the_approach_ended(final)
         log.final_state = final.tolist()
         log.final_distance = float(np.linalg.norm(final - self.xstar))
         log.flips = [_jsonable(f) for f in self.graph.flips]
@@ -646,6 +652,31 @@ class Mission:
         log.sim_time = float(log.t[-1])
         log.wall_time = time.perf_counter() - self.wall0
         return MissionResult(st.status, log, self.graph)
+
+    def _say_how_the_approach_ended(self, final: np.ndarray) -> None:
+        """The ending says whether the final approach held the state in the goal cell (Problem 1).
+
+        "Reached" means the goal cell was entered; ``x*`` need not be an equilibrium the controls
+        can hold, so the approach may end elsewhere: the ending's ``approach_held``,
+        ``final_cell`` and reason state what happened, with the distance to ``x*``.
+        """
+        log, cell = self.log, self.state.current
+        d = float(np.linalg.norm(final - self.xstar))
+        left_box = self._approach_left_box
+        inside = left_box is False and self.part.domain.contains(final)
+        final_cell = self.part.locate(final) if inside else None
+        held = final_cell == cell
+        if left_box is None:
+            how = f"the final approach failed (see the notes); the state is {d:.3g} from x*"
+        elif held:
+            how = f"the final approach held the state there, {d:.3g} from x*"
+        elif final_cell is None:
+            how = f"the final approach did not hold it: the state left the state box, {d:.3g} from x*"
+        else:
+            how = f"the final approach did not hold it: the state ended in {final_cell}, {d:.3g} from x*"
+        log.ending["reason"] = f"{log.ending.get('reason') or 'in the goal cell'}; {how}"
+        log.ending["approach_held"] = bool(held)
+        log.ending["final_cell"] = None if final_cell is None else cell_to_json(final_cell)
 
     # ------------------------------------------------------------------ bookkeeping
     def _transit_law(self, cell: Any) -> Any:

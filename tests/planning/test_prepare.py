@@ -119,3 +119,23 @@ def test_transit_identifications_are_marked_in_the_log():
     logs = {t: prepare_mission(problem, "ode", settings={"transit": t}).mission().run().log for t in (None, False)}
     marks = {t: [r.diagnostics["transit"] for r in log.identifications] for t, log in logs.items()}
     assert any(marks[None]) and not any(marks[False])
+
+
+@pytest.mark.parametrize("drift, held", [("0.4", True), ("1.0", False)])
+def test_the_ending_says_whether_the_final_approach_held_the_state(drift, held):
+    # "reached" is the goal cell entered; x* need not be an equilibrium the controls can hold.
+    # A current of 0.4 against controls of 0.3 drifts the state 0.18 past x* in the 3 s of the
+    # approach, still in the goal cell; a current of 1.0 carries it out of the box. The ending
+    # says which, instead of "in the goal cell" for both.
+    doc = {"name": "t", "system": {"state": ["x1", "x2"], "control": ["u1", "u2"], "f": [drift, "0"],
+                                   "g": [["1", "0"], ["0", "1"]], "L_df": 0.0, "L_g": 0.0},
+           "partition": {"lower": [0, 0], "upper": [4, 2], "shape": [2, 1]},
+           "control_set": {"lower": [-0.3, -1], "upper": [0.3, 1]},
+           "mission": {"start": [0.5, 1.0], "target": [2.5, 1.0], "sysid_samples": 30}}
+    log = prepare_mission(parse_problem(doc), "ode").mission().run().log
+    assert log.status == "reached" and log.ending["approach_held"] is held
+    if held:
+        assert log.ending["final_cell"] == [1, 0] and "held the state there" in log.ending["reason"]
+    else:
+        assert log.ending["final_cell"] is None and "left the state box" in log.ending["reason"]
+    assert f"{log.final_distance:.3g} from x*" in log.ending["reason"]
