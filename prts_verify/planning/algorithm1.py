@@ -27,7 +27,10 @@ The loop always ends, with one of the statuses
   (docs/specification.md#section-5).
 
 This module does no mathematics of its own; it calls ``dynamics.sysid``, ``reach``,
-``graph`` and the world.
+``graph`` and the world. It is long (~900 lines) because it is one state machine whose steps
+share one state (the mission state, the graph, the log); what is not the loop lives beside it:
+the settings (``config``), the nominal lookahead (``lookahead``), the settling law (``laws``),
+the sink-entry observer (``observer``) and the composition of a mission (``prepare``).
 """
 
 from __future__ import annotations
