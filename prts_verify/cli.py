@@ -668,10 +668,17 @@ def _add_campaigns(sub: argparse._SubParsersAction) -> None:
 
 # ----------------------------------------------------------------------------- spec
 def _add_spec(sub: argparse._SubParsersAction) -> None:
-    from prts_verify.problems import load_problem
     from prts_verify.specs.cli import add_spec_command
 
-    add_spec_command(sub, _write_json, load_problem)
+    add_spec_command(sub, _write_json, _load_problem)
+
+
+def _load_problem(source: str):  # -> Problem
+    # imported when a command runs, not when the parser is built: the loader pulls in sympy,
+    # and `prts-verify --help` should not wait for it
+    from prts_verify.problems import load_problem
+
+    return load_problem(source)
 
 
 # One entry per subcommand; each adds its own parser.

@@ -100,3 +100,15 @@ def test_bad_campaign_option_is_a_usage_error(capsys):
     with pytest.raises(SystemExit) as e:
         main(["soundness", "--bounds", "loose"])
     assert e.value.code == 2 and "--bounds" in capsys.readouterr().err
+
+
+def test_building_the_parser_imports_no_heavy_library():
+    # `prts-verify --help` took 1.0-1.5 s because building the parser imported the problem
+    # loader and with it sympy; a command imports what it needs when it runs.
+    import subprocess
+    import sys
+
+    code = ("import sys; from prts_verify.cli import build_parser; build_parser(); "
+            "print(sorted(m for m in ('sympy', 'scipy', 'cvxpy', 'mujoco', 'matplotlib') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
+    assert out == "[]"
