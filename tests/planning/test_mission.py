@@ -63,6 +63,16 @@ def test_paper_mission_reaches_the_target(paper_mission, paper):
 
 
 @pytest.mark.slow
+def test_transit_identifications_are_marked_in_the_log(paper_mission):
+    # The default (cautious) planner identifies some of the paper's cells in transit; every
+    # identification record says whether it was one (the user could not tell before).
+    bounds, res = paper_mission
+    marks = [r.diagnostics["transit"] for r in res.log.identifications]
+    assert all(isinstance(m, bool) for m in marks)
+    if bounds == "tight":  # the default mission of the problem file
+        assert any(marks) and not all(marks)
+
+
 def test_mission_log_round_trips_and_figures_draw(paper_mission, tmp_path):
     _, res = paper_mission
     path = res.log.save(tmp_path / "run")

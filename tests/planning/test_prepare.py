@@ -109,18 +109,6 @@ def test_transit_and_the_lookahead_switch_off_from_the_file_and_the_command_line
         main(["mission", str(small), "--out", str(out), "--lookahead-radius", "-2"])
 
 
-@pytest.mark.slow
-def test_transit_identifications_are_marked_in_the_log():
-    # The paper's mission with the default planner identifies some cells in transit; with
-    # transit off none is, and every record says which it was.
-    from prts_verify.problems import load_problem
-
-    problem = load_problem("paper")
-    logs = {t: prepare_mission(problem, "ode", settings={"transit": t}).mission().run().log for t in (None, False)}
-    marks = {t: [r.diagnostics["transit"] for r in log.identifications] for t, log in logs.items()}
-    assert any(marks[None]) and not any(marks[False])
-
-
 @pytest.mark.parametrize("drift, held", [("0.4", True), ("1.0", False)])
 def test_the_ending_says_whether_the_final_approach_held_the_state(drift, held):
     # "reached" is the goal cell entered; x* need not be an equilibrium the controls can hold.
