@@ -13,8 +13,8 @@ mission: setup
 	$(BIN)/prts-verify mission prts_verify/problems/paper.toml --env mujoco --out $(OUT)/mujoco
 	$(BIN)/prts-verify mission prts_verify/problems/paper.toml --env ode --out $(OUT)/ode
 
-# The whole test suite: lint, layering contract, proofs_check, pytest (notebooks included), then
-# the float-sensitive modules again with numpy's SIMD paths switched off (scripts/suite.sh).
+# The whole test suite: lint, layering contract, proofs_check, pytest (notebooks included), and
+# beside it the float-sensitive modules again with numpy's SIMD paths switched off (scripts/suite.sh).
 test: setup
 	@bash scripts/suite.sh $(VENV)
 
