@@ -409,6 +409,14 @@ def _build_mjcf(problem: Problem, opt: WorldOptions) -> WorldSetup:
     from prts_verify.envs.mjcf_world import MJCFWorld
 
     spec = problem.world
+    # Options of the terrain world cannot apply to a user's own model: refuse them rather than
+    # run something other than what was asked for.
+    if opt.drift:
+        raise WorldError(f"--drift applies to the terrain world only; problem {problem.name!r} brings its own MuJoCo "
+                         f"model ({spec.model.name}): put a current into the model itself")
+    if opt.robot != "rover":
+        raise WorldError(f"--robot {opt.robot} applies to the terrain world only; problem {problem.name!r} brings its "
+                         f"own MuJoCo model ({spec.model.name})")
     lo, hi = _box(problem)
     world = MJCFWorld(spec, lo, hi, seed=opt.seed)
     notes = [f"MuJoCo model {spec.model.name}: state {', '.join(map(str, spec.state))}; control {', '.join(spec.control)}; "

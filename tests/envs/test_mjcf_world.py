@@ -128,3 +128,13 @@ def test_loader_rejects_unknown_world_keys():
     doc["world"]["mujoco"]["modle"] = "typo.xml"
     with pytest.raises(ProblemFileError, match="modle"):
         parse_problem(doc, source=str(BUILTIN_DIR / "pendulum_mujoco.toml"))
+
+
+@pytest.mark.parametrize("options, flag", [({"drift": True}, "--drift"), ({"robot": "servo"}, "--robot servo")])
+def test_terrain_options_are_refused_for_a_user_model(options, flag):
+    # They used to be ignored silently: the run was not what the command line asked for.
+    from prts_verify.errors import WorldError
+    from prts_verify.planning.worlds import make_world
+
+    with pytest.raises(WorldError, match=f"{flag} applies to the terrain world only"):
+        make_world(builtin_problem("pendulum_mujoco"), "mujoco", **options)
