@@ -283,8 +283,7 @@ class Mission:
             gamma=cfg.gamma,
             combine=cfg.combine,
         )
-        self._approach_left_box: bool | None = None  # set by final_approach (None: it failed)
-        self.lookahead = NominalLookahead(part, self.centers, self.P_u, _box_bounds(problem), cfg, L_df=self.L_df,
+        self.lookahead = NominalLookahead(part, self.centers, self.P_u, problem.P_u.box_float, cfg, L_df=self.L_df,
                                           L_g=self.L_g, radius=lookahead_radius, cell_width=_cell_width(part))
         self.state = MissionState(current=start_cell)
         st = self.state
@@ -535,7 +534,7 @@ class Mission:
             u_scale=cfg.sysid_u_scale,
             seed=cfg.seed + 7919 * st.ident_count,
             cell=(np.asarray(P.A_float), np.asarray(P.b_float)),
-            u_bounds=_box_bounds(problem),
+            u_bounds=problem.P_u.box_float,
             ridge=cfg.sysid_ridge,
             prior=st.models.get(st.prev),
             hold=cfg.sysid_hold,
@@ -618,9 +617,10 @@ class Mission:
             # A planner that never reads the hints (the paper's) declares no lookahead: no cost.
             self.lookahead.update(cell, st.models)
 
-    def final_approach(self) -> None:
+    def final_approach(self) -> bool | None:
         """Drive the state toward ``x*`` inside the goal cell (Problem 1,
-        docs/specification.md#erratum-12)."""
+        docs/specification.md#erratum-12); return whether the state left the state box on the
+        way (``None``: the approach failed, the notes say why)."""
         st = self.state
         try:
             if st.current not in st.models:
@@ -629,22 +629,21 @@ class Mission:
             dom = self.part.domain
             roll = self.env.run_feedback(law, t_max=self.cfg.final_time, region=(np.asarray(dom.A_float), np.asarray(dom.b_float)))
             _append_rollout(roll, st.ts, st.xs, st.us)
-            self._approach_left_box = bool(roll.exited)
         except (IdentificationError, SimulationDivergedError) as e:
             self.log.notes.append(f"final approach failed: {e}")
-            self._approach_left_box = None
+            return None
+        return bool(roll.exited)
 
     def finish(self) -> MissionResult:
         """Final approach when reached; close the log (ending, trajectory, times)."""
         st, log = self.state, self.log
         approached = st.status is MissionStatus.REACHED and self.cfg.final_approach and self.goal.approach_target(st.current)
-        if approached:
-            self.final_approach()
+        left_box = self.final_approach() if approached else None
         final = np.asarray(self.env.state, dtype=float)
         log.status = st.status.value
         log.ending = dict(st.ending) or {"status": st.status.value, "reason": ""}
         if approached:
-            self._say_how_the_approach_ended(final)
+            self._say_how_the_approach_ended(final, left_box)
         log.final_state = final.tolist()
         log.final_distance = float(np.linalg.norm(final - self.xstar))
         log.flips = [_jsonable(f) for f in self.graph.flips]
@@ -656,16 +655,16 @@ class Mission:
         log.wall_time = time.perf_counter() - self.wall0
         return MissionResult(st.status, log, self.graph)
 
-    def _say_how_the_approach_ended(self, final: np.ndarray) -> None:
+    def _say_how_the_approach_ended(self, final: np.ndarray, left_box: bool | None) -> None:
         """The ending says whether the final approach held the state in the goal cell (Problem 1).
 
         "Reached" means the goal cell was entered; ``x*`` need not be an equilibrium the controls
         can hold, so the approach may end elsewhere: the ending's ``approach_held``,
-        ``final_cell`` and reason state what happened, with the distance to ``x*``.
+        ``final_cell`` and reason state what happened, with the distance to ``x*``. ``left_box``
+        is :meth:`final_approach`'s outcome.
         """
         log, cell = self.log, self.state.current
         d = float(np.linalg.norm(final - self.xstar))
-        left_box = self._approach_left_box
         inside = left_box is False and self.part.domain.contains(final)
         final_cell = self.part.locate(final) if inside else None
         held = final_cell == cell
@@ -873,10 +872,6 @@ def _cell_width(part: Any) -> float:
     return float(np.min(np.ptp(V, axis=0)))
 
 
-def _box_bounds(problem: Problem) -> tuple[np.ndarray, np.ndarray]:
-    return problem.P_u.box_float
-
-
 def _record_world(env: Environment, ts: list, xs: list, us: list) -> None:
     ts.append(np.array([env.time]))
     xs.append(np.asarray(env.state, dtype=float)[None, :])
@@ -901,16 +896,12 @@ def _entered_cell(part: Any, current: Any, roll: Any) -> Any:
     slack = np.asarray(P.A_float) @ x - np.asarray(P.b_float)
     i = int(np.argmax(slack))
     n = np.asarray(P.unit_normals_float)[i]
-    return part.locate(np.clip(x + 1e-9 * n, *_domain_box(part)))
+    return part.locate(np.clip(x + 1e-9 * n, *part.domain.box_float))
 
 
 def _locate_state(part: Any, x: Any) -> Any:
-    lo, hi = _domain_box(part)
+    lo, hi = part.domain.box_float
     return part.locate(np.clip(np.asarray(x, dtype=float), lo, hi))
-
-
-def _domain_box(part: Any) -> tuple[np.ndarray, np.ndarray]:
-    return part.domain.box_float
 
 
 def _it_record(it, cell, path, nxt, entered, edge_class, certified, seg, reason, graph, t_it, t_upd, t_search, *,

@@ -183,16 +183,9 @@ class PlannerConfig:
         M = problem.mission
         if M is not None:
             kw.update(gamma=M.gamma, sysid_samples=M.sysid_samples, seed=M.seed, bounds=M.bounds, soundness=M.soundness)
-            if M.sysid_dt is not None:
-                kw["sysid_dt"] = M.sysid_dt
-            if M.sysid_u_scale is not None:
-                kw["sysid_u_scale"] = M.sysid_u_scale
-            if M.max_iterations is not None:
-                kw["max_iterations"] = M.max_iterations
-            if getattr(M, "planner", None) is not None:
-                kw["planner"] = M.planner
-            for key in ("transit", "lookahead_radius"):
-                if getattr(M, key, None) is not None:
+            # the optional keys: unset (None) leaves the world's default or the class default
+            for key in ("sysid_dt", "sysid_u_scale", "max_iterations", "planner", "transit", "lookahead_radius"):
+                if getattr(M, key) is not None:
                     kw[key] = getattr(M, key)
         kw.update({k: v for k, v in overrides.items() if v is not None})
         return cls(**kw)

@@ -19,6 +19,7 @@ Open formats only (JSON, NPZ, TOML); :func:`load_log` reads one back with one ca
 
 from __future__ import annotations
 
+import functools
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -40,18 +41,24 @@ def software_versions() -> dict[str, str]:
     """The Python, machine and package versions this process computes with (for a log's record).
 
     Versions are read from the installed distributions' metadata (nothing is imported); a
-    distribution that is not installed is recorded as ``"absent"``.
+    distribution that is not installed is recorded as ``"absent"``. Read once per process (a
+    sweep builds a log per mission; the metadata scan costs ~10 ms), returned as a fresh dict.
     """
+    return dict(_software_versions())
+
+
+@functools.cache
+def _software_versions() -> tuple[tuple[str, str], ...]:
     import platform
     from importlib import metadata
 
-    out = {"python": platform.python_version(), "machine": platform.machine()}
+    out = [("python", platform.python_version()), ("machine", platform.machine())]
     for name in _NUMERIC_DISTRIBUTIONS:
         try:
-            out[name] = metadata.version(name)
+            out.append((name, metadata.version(name)))
         except metadata.PackageNotFoundError:
-            out[name] = "absent"
-    return out
+            out.append((name, "absent"))
+    return tuple(out)
 
 
 @dataclass(frozen=True)

@@ -179,10 +179,6 @@ def register_world(entry: WorldEntry) -> None:
     WORLDS[entry.name] = entry
 
 
-def _box(problem: Problem) -> tuple[np.ndarray, np.ndarray]:
-    return problem.partition.domain.box_float
-
-
 def make_world(
     problem: Problem,
     env: str = "ode",
@@ -233,7 +229,7 @@ def make_world(
 def _build_ode(problem: Problem, opt: WorldOptions) -> WorldSetup:
     from prts_verify.envs.ode_world import ODEWorld
 
-    lo, hi = _box(problem)
+    lo, hi = problem.partition.domain.box_float
     system = problem.system()
     return WorldSetup(ODEWorld(system, domain=(lo, hi)), "ode", system, problem.L_df, problem.L_g, 0.001,
                       planner_overrides=MappingProxyType({"sysid_dt": 0.001}))
@@ -294,7 +290,7 @@ def _terrain_world(problem: Problem, opt: WorldOptions) -> tuple[Any, dict[str, 
         raise _mismatch(problem)
     if opt.robot not in _TERRAIN_ROBOTS:
         raise WorldError(f"unknown terrain robot {opt.robot!r}: expected one of {', '.join(_TERRAIN_ROBOTS)}")
-    lo, hi = _box(problem)
+    lo, hi = problem.partition.domain.box_float
     spec = _TERRAIN_ROBOTS[opt.robot]
     terrain_seed = TERRAIN_SEED + opt.seed
     notes = [f"MuJoCo terrain seed {terrain_seed} (= {TERRAIN_SEED} + mission seed {opt.seed}), robot {opt.robot}"]
@@ -383,7 +379,7 @@ def probe_world(world: Any, problem: Problem, opt: WorldOptions, *, u_spread: fl
     """
     from prts_verify.envs.probe import estimate_lipschitz
 
-    lo, hi = _box(problem)
+    lo, hi = problem.partition.domain.box_float
     n = problem.n
     grid = tuple([opt.probe_grid] * n)
     est = estimate_lipschitz(world, lo, hi, grid=grid, seed=opt.seed, u_spread=u_spread)
@@ -417,7 +413,7 @@ def _build_mjcf(problem: Problem, opt: WorldOptions) -> WorldSetup:
     if opt.robot != "rover":
         raise WorldError(f"--robot {opt.robot} applies to the terrain world only; problem {problem.name!r} brings its "
                          f"own MuJoCo model ({spec.model.name})")
-    lo, hi = _box(problem)
+    lo, hi = problem.partition.domain.box_float
     world = MJCFWorld(spec, lo, hi, seed=opt.seed)
     notes = [f"MuJoCo model {spec.model.name}: state {', '.join(map(str, spec.state))}; control {', '.join(spec.control)}; "
              f"control period {spec.control_period:g} s"]
