@@ -6,7 +6,7 @@ Imports stay light here: cvxpy/clarabel are imported only when their backend is 
 from prts_verify.reach.certificates import Certificate, CertificateKind
 from prts_verify.reach.conditions import CellGeometry, ControlSet, EdgeProblem, Side, Soundness, edge_problem
 from prts_verify.reach.decide import GroundTruth, classify_edge, classify_edges, ground_truth
-from prts_verify.reach.engine import Decision, decide
+from prts_verify.reach.engine import decide
 from prts_verify.reach.feedback import (
     AffineFeedback,
     ApproachLaw,
@@ -16,6 +16,7 @@ from prts_verify.reach.feedback import (
     synthesize_feedback,
 )
 from prts_verify.reach.lp import LPStatus
+from prts_verify.reach.outcome import Decision
 from prts_verify.reach.predict import (
     PredictionReport,
     combine_verdicts,

@@ -411,7 +411,7 @@ class Certificate:
             sel = rows.j == self.vertex
             if not sel.any():
                 continue
-            sub = _select(rows, sel)
+            sub = rows.select(sel)
             for sigma, y in self.pieces:
                 W = self.problem.P_u.piece_vertices(sigma)
                 if W is None:
@@ -424,7 +424,3 @@ class Certificate:
                     return False
             return True
         return False
-
-
-def _select(rows: VertexRows, sel: np.ndarray) -> VertexRows:
-    return VertexRows(**{k: getattr(rows, k)[sel] for k in rows.__dataclass_fields__})

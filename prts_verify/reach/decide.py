@@ -27,7 +27,8 @@ from prts_verify.reach.conditions import (
     edge_problem,
     nonlinear_rho,
 )
-from prts_verify.reach.engine import Decision, VerdictCode, decide
+from prts_verify.reach.engine import decide
+from prts_verify.reach.outcome import Decision, VerdictCode
 from prts_verify.reach.structured import (
     JobResults,
     LinearizedModels,

@@ -34,7 +34,8 @@ from prts_verify.errors import DimensionError, OptionError
 from prts_verify.numeric import round_up
 from prts_verify.reach.conditions import CellGeometry, ControlSet, EdgeProblem, Soundness, edge_problem
 from prts_verify.reach.decide import _own_radii, _rho, _verdict, _verdicts, ground_truth
-from prts_verify.reach.engine import VerdictCode, decide
+from prts_verify.reach.engine import decide
+from prts_verify.reach.outcome import VerdictCode
 from prts_verify.reach.structured import cell_table, run_jobs
 from prts_verify.verdict import CellId, EdgeClass, EdgeVerdict, combine
 

@@ -57,6 +57,10 @@ class VertexRows:
         """Number of non-strict rows of each system."""
         return self.ns.shape[1]
 
+    def select(self, sel: np.ndarray) -> VertexRows:
+        """The vertex systems picked by ``sel`` (a boolean mask or index array over ``Q``)."""
+        return VertexRows(**{k: getattr(self, k)[sel] for k in self.__dataclass_fields__})
+
     # float coefficients (proposals only) ----------------------------------------------
     def coefficients(self, side: Side, sigma: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Float ``(a, r, g, rg)`` with strict row ``a^T u + r`` and non-strict rows

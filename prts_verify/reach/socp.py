@@ -75,11 +75,12 @@ from typing import Any
 import numpy as np
 
 from prts_verify.dynamics.affine import AffineModel
-from prts_verify.errors import CertificateError, MissingDependencyError
+from prts_verify.errors import CertificateError
 from prts_verify.numeric import SCALE_FLOOR, SOCP_TIGHTEN
 from prts_verify.reach.certificates import CertificateKind
 from prts_verify.reach.conditions import EdgeProblem
-from prts_verify.reach.lp import LPStatus, clarabel_status
+from prts_verify.reach.lp import LPStatus
+from prts_verify.reach.lp.solvers import solve_socp
 from prts_verify.reach.predict import prediction_problem
 from prts_verify.reach.rigorous import sqrt_upper
 from prts_verify.verdict import EdgeClass, EdgeVerdict
@@ -223,45 +224,6 @@ class SocpCertificate:
 
 
 # ----------------------------------------------------------------------------- proposal
-def solve_socp(q: np.ndarray, A: Any, b: np.ndarray, n_lin: int, soc_dims: list[int]
-               ) -> tuple[LPStatus, np.ndarray | None]:
-    """One Clarabel call: minimize ``q^T x`` s.t. ``b - A x`` in ``R_+^{n_lin} x Q^{d_1} x ...``.
-
-    Returns ``(status, x)``: the :class:`~prts_verify.reach.lp.LPStatus` of the answer (the
-    one Clarabel status map, :func:`~prts_verify.reach.lp.clarabel_status`) and ``x`` (None
-    unless OPTIMAL). A proposal only: the caller checks it exactly.
-
-    Parameters
-    ----------
-    q : (N,) float array
-        The objective.
-    A : (K, N) array or sparse matrix
-        The constraint matrix: first the ``n_lin`` linear rows, then the cone blocks in order.
-    b : (K,) float array
-        The right-hand side.
-    n_lin : int
-        Number of rows in the nonnegative cone (``b - A x >= 0``).
-    soc_dims : list of int
-        Dimensions ``d_1, d_2, ...`` of the second-order cones that follow (``m + 1`` per
-        vertex for ``(s, u)``, ``s >= ||u||_2``); their total with ``n_lin`` is ``K``.
-    """
-    try:
-        import clarabel
-        from scipy import sparse
-    except ImportError as e:  # pragma: no cover - clarabel is a core dependency
-        raise MissingDependencyError("clarabel", purpose="the SOCP form of Prop. 1") from e
-    st = clarabel.DefaultSettings()
-    st.verbose = False
-    nx = q.shape[0]
-    cones = [clarabel.NonnegativeConeT(n_lin)] + [clarabel.SecondOrderConeT(d) for d in soc_dims]
-    try:
-        sol = clarabel.DefaultSolver(sparse.csc_matrix((nx, nx)), q, sparse.csc_matrix(A), b, cones, st).solve()
-    except Exception:  # noqa: BLE001 - any solver failure is UNCERTAIN, never a verdict
-        return LPStatus.ERROR, None
-    status = clarabel_status(sol.status)
-    return status, (np.asarray(sol.x, dtype=np.float64) if status is LPStatus.OPTIMAL else None)
-
-
 def _build(problem: EdgeProblem, tighten: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, int, list[int], np.ndarray]:
     """The block-diagonal SOCP of all vertices of one edge; returns ``(q, A, b, n_lin, socs, r0)``
     with ``r0`` the constant parts of the strict rows (to recover the slack per vertex)."""

@@ -353,8 +353,9 @@ def run_jobs(
     -----
     Paper: conditions (1a)-(2b), Prop. 1 (narrow ineq), Prop. 2 (expand ineq).
     """
-    from prts_verify.reach.engine import VerdictCode, decide_rows
+    from prts_verify.reach.engine import decide_rows
     from prts_verify.reach.lp import get_backend
+    from prts_verify.reach.outcome import VerdictCode
 
     be = get_backend(backend)
     table = cell_table(partition)

@@ -181,7 +181,7 @@ def test_general_polytope_control_set_agrees_with_box():
 
 
 def test_every_uncertain_reason_has_its_own_text():
-    from prts_verify.reach.engine import UncertainReason
+    from prts_verify.reach.outcome import UncertainReason
 
     texts = [r.text for r in UncertainReason]
     assert len(set(texts)) == len(texts) == 4 and all(texts)

@@ -14,7 +14,7 @@ from prts_verify.dynamics.system import ControlAffineSystem
 from prts_verify.geometry import Polytope
 from prts_verify.graph import EdgeClass
 from prts_verify.partition import GridPartition
-from prts_verify.reach import engine
+from prts_verify.reach import absent, engine
 from prts_verify.reach.conditions import ControlSet, edge_problem
 from prts_verify.reach.decide import ground_truth
 
@@ -36,13 +36,13 @@ def _problems(rng, count, P_u):
 def _decide(monkeypatch, reuse, probs, **kw):
     monkeypatch.setattr(engine, "_REUSE_NARROWED", reuse)
     calls = []
-    orig = engine._refute_reused
+    orig = absent._refute_reused
 
     def spy(*a, **k):
         calls.append(a[0].Q)
         return orig(*a, **k)
 
-    monkeypatch.setattr(engine, "_refute_reused", spy)
+    monkeypatch.setattr(absent, "_refute_reused", spy)
     return engine.decide(probs, **kw), calls
 
 

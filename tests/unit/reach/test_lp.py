@@ -123,7 +123,7 @@ def _box_batch(rng: np.random.Generator, L: int, R0: int, p: int, q: int, lo_fir
                                              (4, 3, 2, True), (4, 4, 3, True)])
 @pytest.mark.parametrize("degenerate", [False, True])
 def test_box_kernel_equals_general_enumeration(R0: int, p: int, q: int, lo_first: bool, degenerate: bool) -> None:
-    from prts_verify.reach.lp import _box_block
+    from prts_verify.reach.lp.enumeration import _box_block
 
     rng = np.random.default_rng(100 * R0 + 10 * p + q + 1000 * degenerate)
     batch = _box_batch(rng, 1500, R0, p, q, lo_first, degenerate)
@@ -151,7 +151,7 @@ def test_box_kernel_equals_general_enumeration(R0: int, p: int, q: int, lo_first
 
 
 def test_box_block_detection() -> None:
-    from prts_verify.reach.lp import _box_block
+    from prts_verify.reach.lp.enumeration import _box_block
 
     rng = np.random.default_rng(0)
     b = _box_batch(rng, 10, 2, 3, 3, False, False)

@@ -160,11 +160,11 @@ def test_affine_feedback_lp(paper):
 def test_non_dyadic_grid_ground_truth_on_the_float_path(monkeypatch):
     # h = 4/3 (15x15 on [-10, 10]^2): the float path decides (no exact re-check needed) exactly
     # as the per-edge reference path, and every certificate verifies exactly in rationals.
-    import prts_verify.reach.engine as eng
+    import prts_verify.reach.certain as certain_side
 
     calls = []
-    orig = eng.vertex_control_exact
-    monkeypatch.setattr(eng, "vertex_control_exact", lambda *a: calls.append(1) or orig(*a))
+    orig = certain_side.vertex_control_exact
+    monkeypatch.setattr(certain_side, "vertex_control_exact", lambda *a: calls.append(1) or orig(*a))
     G = GridPartition([-10, -10], [10, 10], [15, 15])
     system = _paper()
     gt = ground_truth(G, system, U)
@@ -188,7 +188,7 @@ def test_phase1_and_block_dual_decide_as_the_enumerated_dual(monkeypatch, n, m):
     # ABSENT multipliers from the phase-1 KKT (infeasible non-strict part) and from the
     # block-diagonal Clarabel dual must give the same classes as the enumerated capped dual LP
     # (the reference path), own models and Prop. 1-2 alike; every certificate verifies exactly.
-    import prts_verify.reach.engine as eng
+    import prts_verify.reach.absent as eng
     from prts_verify.dynamics.random_systems import random_system
 
     system, L_df, L_g = random_system(np.random.default_rng(7 + n + m), n, m)

@@ -1,50 +1,28 @@
-"""LP backends behind one small adapter (the only importer of cvxpy and clarabel).
+"""Vectorized vertex enumeration: the batched LP kernel that needs no solver.
 
-Every LP here is a *proposal*: ``maximize c^T x subject to G x <= h``. Its answer becomes a
-CERTAIN or ABSENT verdict only after a certificate built from it has been verified
-(:mod:`prts_verify.reach.certificates`). Solver statuses map into :class:`LPStatus`, which
-keeps "inaccurate" apart from "optimal"; only OPTIMAL answers are used.
+Every ``p``-subset of the rows of each tiny LP is solved at once with numpy, infeasible points
+are dropped, the best remaining one is returned. Exact in exact arithmetic for a *pointed*
+feasible set with a bounded objective (the optimum is attained at a vertex) -- true for every
+LP the reach layer builds (the controls live in the bounded ``P_u``). It cannot detect
+unboundedness. Cost grows like ``C(R, p)``, so it is meant for the small ``m`` of this
+toolbox; for ``p = 2`` a closed-form kernel (:meth:`EnumerationBackend._solve_p2`) and for
+box-bounded controls a bound-pattern kernel give the same answers faster.
 
-Backends
---------
-:class:`EnumerationBackend`
-    Vectorized vertex enumeration: every ``p``-subset of the rows of each tiny LP is solved
-    at once with numpy, infeasible points are dropped, the best remaining one is returned.
-    Exact in exact arithmetic for a *pointed* feasible set with a bounded objective (the
-    optimum is attained at a vertex) -- true for every LP the reach layer builds (the
-    controls live in the bounded ``P_u``). It cannot detect unboundedness. Cost grows like
-    ``C(R, p)``, so it is meant for the small ``m`` of this toolbox. For ``p = 2`` a
-    closed-form kernel (:meth:`EnumerationBackend._solve_p2`) gives the same answers faster.
-:class:`ClarabelBackend`
-    One direct Clarabel call per LP (the honest naive baseline).
-:class:`CvxpyBackend`
-    One cvxpy model per LP, solved by Clarabel (the reference oracle of the tests).
+Why one module of about 500 lines: the kernel's chunking, its closed forms and its box
+specialization share one array layout and one set of tolerances; split, each part would be
+read only with the others open.
 """
 
 from __future__ import annotations
 
-import enum
 import itertools
-import math
-from dataclasses import dataclass
-from typing import Protocol
 
 import numpy as np
 
-from prts_verify.errors import DimensionError, MissingDependencyError, NonFiniteError, OptionError
 from prts_verify.numeric import LP_CLEAR_OPT_TOL, LP_FEAS_TOL, LP_SINGULAR_REL, SCALE_FLOOR
+from prts_verify.reach.lp.batch import LPBatch, LPResult, LPStatus
 
-__all__ = [
-    "ClarabelBackend",
-    "CvxpyBackend",
-    "EnumerationBackend",
-    "LPBackend",
-    "LPBatch",
-    "LPResult",
-    "LPStatus",
-    "get_backend",
-    "solve_block_diagonal",
-]
+__all__ = ["EnumerationBackend"]
 
 # Largest number of row subsets x LPs handled in one numpy chunk (memory ~ 8 bytes * R * p).
 _CHUNK_ELEMS = 2_000_000
@@ -56,114 +34,6 @@ _BOX_CHUNK_LPS = 4096
 _BOX_KKT_CHUNK_LPS = 32768
 
 
-class LPStatus(enum.IntEnum):
-    """Outcome of one LP solve; only OPTIMAL proposals are ever used."""
-
-    OPTIMAL = 0
-    INFEASIBLE = 1
-    UNBOUNDED = 2
-    INACCURATE = 3
-    ERROR = 4
-
-
-@dataclass(frozen=True, eq=False)
-class LPBatch:
-    """``L`` independent LPs of equal shape: maximize ``c[l] @ x`` s.t. ``G[l] @ x <= h[l]``.
-
-    Shapes: ``c`` (L, p), ``G`` (L, R, p), ``h`` (L, R).
-    """
-
-    c: np.ndarray
-    G: np.ndarray
-    h: np.ndarray
-
-    def __post_init__(self) -> None:
-        c, G, h = (np.asarray(a, dtype=np.float64) for a in (self.c, self.G, self.h))
-        if c.ndim != 2 or G.ndim != 3 or h.ndim != 2 or G.shape[0] != c.shape[0] or G.shape[2] != c.shape[1] \
-                or h.shape != G.shape[:2]:
-            raise DimensionError(f"LPBatch: need c (L,p), G (L,R,p), h (L,R); got {c.shape}, {G.shape}, {h.shape}")
-        # min and max propagate NaN and reach any infinity: the same test as all(isfinite) in two
-        # reductions without a boolean temporary per array (this runs on every batch)
-        if not all(math.isfinite(a.min(initial=0.0)) and math.isfinite(a.max(initial=0.0)) for a in (c, G, h)):
-            raise NonFiniteError("LPBatch: non-finite data")
-        object.__setattr__(self, "c", c)
-        object.__setattr__(self, "G", G)
-        object.__setattr__(self, "h", h)
-
-    @property
-    def L(self) -> int:
-        """Number of LPs in the batch."""
-        return self.c.shape[0]
-
-    @property
-    def p(self) -> int:
-        """Number of variables per LP."""
-        return self.c.shape[1]
-
-    @property
-    def R(self) -> int:
-        """Number of inequality rows per LP."""
-        return self.G.shape[1]
-
-
-@dataclass(frozen=True, eq=False)
-class LPResult:
-    """Answers of an :class:`LPBatch`: ``status`` (L,) int codes of :class:`LPStatus`,
-    ``x`` (L, p) and ``value`` (L,) (NaN unless OPTIMAL). ``active`` (L, p) optionally names
-    ``p`` rows that define the optimal vertex (-1 where not OPTIMAL); backends that do not know
-    it leave it ``None``. It only seeds Farkas proposals (KKT multipliers), never a verdict."""
-
-    status: np.ndarray
-    x: np.ndarray
-    value: np.ndarray
-    active: np.ndarray | None = None
-
-    def status_of(self, l: int) -> LPStatus:
-        """The :class:`LPStatus` of LP ``l``."""
-        return LPStatus(int(self.status[l]))
-
-
-class LPBackend(Protocol):
-    """A solver of LP batches (proposals only)."""
-
-    name: str
-
-    def solve(self, batch: LPBatch) -> LPResult:
-        """Solve every LP of the batch: statuses, solutions and optimal values (proposals)."""
-        ...
-
-
-# ----------------------------------------------------------------------------- Clarabel
-_CLARABEL_STATUS: dict | None = None
-
-
-def clarabel_status(status: object) -> LPStatus:
-    """Clarabel's ``SolverStatus`` in the small vocabulary of :class:`LPStatus` (the one map:
-    ``Solved`` is OPTIMAL, the ``Almost*`` answers are INACCURATE and never used, anything
-    unknown is ERROR).
-
-    Parameters
-    ----------
-    status : clarabel.SolverStatus
-        The ``status`` of a Clarabel solution (LP or SOCP); any other value maps to ERROR.
-    """
-    global _CLARABEL_STATUS
-    if _CLARABEL_STATUS is None:
-        import clarabel
-
-        S = clarabel.SolverStatus
-        _CLARABEL_STATUS = {
-            S.Solved: LPStatus.OPTIMAL,
-            S.PrimalInfeasible: LPStatus.INFEASIBLE,
-            S.DualInfeasible: LPStatus.UNBOUNDED,
-            S.AlmostSolved: LPStatus.INACCURATE,
-            S.AlmostPrimalInfeasible: LPStatus.INACCURATE,
-            S.AlmostDualInfeasible: LPStatus.INACCURATE,
-        }
-    return _CLARABEL_STATUS.get(status, LPStatus.ERROR)
-
-
-# ----------------------------------------------------------------------------- enumeration
 def _solve_small(M: np.ndarray, r: np.ndarray, *, tol: float) -> tuple[np.ndarray, np.ndarray]:
     """Solve batched ``M x = r`` for tiny square ``M`` (..., p, p); return ``(x, ok)`` with
     ``ok`` False where ``M`` is (numerically) singular."""
@@ -665,151 +535,3 @@ class EnumerationBackend:
             v_out[sl] = np.where(any_feas, obj[idx, best], np.nan)
             act[sl] = np.where(any_feas[:, None], S[best], -1)
         return LPResult(status, x_out, v_out, act)
-
-
-# ----------------------------------------------------------------------------- clarabel
-class ClarabelBackend:
-    """One direct Clarabel solve per LP (naive baseline)."""
-
-    name = "clarabel"
-
-    def __init__(self) -> None:
-        try:
-            import clarabel
-            from scipy import sparse
-        except ImportError as e:  # pragma: no cover - clarabel is a core dependency
-            raise MissingDependencyError("clarabel", purpose="the Clarabel LP backend") from e
-        self._clarabel = clarabel
-        self._sparse = sparse
-        st = clarabel.DefaultSettings()
-        st.verbose = False
-        self._settings = st
-
-    def solve(self, batch: LPBatch) -> LPResult:
-        """Solve the LPs of ``batch`` (an :class:`LPBatch`) one Clarabel call each (the naive
-        baseline); a solver exception gives that LP the status ERROR. No ``active`` rows."""
-        cl, sp = self._clarabel, self._sparse
-        L, p = batch.L, batch.p
-        status = np.full(L, int(LPStatus.ERROR), dtype=np.int8)
-        x_out = np.full((L, p), np.nan)
-        v_out = np.full(L, np.nan)
-        P = sp.csc_matrix((p, p))
-        for l in range(L):
-            try:
-                solver = cl.DefaultSolver(P, -batch.c[l], sp.csc_matrix(batch.G[l]), batch.h[l],
-                                          [cl.NonnegativeConeT(batch.R)], self._settings)
-                sol = solver.solve()
-            except Exception:  # noqa: BLE001 - any solver failure is an ERROR status, never a verdict
-                continue
-            st = clarabel_status(sol.status)
-            status[l] = int(st)
-            if st is LPStatus.OPTIMAL:
-                x_out[l] = np.asarray(sol.x)
-                v_out[l] = float(batch.c[l] @ x_out[l])
-        return LPResult(status, x_out, v_out)
-
-
-def solve_block_diagonal(batch: LPBatch) -> LPResult:
-    """Solve all LPs of a batch in ONE Clarabel call on the block-diagonal LP.
-
-    The blocks share no variable, so the stacked LP is feasible and bounded exactly when every
-    block is, and its optimum is the optimum of every block. Meant for LPs known to be feasible
-    and bounded (the capped dual LPs of the ABSENT side) whose enumeration would be
-    combinatorial (``C(R, p)`` large): one sparse interior-point solve instead of ``L`` Python
-    calls. If the stacked solve is not OPTIMAL every block gets its status (a proposal only).
-    """
-    try:
-        import clarabel
-        from scipy import sparse
-    except ImportError as e:  # pragma: no cover - clarabel is a core dependency
-        raise MissingDependencyError("clarabel", purpose="the Clarabel LP backend") from e
-    L, R, p = batch.L, batch.R, batch.p
-    status = np.full(L, int(LPStatus.ERROR), dtype=np.int8)
-    x_out = np.full((L, p), np.nan)
-    v_out = np.full(L, np.nan)
-    if L == 0:
-        return LPResult(status, x_out, v_out)
-    rows = (np.arange(L)[:, None, None] * R + np.arange(R)[None, :, None]) + np.zeros((1, 1, p), dtype=np.intp)
-    cols = (np.arange(L)[:, None, None] * p + np.arange(p)[None, None, :]) + np.zeros((1, R, 1), dtype=np.intp)
-    nz = batch.G != 0
-    A = sparse.csc_matrix((batch.G[nz], (rows[nz], cols[nz])), shape=(L * R, L * p))
-    st = clarabel.DefaultSettings()
-    st.verbose = False
-    try:
-        sol = clarabel.DefaultSolver(sparse.csc_matrix((L * p, L * p)), -batch.c.reshape(-1), A,
-                                     batch.h.reshape(-1), [clarabel.NonnegativeConeT(L * R)], st).solve()
-    except Exception:  # noqa: BLE001 - any solver failure is an ERROR status, never a verdict
-        return LPResult(status, x_out, v_out)
-    code = clarabel_status(sol.status)
-    status[:] = int(code)
-    if code is LPStatus.OPTIMAL:
-        x_out = np.asarray(sol.x, dtype=np.float64).reshape(L, p)
-        v_out = np.einsum("lp,lp->l", batch.c, x_out)
-    return LPResult(status, x_out, v_out)
-
-
-# ----------------------------------------------------------------------------- cvxpy
-class CvxpyBackend:
-    """One cvxpy problem per LP, solved by Clarabel (the reference oracle).
-
-    Parameters
-    ----------
-    solver : str
-        The cvxpy solver name passed to ``Problem.solve`` (``"CLARABEL"`` by default; any
-        installed LP-capable cvxpy solver works as a cross-check).
-    """
-
-    name = "cvxpy"
-
-    def __init__(self, solver: str = "CLARABEL") -> None:
-        try:
-            import cvxpy
-        except ImportError as e:  # pragma: no cover
-            raise MissingDependencyError("cvxpy", purpose="the cvxpy LP backend") from e
-        self._cp = cvxpy
-        self.solver = solver
-
-    def solve(self, batch: LPBatch) -> LPResult:
-        """Solve the LPs of ``batch`` (an :class:`LPBatch`) one cvxpy problem each (a
-        cross-check); cvxpy's statuses map into :class:`LPStatus`, a ``SolverError`` or an
-        OPTIMAL answer without a value gives ERROR. No ``active`` rows."""
-        cp = self._cp
-        L, p = batch.L, batch.p
-        status = np.full(L, int(LPStatus.ERROR), dtype=np.int8)
-        x_out = np.full((L, p), np.nan)
-        v_out = np.full(L, np.nan)
-        smap = {
-            cp.OPTIMAL: LPStatus.OPTIMAL,
-            cp.INFEASIBLE: LPStatus.INFEASIBLE,
-            cp.UNBOUNDED: LPStatus.UNBOUNDED,
-            cp.OPTIMAL_INACCURATE: LPStatus.INACCURATE,
-            cp.INFEASIBLE_INACCURATE: LPStatus.INACCURATE,
-            cp.UNBOUNDED_INACCURATE: LPStatus.INACCURATE,
-        }
-        for l in range(L):
-            x = cp.Variable(p)
-            prob = cp.Problem(cp.Maximize(batch.c[l] @ x), [batch.G[l] @ x <= batch.h[l]])
-            try:
-                prob.solve(solver=self.solver)
-            except cp.error.SolverError:
-                continue
-            st = smap.get(prob.status, LPStatus.ERROR)
-            status[l] = int(st)
-            if st is LPStatus.OPTIMAL and x.value is not None:
-                x_out[l] = np.asarray(x.value, dtype=float)
-                v_out[l] = float(batch.c[l] @ x_out[l])
-            elif st is LPStatus.OPTIMAL:
-                status[l] = int(LPStatus.ERROR)
-        return LPResult(status, x_out, v_out)
-
-
-def get_backend(backend: object) -> LPBackend:
-    """Resolve ``"enumeration" | "clarabel" | "cvxpy"`` or pass a backend object through."""
-    if isinstance(backend, str):
-        table = {"enumeration": EnumerationBackend, "clarabel": ClarabelBackend, "cvxpy": CvxpyBackend}
-        if backend not in table:
-            raise OptionError(f"unknown LP backend {backend!r}; expected one of {sorted(table)}")
-        return table[backend]()
-    if not hasattr(backend, "solve"):
-        raise DimensionError(f"LP backend must have a solve(batch) method, got {type(backend).__name__}")
-    return backend  # type: ignore[return-value]
