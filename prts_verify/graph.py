@@ -11,6 +11,10 @@ certain edges, eq. (unknown weight) for uncertain ones) and finds shortest paths
 This module knows no polytopes: cell ids are opaque hashables (int tuples for grids, ints
 for general partitions) and geometry enters only as the cell centres (for the distance
 :math:`d` of eq. (unknown weight)) and one cell width (its floor).
+
+Why one module of about 650 lines: the edge store, the combination of references, the flip and
+conflict records, the weights and the searches all read and write the same per-edge table;
+split, every part would reach into another's private state.
 """
 
 from __future__ import annotations

@@ -15,6 +15,9 @@ exact binary value. No value is ever passed through ``float()`` on its way to a 
 
 Every float comparison elsewhere takes a ``tol=`` keyword whose default is one of the
 constants below; a bare ``1e-9`` elsewhere in the package is a smell.
+
+Why one module of about 620 lines: it is the single home of the number rule and of every named
+tolerance, so that no tolerance is defined twice.
 """
 
 from __future__ import annotations

@@ -20,7 +20,7 @@ NPY_DISABLE_CPU_FEATURES="$off" "$BIN/python" scripts/simd_features.py --check "
 simd_log=$(mktemp)
 trap 'rm -f "$simd_log"' EXIT
 NPY_DISABLE_CPU_FEATURES="$off" "$BIN/python" -m pytest -q -p no:cacheprovider \
-  tests/unit/reach tests/unit/test_sysid.py tests/planning/test_planners.py > "$simd_log" 2>&1 &
+  tests/reach tests/dynamics/test_sysid.py tests/planning/test_planners.py > "$simd_log" 2>&1 &
 simd_pid=$!
 
 status=0

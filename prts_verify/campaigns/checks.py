@@ -14,9 +14,10 @@ from prts_verify.campaigns.oracles import (
     _oracle_vertex_margin_fast,
     _verify_controls_float_batch,
 )
-from prts_verify.campaigns.sampling import _cell_box, _cell_key, _draw_case, _draw_system
+from prts_verify.campaigns.sampling import _cell_box, _draw_case, _draw_system
 from prts_verify.campaigns.settings import CampaignSettings, _empty_counts
 from prts_verify.campaigns.simulation import _sim_verdict, _World
+from prts_verify.cells import cell_to_json
 from prts_verify.graph import EdgeClass
 from prts_verify.numeric import ORACLE_MARGIN_TOL
 from prts_verify.reach import (
@@ -77,7 +78,7 @@ def run_case(settings: CampaignSettings, j: int, k: int) -> dict[str, Any]:
         r, s, t = key
         violations.append({
             "kind": kind, "seed": settings.seed, "system": j, "case": k, "bounds": bounds, "soundness": sound,
-            "source": _cell_box(part, s), "target": _cell_key(t), "reference": _cell_box(part, r),
+            "source": _cell_box(part, s), "target": cell_to_json(t), "reference": _cell_box(part, r),
             "facet": v.facet if v is not None else None,
             "verdict": v.edge_class.value if v is not None else None,
             "margin": None if v is None or not math.isfinite(v.margin) else v.margin,

@@ -55,7 +55,7 @@ class _HighsOracle:
     accepted solution or HiGHS's "infeasible" (linprog's status 2) is answered here; every
     other outcome returns None and the caller asks ``linprog`` itself (so the rare statuses and
     NaN stay linprog's). One solver per thread, cleared before each LP, so no basis carries
-    over from one LP to the next. ``tests/unit/test_campaign_speed.py`` compares the margins
+    over from one LP to the next. ``tests/campaigns/test_campaign_speed.py`` compares the margins
     with :func:`_oracle_vertex_margin` bit for bit (highspy and scipy may bundle different
     HiGHS releases; the test is what makes them interchangeable here)."""
 
@@ -173,7 +173,7 @@ def _verify_controls_float_batch(certs: list[Certificate], U: ControlSet) -> lis
     ``Certificate.verify`` (the rigorous sums run along the term axis, per system), so each
     result is the per-certificate one; certificates that ``verify`` sends elsewhere are left to
     it: inexact normals or ``P_u`` (the exact check), and cells with off-grid vertices (whose
-    vertex error term ``verify`` adds per certificate). tests/unit/test_campaign_speed.py
+    vertex error term ``verify`` adds per certificate). tests/campaigns/test_campaign_speed.py
     compares the two on every certificate of a campaign."""
     out: list[bool | None] = [None] * len(certs)
     batch = []

@@ -196,10 +196,6 @@ def _draw_case(rng: np.random.Generator, sysm: _System, settings: CampaignSettin
     return _Case(part, U, pairs, udesc)
 
 
-def _cell_key(c: Any) -> Any:
-    return list(c) if isinstance(c, tuple) else c
-
-
 def _cell_box(part: GridPartition, c: tuple[int, ...]) -> dict[str, Any]:
     lo, hi = part.cell(c).box_float
     return {"id": list(c), "lower": lo.tolist(), "upper": hi.tolist()}

@@ -1,20 +1,14 @@
 """Mission sweeps: Algorithm 1 on many (start, target) pairs, seeds and bound settings.
 
-Pairs are drawn so that the target is reachable in the ground-truth graph *at the sweep's
-soundness level* (the CERTAIN edges under the true centre linearizations,
-:func:`prts_verify.planning.worlds.true_ground_truth`, with the nonlinear margin at
-``"nonlinear"``): a mission that fails there fails because of the method, not because
-no certified path exists. Start and target states are random points in the inner half of
-their cells. Every mission runs on a fresh ODE world of the problem's true system.
-
-A problem with a ``[specification]`` (or a ``formula`` given to :func:`run_sweep`) runs every
-mission under that formula (:class:`prts_verify.specs.SpecGoal`), its label ``target`` read as
-the cell of the mission's own ``x*``; pairs are then drawn among those from which an accepting
-run exists in the product of the ground truth with the automaton, and ``pairs_kind="starts"``
-keeps the file's target and draws the start cells only.
-
-Each (pair, seed, bounds) is one task for the executor (in-process or Dask); tasks depend
-only on their own arguments, so the table is the same for any executor.
+The pairs come from :mod:`prts_verify.campaigns.pairs` (reachable in the ground truth at the
+sweep's soundness level; random, detour, or start cells under a specification), each (pair,
+seed, planner, bounds, soundness) is one :class:`~prts_verify.campaigns.tasks.MissionTask`
+(:mod:`prts_verify.campaigns.tasks`), and this module runs them (in-process, a process pool or
+Dask), resumes an interrupted sweep from its rows (checked against the sweep's stamp) and
+builds the table (:class:`SweepResult`). A problem with a ``[specification]`` (or a ``formula``
+given to :func:`run_sweep`) runs every mission under that formula
+(:class:`prts_verify.specs.SpecGoal`), its label ``target`` read as the cell of the mission's
+own ``x*``.
 """
 
 from __future__ import annotations
@@ -30,19 +24,15 @@ from typing import Any
 
 import numpy as np
 
+from prts_verify.campaigns.pairs import (
+    choose_pairs,
+    sweep_specification,
+)
+from prts_verify.campaigns.tasks import MissionTask, _run_task, load_source
 from prts_verify.errors import DimensionError, LogFormatError, OptionError
 from prts_verify.planning.log import read_log_json
 
-__all__ = ["DETOUR_EXTRA", "MissionTask", "PairsKind", "SweepResult", "choose_pairs", "reachable_pairs", "run_sweep",
-           "sweep_specification"]
-
-
-def _problem(source: str) -> Any:
-    from prts_verify.problems import builtin_problem, load_problem
-
-    if Path(source).suffix == ".toml" or Path(source).exists():
-        return load_problem(source)
-    return builtin_problem(source)
+__all__ = ["SweepResult", "run_sweep"]
 
 
 def _sweep_stamp(source: str, problem: Any, pairs_kind: Any, env: str, spec: Any, seed: int) -> dict:
@@ -54,324 +44,6 @@ def _sweep_stamp(source: str, problem: Any, pairs_kind: Any, env: str, spec: Any
     kind = pairs_kind.value if isinstance(pairs_kind, enum.Enum) else str(pairs_kind)
     return {"problem": problem.name, "problem_sha256": digest, "pairs_kind": kind, "env": str(env),
             "formula": spec.formula if spec is not None else None, "seed": int(seed)}
-
-
-class PairsKind(enum.Enum):
-    """Which (start, target) pairs a sweep draws: any reachable pair, detour pairs only
-    (docs/specification.md#detour-pairs), or start cells only, toward the problem's own target."""
-
-    RANDOM = "random"
-    DETOUR = "detour"
-    STARTS = "starts"  # the problem's own target; start cells with an accepting run in the ground truth
-
-
-DETOUR_EXTRA = 4
-"""A detour pair's shortest ground-truth path has at least Manhattan distance + this many moves."""
-
-
-def _manhattan(s: Any, t: Any) -> int:
-    if isinstance(s, tuple) and isinstance(t, tuple):
-        return int(sum(abs(a - b) for a, b in zip(s, t)))
-    return 1
-
-
-def reachable_pairs(problem: Any, edges: list, *, kind: str | PairsKind = "random") -> list[tuple[Any, Any, int]]:
-    """Every (start cell, target cell, ground-truth hops) with the target reachable, in cell order.
-
-    ``kind="detour"`` keeps the detour pairs: hops >= Manhattan distance + :data:`DETOUR_EXTRA`.
-
-    Parameters
-    ----------
-    problem : Problem
-        The problem whose partition the pairs are cells of.
-    edges : list
-        The ground-truth edges ``(source, target)``.
-    """
-    from prts_verify.cells import hop_distances
-
-    k = kind if isinstance(kind, PairsKind) else PairsKind(kind)
-    edges = list(edges)
-    order = {c: i for i, c in enumerate(problem.partition.cells)}
-    out = []
-    for s in problem.partition.cells:
-        for t, h in sorted(hop_distances(edges, [s]).items(), key=lambda kv: order[kv[0]]):
-            if t == s:
-                continue
-            if k is PairsKind.DETOUR and h < _manhattan(s, t) + DETOUR_EXTRA:
-                continue
-            out.append((s, t, int(h)))
-    return out
-
-
-def sweep_specification(problem: Any, formula: str | None = None) -> Any:
-    """The formula a sweep's missions run under: ``formula`` over the problem's labels, or its own.
-
-    Returns
-    -------
-    Specification or None
-        ``None`` for a problem without ``[specification]`` and no ``formula`` (``F target``,
-        the loop's default goal).
-
-    Raises
-    ------
-    ProblemFileError
-        ``formula`` does not parse or names a label the problem does not declare.
-    """
-    if formula is None:
-        spec = getattr(problem, "specification", None)
-        return spec if spec is not None and spec.explicit else None
-    from prts_verify.specs.labels import parse_specification
-
-    target = problem.mission.target if problem.mission is not None else None
-    return parse_specification(problem.raw.get("labels", {}), {"formula": formula}, problem.partition, target)
-
-
-def _spec_hops(spec: Any, target: Any, edges: list, cache: dict) -> Any:
-    """``start cell -> moves of its cheapest accepting run`` toward ``target`` (0: accepted at once)."""
-    if target not in cache:
-        from prts_verify.specs.product import accepting_distances
-
-        sp = spec.retarget(target)
-        A = sp.automaton
-        dist = accepting_distances(sp, edges, cells=[target])
-        starts = {}
-        for c in {c for c, _ in dist}:
-            q = A.delta[A.initial][sp.letter_index(c)]  # a fresh trace: the start cell is its first letter
-            if (c, q) in dist:
-                starts[c] = dist[(c, q)]
-        cache[target] = starts
-    return cache[target]
-
-
-def choose_pairs(problem: Any, k: int, seed: int = 0, *, edges: list | None = None,
-                 kind: str | PairsKind = "random", soundness: str = "pwa", spec: Any = None) -> list[dict[str, Any]]:
-    """``k`` distinct (start, target) pairs whose target cell is reachable in the ground truth.
-
-    The ground truth is taken at ``soundness`` (:func:`prts_verify.planning.worlds.true_ground_truth`):
-    a sweep at ``"nonlinear"`` draws from the edges that survive the nonlinear margin, so that
-    every pair is a task some certified plan can solve. With ``spec`` (a
-    :class:`~prts_verify.specs.Specification`) a pair is kept only when an accepting run of
-    the formula exists from its start cell in the product of the ground truth with the
-    automaton, ``target`` read as the pair's target cell (:meth:`Specification.retarget`).
-
-    ``kind="starts"``: the target is the problem's ``[mission].target`` (the point itself), and
-    ``k`` distinct start cells are drawn among those with such a run (or, without ``spec``,
-    from which the target cell is reachable).
-
-    Returns a list of ``{"start": x0, "target": x*, "start_cell", "target_cell", "hops",
-    "manhattan", "detour"}`` (``hops``: the ground-truth shortest path length in cells, with
-    ``spec`` the length of the shortest accepting run; ``detour``: a detour pair,
-    docs/specification.md#detour-pairs), plus ``"formula"`` with ``spec``.
-
-    Parameters
-    ----------
-    seed : int
-        Seeds the draw of the pairs.
-
-    Raises
-    ------
-    DimensionError
-        More pairs asked than exist (the message says how many do); ``"starts"`` for a problem
-        without a mission.
-    """
-    from prts_verify.planning.worlds import true_ground_truth
-
-    pk = kind if isinstance(kind, PairsKind) else PairsKind(kind)
-    part = problem.partition
-    if edges is None:
-        edges = true_ground_truth(problem, soundness=soundness)
-    edges = [(e[0], e[1]) for e in edges]
-    rng = np.random.default_rng(np.random.SeedSequence([seed, 0x5EE9]))
-    if pk is PairsKind.STARTS:
-        return _choose_starts(problem, k, edges, rng, spec, soundness)
-    pool = reachable_pairs(problem, edges, kind=pk)
-    hops = {(s, t): h for s, t, h in pool}
-    spec_cache: dict = {}
-    if spec is not None:
-        # Only pairs the formula can be met on; lazily per target (one backward product search each).
-        def ok(s: Any, t: Any) -> bool:
-            h = _spec_hops(spec, t, edges, spec_cache).get(s)
-            if not h:
-                return False
-            hops[(s, t)] = h
-            return True
-    else:
-        def ok(s: Any, t: Any) -> bool:
-            return True
-    if k > len(pool):
-        raise DimensionError(
-            f"{k} pairs asked, but the ground truth of {problem.name!r} has only {len(pool)} "
-            f"{'detour' if pk is PairsKind.DETOUR else 'reachable'} (start, target) cell pairs at soundness {soundness!r}"
-        )
-    cells = list(part.cells)
-    seen: set = set()
-    out: list[dict[str, Any]] = []
-
-    def point(c: Any) -> list[float]:
-        return _inner_point(part, c, rng)
-
-    def add(s: Any, t: Any) -> None:
-        seen.add((s, t))
-        out.append({"start": point(s), "target": point(t), "start_cell": list(s), "target_cell": list(t),
-                    "hops": hops[(s, t)], "manhattan": _manhattan(s, t),
-                    "detour": hops[(s, t)] >= _manhattan(s, t) + DETOUR_EXTRA}
-                   | ({"formula": spec.formula} if spec is not None else {}))
-
-    # Random pairs are drawn cell by cell as before (the same pairs as earlier sweeps); detour
-    # pairs, and random ones when the draws run dry, come from the pool in a seeded order.
-    if pk is PairsKind.RANDOM:
-        for _ in range(200 * max(1, k)):
-            if len(out) >= k:
-                break
-            s = cells[int(rng.integers(len(cells)))]
-            t = cells[int(rng.integers(len(cells)))]
-            if s == t or (s, t) in seen or (s, t) not in hops or not ok(s, t):
-                continue
-            add(s, t)
-    for idx in rng.permutation(len(pool)):
-        if len(out) >= k:
-            break
-        s, t, _h = pool[int(idx)]
-        if (s, t) not in seen and ok(s, t):
-            add(s, t)
-    if len(out) < k:  # only with spec: the pool counted pairs the formula cannot be met on
-        raise DimensionError(f"{k} pairs asked, but only {len(out)} (start, target) cell pairs of {problem.name!r} "
-                             f"have an accepting run of {spec.formula!r} in the ground truth at soundness {soundness!r}")
-    return out
-
-
-def _inner_point(part: Any, c: Any, rng: np.random.Generator) -> list[float]:
-    lo, hi = part.cell(c).box_float
-    return (lo + (hi - lo) * rng.uniform(0.25, 0.75, len(lo))).tolist()
-
-
-def _choose_starts(problem: Any, k: int, edges: list, rng: np.random.Generator, spec: Any,
-                   soundness: str) -> list[dict[str, Any]]:
-    """``k`` start cells toward the problem's own target (see :func:`choose_pairs`, ``kind="starts"``)."""
-    import networkx as nx
-
-    if problem.mission is None:
-        raise DimensionError(f"pairs_kind 'starts': {problem.name!r} has no [mission] target to keep")
-    part = problem.partition
-    x_star = [float(v) for v in problem.mission.target_float]
-    t = part.locate(x_star)
-    if spec is not None:
-        hops = dict(_spec_hops(spec, t, edges, {}))
-    else:
-        G = nx.DiGraph(edges)
-        G.add_node(t)
-        hops = dict(nx.single_target_shortest_path_length(G, t))
-    # 0 moves: the start cell alone satisfies the formula (or is the target), nothing to plan.
-    pool = [c for c in part.cells if hops.get(c)]
-    what = f"an accepting run of {spec.formula!r}" if spec is not None else f"a path to the target cell {t}"
-    if k > len(pool):
-        raise DimensionError(f"{k} start cells asked, but only {len(pool)} cells of {problem.name!r} have {what} "
-                             f"in the ground truth at soundness {soundness!r}")
-    out = []
-    for idx in sorted(rng.permutation(len(pool))[:k]):
-        s = pool[int(idx)]
-        out.append({"start": _inner_point(part, s, rng), "target": x_star, "start_cell": list(s), "target_cell": list(t),
-                    "hops": int(hops[s]), "manhattan": _manhattan(s, t),
-                    "detour": hops[s] >= _manhattan(s, t) + DETOUR_EXTRA}
-                   | ({"formula": spec.formula} if spec is not None else {}))
-    return out
-
-
-def _row_name(pair_index: int, seed: int, planner: str, bounds: str, soundness: str) -> str:
-    return f"pair{pair_index:03d}_seed{seed}_{planner}_{bounds}_{soundness}"
-
-
-@dataclass(frozen=True)
-class MissionTask:
-    """One mission of a sweep: which pair, under which seed and axes, written where."""
-
-    source: str
-    pair_index: int
-    pair: dict[str, Any]
-    seed: int
-    bounds: str
-    soundness: str
-    out_dir: str | None
-    planner: str = "cautious"
-    env_name: str = "ode"
-    formula: str | None = None
-
-    @property
-    def row_name(self) -> str:
-        """The name of its row file in ``out_dir/rows`` (and of its mission folder)."""
-        return _row_name(self.pair_index, self.seed, self.planner, self.bounds, self.soundness)
-
-
-def _run_task(task: MissionTask) -> dict[str, Any]:
-    return run_mission_task(task.source, task.pair_index, task.pair, task.seed, task.bounds, task.soundness,
-                            task.out_dir, task.planner, task.env_name, task.formula)
-
-
-def run_mission_task(source: str, pair_index: int, pair: dict[str, Any], seed: int, bounds: str, soundness: str,
-                     out_dir: str | None, planner: str = "cautious", env_name: str = "ode",
-                     formula: str | None = None) -> dict[str, Any]:
-    """One mission (picklable task); returns its table row (also written to ``out_dir/rows/``).
-
-    Under a specification (the problem's, or ``formula`` over its labels: :func:`sweep_specification`)
-    the goal is a :class:`~prts_verify.specs.SpecGoal` whose ``target`` is the pair's target cell.
-
-    Parameters
-    ----------
-    source : str
-        A problem file path or a shipped problem name.
-    pair_index : int
-        Index of the pair in the sweep (names the row file).
-    seed : int
-        Planner seed.
-    bounds, soundness : str
-        The setting of this mission (``"paper"``/``"tight"``, ``"pwa"``/``"nonlinear"``).
-    planner : str
-        Planner name (``"cautious"`` by default).
-    env_name : str
-        World of the mission (``"ode"`` or ``"mujoco"``).
-    """
-    from prts_verify.planning.prepare import prepare_mission
-
-    problem = _problem(source)
-    spec = sweep_specification(problem, formula)
-    goal = None
-    if spec is not None:
-        from prts_verify.specs import SpecGoal
-
-        goal = SpecGoal(spec.retarget(problem.partition.locate(pair["target"])), problem.partition.cells)
-    # the same composition as `prts-verify mission`; the sweep's axes are the settings stated
-    prepared = prepare_mission(problem, env_name, seed=int(seed),
-                               settings={"bounds": bounds, "soundness": soundness, "planner": planner})
-    setup = prepared.setup
-    t0 = time.perf_counter()
-    res = prepared.mission(start=pair["start"], target=pair["target"], goal=goal).run()
-    wall = time.perf_counter() - t0
-    log = res.log
-    log.wall_time = wall
-    name = _row_name(pair_index, seed, planner, bounds, soundness)
-    path = None
-    if out_dir is not None:
-        path = str(log.save(Path(out_dir) / "missions" / name))
-    explored = {json.dumps(r.to_json()["cell"]) for r in log.identifications}
-    kinds = [it.move_kind for it in log.iterations if it.move_kind]
-    row = {
-        "pair": pair_index, "seed": int(seed), "planner": planner, "bounds": bounds, "soundness": soundness,
-        "env": setup.name, "status": str(res.status), "success": res.status == "reached",
-        "start_cell": pair["start_cell"], "target_cell": pair["target_cell"], "hops": pair["hops"],
-        "detour": bool(pair.get("detour", False)), "cells_visited": len(log.cells), "cells_explored": len(explored),
-        "identifications": len(log.identifications), "unintended_transitions": int(log.unintended_transitions),
-        "certified_failures": int(log.certified_failures),
-        "sink_entries": log.sink_entries, "ending": log.ending.get("reason", ""),
-        "formula": spec.formula if spec is not None else None, "violated": res.status == "violated",
-        "safety_violations": int(log.safety_violations),
-        "moves": {k: kinds.count(k) for k in sorted(set(kinds))},
-        "final_distance": log.final_distance, "sim_time": float(log.sim_time), "wall_time": wall, "log": path,
-    }
-    if out_dir is not None:
-        rows_dir = Path(out_dir) / "rows"
-        rows_dir.mkdir(parents=True, exist_ok=True)
-        (rows_dir / f"{name}.json").write_text(json.dumps(row) + "\n", encoding="utf-8")
-    return row
 
 
 #: Off a terminal, the sweep prints a progress line at most this often (seconds).
@@ -486,16 +158,16 @@ def run_sweep(
     source : str
         A problem file path or a shipped problem name.
     pairs, seeds : int
-        Number of pairs (:func:`choose_pairs`) and of planner seeds ``seed .. seed+seeds-1``.
+        Number of pairs (:func:`~prts_verify.campaigns.pairs.choose_pairs`) and of planner seeds ``seed .. seed+seeds-1``.
     bounds, soundness, planners : str or tuple
         Settings swept (every combination); planners: ``"cautious"`` (default), ``"paper"``
         (Algorithm 1 as written), ``"recoverable"``.
     pairs_kind : {"random", "detour", "starts"}
         Any ground-truth-reachable pair, detour pairs only (docs/specification.md#detour-pairs),
-        or start cells only toward the problem's ``[mission].target`` (:func:`choose_pairs`).
+        or start cells only toward the problem's ``[mission].target`` (:func:`~prts_verify.campaigns.pairs.choose_pairs`).
     formula : str, optional
         An LTLf formula over the problem's labels to run every mission under; default: the
-        problem's ``[specification]``, if any (:func:`sweep_specification`). Pairs are drawn
+        problem's ``[specification]``, if any (:func:`~prts_verify.campaigns.pairs.sweep_specification`). Pairs are drawn
         among those with an accepting run in the ground truth.
     env : {"ode", "mujoco"}
         The world of every mission (:func:`prts_verify.planning.worlds.make_world`); in MuJoCo
@@ -528,7 +200,7 @@ def run_sweep(
     if resume and out is None:
         raise DimensionError("resume: needs the output directory of the interrupted sweep (out=...)")
     t0 = time.perf_counter()
-    problem = _problem(source)
+    problem = load_source(source)
     spec = sweep_specification(problem, formula)
     # Pairs per soundness level: each level is scored on the tasks its own ground truth can solve.
     chosen = {s: choose_pairs(problem, pairs, seed, kind=pairs_kind, soundness=s, spec=spec) for s in tup(soundness)}

@@ -21,6 +21,10 @@ The world is any object with the :class:`prts_verify.envs.base.Environment` meth
 ``state`` and ``step(u, dt)``; this module does not import ``prts_verify.envs`` (the layering
 puts dynamics below envs), it only calls those methods. Identification starts from the
 world's *current* state (the agent is wherever it entered the cell); it never resets it.
+
+Why one module of about 650 lines: excitation, the local regressor, the SVD fit and merging
+rounds of samples are Algorithm 2 and its diagnostics; the data-driven error bound is apart
+(:mod:`prts_verify.dynamics.data_bounds`).
 """
 
 from __future__ import annotations

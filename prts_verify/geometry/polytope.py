@@ -5,6 +5,10 @@ views (for solvers and plots) are derived once and cached read-only.
 
 Paper: Sec. II-B (Definitions 1-2) and Sec. IV-A (vertices ``v_j``, facets ``F_i`` with
 outward normals ``n_i``, index sets ``V_i`` and ``W_j``).
+
+Why one module of about 650 lines: the constructors, the exact attributes, the incidence and the
+cached float views are one immutable value type; the pycddlib calls themselves live in
+:mod:`prts_verify.geometry._cdd` and the exact helpers in :mod:`prts_verify.geometry.exact`.
 """
 
 from __future__ import annotations

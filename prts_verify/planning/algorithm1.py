@@ -27,27 +27,27 @@ The loop always ends, with one of the statuses
   (docs/specification.md#section-5).
 
 This module does no mathematics of its own; it calls ``dynamics.sysid``, ``reach``,
-``graph`` and the world. It is long (~900 lines) because it is one state machine whose steps
-share one state (the mission state, the graph, the log); what is not the loop lives beside it:
-the settings (``config``), the nominal lookahead (``lookahead``), the settling law (``laws``),
-the sink-entry observer (``observer``) and the composition of a mission (``prepare``).
+``graph`` and the world. Why one module of about 850 lines: it is one state machine whose
+steps (settle, identify, choose, run a segment, enter a cell, the final approach) share one
+state (the mission state, the graph, the log) and are read in the order they run; what is not
+the loop lives beside it: the settings (``config``), the mission's state (``state``), how a
+cell is identified (``identification``), the nominal lookahead (``lookahead``), the goals
+(``goals``), the planners (``planners``), the settling law (``laws``), the sink-entry observer
+(``observer``), the log records (``log``) and the composition of a mission (``prepare``).
 """
 
 from __future__ import annotations
 
-import enum
 import math
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict
 from typing import Any
 
 import numpy as np
 
 from prts_verify.cells import cell_to_json
 from prts_verify.dynamics.affine import AffineModel
-from prts_verify.dynamics.data_bounds import identification_enclosure
-from prts_verify.dynamics.sysid import identify, merge_identifications
 from prts_verify.envs.base import Environment
 from prts_verify.errors import (
     DimensionError,
@@ -58,20 +58,27 @@ from prts_verify.errors import (
 )
 from prts_verify.graph import EdgeClass, EdgeVerdict, PredictiveGraph
 from prts_verify.planning.config import PlannerConfig
+from prts_verify.planning.identification import Identifier
 from prts_verify.planning.laws import HoldLaw
-from prts_verify.planning.log import IdentificationRecord, IterationRecord, MissionLog
+from prts_verify.planning.log import (
+    IdentificationRecord,
+    MissionLog,
+    graph_record_json,
+    iteration_record,
+    problem_text,
+)
 from prts_verify.planning.lookahead import NominalLookahead
-from prts_verify.planning.observer import SinkObserver, ground_truth_edges_at
+from prts_verify.planning.observer import Evaluation, SinkObserver
 from prts_verify.planning.planners import (
     Choice,
     Goal,
-    MoveKind,
     NoMove,
     Planner,
     SearchView,
     TargetCellGoal,
     make_planner,
 )
+from prts_verify.planning.state import _WORLD_ENDINGS, MissionResult, MissionState, MissionStatus
 from prts_verify.problems import Problem
 from prts_verify.reach import (
     ControlSet,
@@ -86,43 +93,6 @@ from prts_verify.reach.robust import balanced_verdict
 __all__ = ["Mission", "MissionResult", "MissionState", "MissionStatus", "run_mission"]
 
 
-@dataclass(frozen=True, eq=False)
-class MissionResult:
-    """What :func:`run_mission` returns: the status, the log and the final graph."""
-
-    status: MissionStatus
-    log: MissionLog
-    graph: PredictiveGraph
-
-    def __repr__(self) -> str:
-        return f"MissionResult(status={self.status.value!r}, cells={len(self.log.cells)}, identifications={len(self.log.identifications)})"
-
-    def _repr_html_(self) -> str:
-        """The mission at a glance in Jupyter: status, ending, counts, distance and times."""
-        import html
-
-        log = self.log
-        distinct = len(set(log.cells))
-        sinks = "not known (no ground truth)" if log.sink_entries is None else str(log.sink_entries)
-        dist = "-" if log.final_distance is None else f"{log.final_distance:.3g}"
-        rows = [
-            ("status", self.status.value),
-            ("ending", log.ending.get("reason", "") or "-"),
-            ("planner", log.planner),
-            ("cells visited", f"{len(log.cells)} ({distinct} distinct)"),
-            ("identifications", str(len(log.identifications))),
-            ("unintended transitions", str(log.unintended_transitions)),
-            ("sink entries", sinks),
-            ("safety violations", str(log.safety_violations)),
-            ("final distance", dist),
-            ("simulated time", f"{log.sim_time:.1f} s"),
-            ("wall time", f"{log.wall_time:.1f} s"),
-        ]
-        body = "".join(f"<tr><th style='text-align:left'>{k}</th><td style='text-align:left'>{html.escape(v)}</td></tr>"
-                       for k, v in rows)
-        return f"<b>MissionResult</b> ({html.escape(log.problem_name)}, {html.escape(log.env)})<table>{body}</table>"
-
-
 Progress = Callable[[str], None]
 
 
@@ -130,64 +100,6 @@ def _timed(v: EdgeVerdict, *, bounds: str | None = None) -> EdgeVerdict:
     """The reach verdict with the ``T0`` bound of a CERTAIN edge (eq. (time bound)), the graph's
     ``certain_weight="t0"`` weight; the graph stamps the reference and the iteration."""
     return v.replace(t0=time_bound(v) if v.edge_class is EdgeClass.CERTAIN else None, bounds=bounds)
-
-
-class MissionStatus(enum.StrEnum):
-    """How a mission stands (``status`` in docs/specification.md#section-4); a ``str`` so logs and
-    tests read it plainly."""
-
-    RUNNING = "running"
-    REACHED = "reached"
-    NO_PATH = "no_path"
-    STUCK = "stuck"
-    BUDGET_EXHAUSTED = "budget_exhausted"
-    LEFT_DOMAIN = "left_domain"
-    DIVERGED = "diverged"
-    FELL = "fell"
-    # the trace can no longer satisfy the specification (docs/specification.md#section-5)
-    VIOLATED = "violated"
-
-
-_WORLD_ENDINGS = {"left_domain": MissionStatus.LEFT_DOMAIN, "diverged": MissionStatus.DIVERGED, "fell": MissionStatus.FELL}
-
-
-@dataclass
-class MissionState:
-    """The mutable state of one mission's loop (everything that changes between iterations).
-
-    Kept in one object, not in closures, so every step of the loop reads and writes it
-    explicitly. ``version`` counts the graph changes that can change a plan (identifications);
-    ``tried`` holds the moves taken since the last change (a planner does not repeat them).
-    """
-
-    current: Any
-    prev: Any = None
-    just_entered: bool = False
-    status: MissionStatus = MissionStatus.RUNNING
-    iteration: int = 0
-    failures: int = 0
-    ident_count: int = 0
-    version: int = 0
-    models: dict[Any, AffineModel] = field(default_factory=dict)
-    own_verdicts: dict[Any, dict] = field(default_factory=dict)
-    bounces: dict[tuple[Any, Any], int] = field(default_factory=dict)
-    avoided: set[tuple[Any, Any]] = field(default_factory=set)
-    tried: list[tuple[Any, Any]] = field(default_factory=list)
-    visited: list[Any] = field(default_factory=list)
-    plan: tuple[Any, ...] = ()
-    no_transit: set[Any] = field(default_factory=set)
-    # cells identified in transit: their A is partly their neighbour's, never a prior for another transit
-    transits: set[Any] = field(default_factory=set)
-    ending: dict[str, Any] = field(default_factory=dict)
-    ts: list = field(default_factory=list)
-    xs: list = field(default_factory=list)
-    us: list = field(default_factory=list)
-
-    def end(self, status: MissionStatus, reason: str, **details: Any) -> None:
-        """End the mission with ``status`` and a one-line ``reason`` (kept for the log's ending);
-        ``details`` (cell, reachability flags, ...) are stored beside them."""
-        self.status = status
-        self.ending = {"status": status.value, "reason": reason, **details}
 
 
 class Mission:
@@ -200,11 +112,13 @@ class Mission:
 
     Parameters
     ----------
-    problem, env, config, env_name, true_system, progress, start, target, ground_truth_edges, goal, planner
+    problem, env, config, env_name, progress, start, target, goal, planner
         As in :func:`run_mission`: the problem, the world, the settings, the world's name for the
-        log, the true system (ODE world: ground truth and sink entries, never used to plan), a
-        per-iteration text callback, the mission points, a ground-truth edge set to record, the
-        goal and the planner.
+        log, a per-iteration text callback, the mission points, the goal and the planner.
+    evaluation : Evaluation, optional
+        What the evaluation knows of the truth (ground-truth edges, the true linearization's
+        distance to each identified model), for the log only; the mission never holds the true
+        system, and the planner sees none of it.
     """
 
     def __init__(
@@ -214,11 +128,10 @@ class Mission:
         config: PlannerConfig | None = None,
         *,
         env_name: str = "ode",
-        true_system: Any = None,
+        evaluation: Evaluation | None = None,
         progress: Progress | None = None,
         start: Any = None,
         target: Any = None,
-        ground_truth_edges: Any = None,
         goal: Goal | None = None,
         planner: Planner | None = None,
     ) -> None:
@@ -243,15 +156,12 @@ class Mission:
             raise OutsideDomainError("start and target are the same point: there is nothing to plan")
         self.problem, self.env, self.cfg, self.part = problem, env, cfg, part
         self.x0, self.xstar = x0, xstar
-        self.true_system = true_system
+        self.evaluation = evaluation
         self.goal: Goal = goal if goal is not None else _default_goal(problem, target_cell)
         violation = self.goal.on_enter(start_cell)  # the start cell is the trace's first letter
         self.planner: Planner = planner if planner is not None else make_planner(cfg.planner)
         self.L_df = problem.L_df if cfg.L_df is None else cfg.L_df
         self.L_g = problem.L_g if cfg.L_g is None else cfg.L_g
-        self.L_dg = problem.L_dg
-        lo_u, hi_u = problem.P_u.box_float
-        self._pu_half_width = float(np.min(hi_u - lo_u)) / 2.0
         if cfg.model_bounds == "on" and not callable(getattr(env, "velocity_errors", None)):
             raise WorldError(f"model_bounds = 'on': the world {env_name!r} does not bound its velocity measurements, "
                              "so an identified model's error cannot be bounded; use 'auto' or 'off'")
@@ -265,7 +175,7 @@ class Mission:
         self.wall0 = time.perf_counter()
         self.log = MissionLog(
             problem_name=problem.name,
-            problem_toml=_problem_text(problem),
+            problem_toml=problem_text(problem),
             env=env_name,
             config=asdict(cfg) | {"L_df": self.L_df, "L_g": self.L_g},
             start=x0.tolist(),
@@ -273,12 +183,11 @@ class Mission:
             planner=self.planner.kind.value,
         )
         self.P_u = ControlSet.from_polytope(problem.P_u)
+        self.identifier = Identifier(problem, env, cfg, self.P_u, self.L_df, self.L_g)
         gt_pairs = None
-        if true_system is not None and cfg.ground_truth:
-            gt_pairs = ground_truth_edges_at(part, true_system, self.P_u, soundness=cfg.soundness, L_df=self.L_df,
-                                             L_g=self.L_g, name=problem.name)
-        elif ground_truth_edges is not None:
-            gt_pairs = [(s, t) for s, t in ground_truth_edges]
+        if evaluation is not None:
+            gt_pairs = evaluation.ground_truth_edges(part, self.P_u, compute=cfg.ground_truth, soundness=cfg.soundness,
+                                                     L_df=self.L_df, L_g=self.L_g, name=problem.name)
         # The evaluation's observer: the ground truth stays out of everything the planner reads.
         self.observer: SinkObserver | None = None
         if gt_pairs is not None:
@@ -551,7 +460,7 @@ class Mission:
             if st.failures < cfg.stuck_limit:
                 st.models.pop(cur, None)
         self.log.iterations.append(
-            _it_record(it, cur, list(choice.path), nxt, entered, verdict.edge_class.name, certified, roll.duration,
+            iteration_record(it, cur, list(choice.path), nxt, entered, verdict.edge_class.name, certified, roll.duration,
                        roll.reason, self.graph, t_it, t_upd, t_search, move_kind=choice.kind.value, reason_text=choice.reason)
         )
         self.say(
@@ -580,60 +489,30 @@ class Mission:
             self._enter(entered, planned=(entered == nxt), note=None)
 
     def identify_here(self, cell: Any, base: Any = None) -> None:
-        """Algorithm 2 in ``cell``, then "Update G_s": own-model edges and predictions near it.
+        """Algorithm 2 in ``cell`` (:class:`~prts_verify.planning.identification.Identifier`),
+        then "Update G_s": own-model edges and predictions near it.
 
         ``base``: the transit law the excitation is added to (``PlannerConfig.transit``), or ``None``.
         """
-        st, cfg, part, problem = self.state, self.cfg, self.part, self.problem
-        P = part.cell(cell)
+        st, cfg, part = self.state, self.cfg, self.part
         center = part.center_float(cell)
         t_id = time.perf_counter()
-        bounded = self._bounds_active()
-        # a bound shrinks with the inputs' spread: with bounds on, excite over P_u (never less than asked)
-        u_scale = max(cfg.sysid_u_scale, self._pu_half_width) if bounded else cfg.sysid_u_scale
-        run = dict(center=center, samples=cfg.sysid_samples, dt=cfg.sysid_dt, u_scale=u_scale,
-                   cell=(np.asarray(P.A_float), np.asarray(P.b_float)), u_bounds=problem.P_u.box_float,
-                   ridge=cfg.sysid_ridge, hold=cfg.sysid_hold)
         # A transit's A leans on the previous cell's. With transit_anchor = "held" only on a cell
         # identified while held: the Lipschitz argument bounds the distance between two true A's,
         # and a transit's A is partly copied (down a row that cannot be held, the copy travels).
         anchored = base is not None and st.prev in st.models and (cfg.transit_anchor == "previous"
                                                                   or st.prev not in st.transits)
-        ident = identify(self.env, seed=cfg.seed + 7919 * st.ident_count, prior=st.models.get(st.prev), base=base,
-                         anchor_ridge=cfg.transit_ridge if anchored else 0.0, **run)
+        found = self.identifier.run(cell, seed=cfg.seed + 7919 * st.ident_count,
+                                    next_seed=cfg.seed + 7919 * (st.ident_count + 1), prior=st.models.get(st.prev),
+                                    base=base, anchor_ridge=cfg.transit_ridge if anchored else 0.0)
         if base is not None:
             st.transits.add(cell)
         st.ident_count += 1
         st.version += 1
         st.tried.clear()
-        model, bound_note, decisive = self._bounded_model(ident)
-        own_edges = [(cell, t) for t in part.neighbors(cell).values()]
-        own = self._own_verdicts(model, own_edges, decisive, bound_note)
-        rounds = 1
-        # Identification that earns its bound: while the enclosure is what keeps an edge of this
-        # cell undecided, sample on from where the state is (a transit is leaving: it cannot)
-        while (bounded and base is None and rounds < cfg.sysid_rounds and bound_note.get("E_A") is not None
-               and self._enclosure_blocks(ident.model, own, own_edges)):
-            try:
-                more = identify(self.env, seed=cfg.seed + 7919 * st.ident_count + 104729 * rounds, prior=model, **run)
-                ident = merge_identifications(ident, more, ridge=cfg.sysid_ridge)
-            except IdentificationError:
-                break
-            rounds += 1
-            model, bound_note, decisive = self._bounded_model(ident)
-            own = self._own_verdicts(model, own_edges, decisive, bound_note)
-        if bounded:
-            bound_note["rounds"] = rounds
+        ident, model, own, bound_note, decisive = found.ident, found.model, found.own, found.bound_note, found.decisive
         st.models[cell] = model
-        err = None
-        if self.true_system is not None:
-            lin = self.true_system.linearize(center)
-            zero = np.zeros(problem.m)
-            err = {
-                "A": float(np.linalg.norm(ident.model.A - lin.A, 2)),
-                "B": float(np.linalg.norm(ident.model.B - lin.B, 2)),
-                "c_local": float(np.linalg.norm(ident.model.velocity(center, zero) - lin.velocity(center, zero))),
-            }
+        err = None if self.evaluation is None else self.evaluation.model_error(center, ident.model)
         self.log.identifications.append(
             IdentificationRecord(
                 cell=cell,
@@ -696,58 +575,6 @@ class Mission:
             # A planner that never reads the hints (the paper's) declares no lookahead: no cost.
             self.lookahead.update(cell, st.models)
 
-    def _bounds_active(self) -> bool:
-        """Whether identified models get their data bound here (``model_bounds`` and the world)."""
-        return self.cfg.model_bounds != "off" and callable(getattr(self.env, "velocity_errors", None))
-
-    def _enclosure_blocks(self, fitted: AffineModel, own: dict, edges: list) -> bool:
-        """Whether the bound is what leaves an edge undecided: the fitted numbers alone decide an
-        edge that is UNCERTAIN with the bound (more data can then narrow it)."""
-        open_edges = [e for e in edges if own[e].edge_class is EdgeClass.UNCERTAIN]
-        if not open_edges:
-            return False
-        bare = classify_edges(self.part, {edges[0][0]: fitted}, self.P_u, soundness=self.cfg.soundness,
-                              L_df=self.L_df, L_g=self.L_g, edges=open_edges, backend=self.cfg.lp_backend)
-        return any(v.edge_class is not EdgeClass.UNCERTAIN for v in bare.values())
-
-    def _own_verdicts(self, model: AffineModel, edges: list, decisive: bool, bound_note: dict) -> dict:
-        """The cell's own edges under its model; all UNCERTAIN when its data bound nothing."""
-        own = classify_edges(self.part, {edges[0][0]: model}, self.P_u, soundness=self.cfg.soundness, L_df=self.L_df,
-                             L_g=self.L_g, edges=edges, backend=self.cfg.lp_backend)
-        if decisive:
-            return own
-        # data that bound nothing decide nothing: the verdicts would hold for the fitted numbers only
-        why = f"identification bound: {bound_note.get('reason', 'none')}"
-        return {e: (v.replace(edge_class=EdgeClass.UNCERTAIN, certificate=None, reason=why)
-                    if v.edge_class is not EdgeClass.UNCERTAIN else v) for e, v in own.items()}
-
-    def _bounded_model(self, ident: Any) -> tuple[AffineModel, dict, bool]:
-        """The identified model with its data-driven enclosure (``PlannerConfig.model_bounds``).
-
-        Returns the model the rows use, the log's note on the bound, and whether its verdicts
-        may be decisive (False: the bound was required and the data bound nothing)."""
-        mode = self.cfg.model_bounds
-        if mode == "off":
-            return ident.model, {"mode": "off"}, True
-        probe = getattr(self.env, "velocity_errors", None)
-        eps = probe(ident.X, ident.U, ident.Xdot) if callable(probe) else None
-        if eps is None:
-            note = {"mode": mode, "reason": "the world gives no bound on its velocity measurements"}
-            # "auto": the verdicts hold for the fitted numbers (the log says so); "on": nothing decided
-            return ident.model, note, mode == "auto"
-        # the minimax estimate: the linear fit whose own bound is smallest (it leans on the samples
-        # near the centre, where the Lipschitz residual is small); its numbers are the model
-        db = identification_enclosure(ident.X, ident.U, ident.Xdot, ident.center, L_df=self.L_df, L_g=self.L_g,
-                                      velocity_error=eps, bilinear=ident.bilinear, L_dg=self.L_dg,
-                                      estimator="minimax")
-        note = {"mode": mode, **db.summary(), "velocity_error_max": float(np.max(eps)) if np.size(eps) else 0.0}
-        if db.enclosure is None:
-            return ident.model, note, False
-        A, B, c = db.fit
-        diag = {**ident.model.diagnostics, "estimator": "minimax"}
-        return AffineModel(A=A, B=B, c=c, x_e=ident.center, source="identified", diagnostics=diag,
-                           enclosure=db.enclosure), note, True
-
     def final_approach(self) -> bool | None:
         """Drive the state toward ``x*`` inside the goal cell (Problem 1,
         docs/specification.md#erratum-12); return whether the state left the state box on the
@@ -777,8 +604,8 @@ class Mission:
             self._say_how_the_approach_ended(final, left_box)
         log.final_state = final.tolist()
         log.final_distance = float(np.linalg.norm(final - self.xstar))
-        log.flips = [_jsonable(f) for f in self.graph.flips]
-        log.conflicts = [_jsonable(c) for c in self.graph.conflicts]
+        log.flips = [graph_record_json(f) for f in self.graph.flips]
+        log.conflicts = [graph_record_json(c) for c in self.graph.conflicts]
         log.t = np.concatenate(st.ts)
         log.x = np.concatenate(st.xs)
         log.u = np.concatenate(st.us)
@@ -900,43 +727,16 @@ class Mission:
             where = "the goal is unreachable from here even with every uncertain edge allowed"
         earlier = (f"; it was reachable from {len(visited_ok)} cell(s) visited earlier, e.g. {visited_ok[-1]}"
                    if visited_ok else "; it is unreachable from every visited cell")
-        lost = self._where_the_way_was_lost(set(nm.reachable_from_visited)) if not nm.reachable_optimistic else None
+        lost = self.log.where_the_way_was_lost(set(nm.reachable_from_visited)) if not nm.reachable_optimistic else None
         why_lost = f"; {lost.pop('text')}" if lost else ""
         st.end(MissionStatus.NO_PATH, f"{nm.reason}: {where}{earlier}{why_lost}",
                reachable_optimistic=nm.reachable_optimistic, reachable_ignoring_avoided=nm.reachable_ignoring_avoided,
                reachable_from_visited=visited_ok, cell=cell_to_json(st.current), **({"lost_at": lost} if lost else {}))
         self.log.iterations.append(
-            _it_record(it, st.current, None, None, None, None, False, 0.0, "no_path", self.graph, t_it, t_upd, t_search,
+            iteration_record(it, st.current, None, None, None, None, False, 0.0, "no_path", self.graph, t_it, t_upd, t_search,
                        reason_text=st.ending["reason"])
         )
         self.say(f"[{it:3d}] cell {st.current}: {st.ending['reason']}")
-
-
-    def _where_the_way_was_lost(self, ok: set) -> dict | None:
-        """The last move that left the cells from which the goal was still reachable, and what kind of move it was.
-
-        ``ok``: the visited cells from which the goal is reachable in the optimistic graph. An
-        ending that names this move says which region the mission could not leave again (the
-        cells entered after it) and why it went there: an unplanned exit, a commitment (a move
-        with no known or expected way back, taken because nothing explored safely was expected
-        to decide it), or a planned move into a cell from which the goal looked reachable then.
-        """
-        cells = self.log.cells
-        k = next((k for k in range(len(cells) - 1, 0, -1) if cells[k - 1] in ok and cells[k] not in ok), None)
-        if k is None:
-            return None
-        a, b = cells[k - 1], cells[k]
-        rec = next((r for r in reversed(self.log.iterations) if r.cell == a and r.entered == b), None)
-        if rec is None:
-            how = "the state drifted there while it was settled or identified (no move was planned)"
-        elif rec.entered != rec.next_cell:
-            how = f"an unplanned exit at iteration {rec.index} (the move was planned into {rec.next_cell})"
-        elif rec.move_kind == MoveKind.RISK.value:
-            how = f"a commitment at iteration {rec.index}: {rec.reason or 'a move without a certified way back'}"
-        else:
-            how = f"a planned {rec.move_kind} move at iteration {rec.index}, into a cell from which the goal looked reachable then"
-        return {"text": f"the way was lost from {cell_to_json(a)} into {cell_to_json(b)}: {how}", "from": cell_to_json(a), "into": cell_to_json(b),
-                "iteration": None if rec is None else rec.index, "move_kind": None if rec is None else rec.move_kind}
 
 
 def run_mission(
@@ -993,9 +793,12 @@ def run_mission(
     Paper: Algorithm 1; docs/specification.md#erratum-12 (controller in the current cell, the cell
     actually entered becomes current, a status when there is no path, a final approach to ``x*``).
     """
+    evaluation = None
+    if true_system is not None or ground_truth_edges is not None:
+        evaluation = Evaluation(system=true_system, edges=ground_truth_edges)
     return Mission(
-        problem, env, config, env_name=env_name, true_system=true_system, progress=progress, start=start,
-        target=target, ground_truth_edges=ground_truth_edges, goal=goal, planner=planner,
+        problem, env, config, env_name=env_name, evaluation=evaluation, progress=progress, start=start,
+        target=target, goal=goal, planner=planner,
     ).run()
 
 
@@ -1010,18 +813,6 @@ def _default_goal(problem: Problem, target_cell: Any) -> Goal:
 
 
 # ------------------------------------------------------------------------------- helpers
-
-
-def _problem_text(problem: Problem) -> str:
-    if problem.source:
-        try:
-            with open(problem.source, encoding="utf-8") as fh:
-                return fh.read()
-        except OSError:
-            pass
-    import json
-
-    return "# reconstructed\n" + json.dumps(problem.raw)
 
 
 def _cell_width(part: Any) -> float:
@@ -1062,33 +853,3 @@ def _entered_cell(part: Any, current: Any, roll: Any) -> Any:
 def _locate_state(part: Any, x: Any) -> Any:
     lo, hi = part.domain.box_float
     return part.locate(np.clip(np.asarray(x, dtype=float), lo, hi))
-
-
-def _it_record(it, cell, path, nxt, entered, edge_class, certified, seg, reason, graph, t_it, t_upd, t_search, *,
-               move_kind=None, reason_text=None) -> IterationRecord:
-    return IterationRecord(
-        index=it,
-        cell=cell,
-        path=path,
-        next_cell=nxt,
-        entered=entered,
-        edge_class=edge_class,
-        certified=bool(certified),
-        segment_time=float(seg),
-        exit_reason=reason,
-        counts=graph.counts(),
-        snapshot=graph.snapshot(),
-        timings={"identify_and_update": t_upd - t_it, "search": t_search - t_upd, "total": time.perf_counter() - t_it},
-        move_kind=move_kind,
-        reason=reason_text,
-    )
-
-
-def _jsonable(rec: Any) -> dict[str, Any]:
-    """A Flip or Conflict of the graph as plain JSON (edge classes by name, no certificates)."""
-    out: dict[str, Any] = {"edge": [cell_to_json(c) for c in rec.edge], "iteration": rec.iteration}
-    for name in ("old", "new", "certain", "absent"):
-        info = getattr(rec, name, None)
-        if info is not None:
-            out[name] = {"class": info.edge_class.name, "provenance": info.reason, "margin": info.margin}
-    return out

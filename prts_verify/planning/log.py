@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import functools
 import json
+import time
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,7 +32,16 @@ import numpy as np
 from prts_verify.cells import cell_from_json, cell_to_json
 from prts_verify.errors import LogFormatError, PrtsError
 
-__all__ = ["MissionLog", "IterationRecord", "IdentificationRecord", "load_log", "software_versions"]
+__all__ = [
+    "IdentificationRecord",
+    "IterationRecord",
+    "MissionLog",
+    "graph_record_json",
+    "iteration_record",
+    "load_log",
+    "problem_text",
+    "software_versions",
+]
 
 #: The distributions whose versions decide a mission's floating-point results (the lock pins them).
 _NUMERIC_DISTRIBUTIONS = ("prts_verify", "numpy", "scipy", "mujoco", "cvxpy", "clarabel", "highspy", "pycddlib",
@@ -292,6 +302,32 @@ class MissionLog:
         rows = "".join(f"<tr><td>{k}</td><td>{v}</td></tr>" for k, v in self.summary().items() if k != "cells")
         return f"<b>MissionLog</b><table>{rows}</table>"
 
+    def where_the_way_was_lost(self, ok: set) -> dict | None:
+        """The last move that left the cells from which the goal was still reachable, and what kind of move it was.
+
+        ``ok``: the visited cells from which the goal is reachable in the optimistic graph. An
+        ending that names this move says which region the mission could not leave again (the
+        cells entered after it) and why it went there: an unplanned exit, a commitment (a move
+        with no known or expected way back, taken because nothing explored safely was expected
+        to decide it), or a planned move into a cell from which the goal looked reachable then.
+        """
+        cells = self.cells
+        k = next((k for k in range(len(cells) - 1, 0, -1) if cells[k - 1] in ok and cells[k] not in ok), None)
+        if k is None:
+            return None
+        a, b = cells[k - 1], cells[k]
+        rec = next((r for r in reversed(self.iterations) if r.cell == a and r.entered == b), None)
+        if rec is None:
+            how = "the state drifted there while it was settled or identified (no move was planned)"
+        elif rec.entered != rec.next_cell:
+            how = f"an unplanned exit at iteration {rec.index} (the move was planned into {rec.next_cell})"
+        elif rec.move_kind == "risk":  # MoveKind.RISK.value: the log keeps move kinds as strings
+            how = f"a commitment at iteration {rec.index}: {rec.reason or 'a move without a certified way back'}"
+        else:
+            how = f"a planned {rec.move_kind} move at iteration {rec.index}, into a cell from which the goal looked reachable then"
+        return {"text": f"the way was lost from {cell_to_json(a)} into {cell_to_json(b)}: {how}", "from": cell_to_json(a), "into": cell_to_json(b),
+                "iteration": None if rec is None else rec.index, "move_kind": None if rec is None else rec.move_kind}
+
 
 def _default(obj: object) -> object:
     if isinstance(obj, np.ndarray):
@@ -407,3 +443,62 @@ def read_log_json(path: Path) -> dict:
     if not isinstance(data, dict):
         raise LogFormatError(f"{path}: expected a JSON object, got {type(data).__name__}")
     return data
+
+
+def problem_text(problem: Any) -> str:
+    """The problem file's text for the log (or its parsed tables as JSON when the file is gone)."""
+    if problem.source:
+        try:
+            with open(problem.source, encoding="utf-8") as fh:
+                return fh.read()
+        except OSError:
+            pass
+    return "# reconstructed\n" + json.dumps(problem.raw)
+
+
+def iteration_record(it, cell, path, nxt, entered, edge_class, certified, seg, reason, graph, t_it, t_upd, t_search, *,
+                     move_kind=None, reason_text=None) -> IterationRecord:
+    """One iteration of the mission as the log keeps it, with the graph's counts and snapshot now.
+
+    Parameters
+    ----------
+    it, cell, path, nxt, entered
+        The iteration's index, the cell it started in, the planned path, the next cell of the
+        plan and the cell actually entered (None: none).
+    edge_class, certified, seg, reason
+        The class of the edge moved on (its name), whether the move ran a certified law, the
+        segment's simulated duration and how the segment ended.
+    graph : PredictiveGraph
+        The graph now (its counts and snapshot are recorded).
+    t_it, t_upd, t_search : float
+        ``time.perf_counter()`` at the iteration's start, after the graph update and after the
+        search (the record's timings).
+    move_kind, reason_text : str, optional
+        The planner's kind of move and its reason.
+    """
+    return IterationRecord(
+        index=it,
+        cell=cell,
+        path=path,
+        next_cell=nxt,
+        entered=entered,
+        edge_class=edge_class,
+        certified=bool(certified),
+        segment_time=float(seg),
+        exit_reason=reason,
+        counts=graph.counts(),
+        snapshot=graph.snapshot(),
+        timings={"identify_and_update": t_upd - t_it, "search": t_search - t_upd, "total": time.perf_counter() - t_it},
+        move_kind=move_kind,
+        reason=reason_text,
+    )
+
+
+def graph_record_json(rec: Any) -> dict[str, Any]:
+    """A Flip or Conflict of the graph (``rec``) as plain JSON (edge classes by name, no certificates)."""
+    out: dict[str, Any] = {"edge": [cell_to_json(c) for c in rec.edge], "iteration": rec.iteration}
+    for name in ("old", "new", "certain", "absent"):
+        info = getattr(rec, name, None)
+        if info is not None:
+            out[name] = {"class": info.edge_class.name, "provenance": info.reason, "margin": info.margin}
+    return out

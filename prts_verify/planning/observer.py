@@ -5,6 +5,11 @@ ground-truth graph, out of a cell from which it was reachable (docs/specificatio
 Only the observer knows the ground truth; the mission loop reports every entry to it and writes
 what it returns into the log, and the planner sees neither (its :class:`SearchView` has no
 ground truth).
+
+The mission never holds the true system: it receives an :class:`Evaluation`, which answers the
+two questions an evaluation asks of the truth (the ground-truth edges at the mission's
+soundness level, and how far an identified model is from the true linearization) and nothing
+else.
 """
 
 from __future__ import annotations
@@ -12,11 +17,13 @@ from __future__ import annotations
 from collections.abc import Iterable
 from typing import Any
 
+import numpy as np
+
 from prts_verify.cells import cell_to_json, hop_distances
 from prts_verify.graph import EdgeClass
 from prts_verify.reach import ControlSet, classify_edges, ground_truth
 
-__all__ = ["SinkObserver", "ground_truth_edges_at", "cells_reaching"]
+__all__ = ["Evaluation", "SinkObserver", "cells_reaching", "ground_truth_edges_at"]
 
 
 def ground_truth_edges_at(part: Any, true_system: Any, P_u: ControlSet, *, soundness: str, L_df: float, L_g: float,
@@ -83,3 +90,62 @@ class SinkObserver:
             return {"from": cell_to_json(a), "to": cell_to_json(cell), "planned": planned, "iteration": iteration,
                     "move_kind": move_kind}
         return None
+
+
+class Evaluation:
+    """What an evaluation knows of the truth, for the log only (the mission never plans with it).
+
+    Parameters
+    ----------
+    system : ControlAffineSystem, optional
+        The true ``f, g`` (the ODE world): the ground truth is computed from it and every
+        identification's error against the true linearization is recorded.
+    edges : iterable of (s, t), optional
+        A ground-truth edge set given as it is (a world without analytic ``f, g``, e.g.
+        :func:`prts_verify.planning.worlds.identified_ground_truth`); used when there is no
+        ``system`` or the settings turn its ground truth off.
+    """
+
+    def __init__(self, *, system: Any = None, edges: Iterable[tuple[Any, Any]] | None = None) -> None:
+        self._system = system
+        self._edges = None if edges is None else [(s, t) for s, t in edges]
+
+    def ground_truth_edges(self, part: Any, P_u: ControlSet, *, compute: bool, soundness: str, L_df: float,
+                           L_g: float, name: str = "") -> list[tuple[Any, Any]] | None:
+        """The ground-truth edges at the mission's soundness level (:func:`ground_truth_edges_at`),
+        or the given ones, or None when neither is known.
+
+        Parameters
+        ----------
+        part, P_u :
+            The partition and the control set.
+        compute : bool
+            Whether to compute them from the true system (``PlannerConfig.ground_truth``).
+        soundness, L_df, L_g, name :
+            As for :func:`ground_truth_edges_at`.
+        """
+        if self._system is not None and compute:
+            return ground_truth_edges_at(part, self._system, P_u, soundness=soundness, L_df=L_df, L_g=L_g, name=name)
+        return None if self._edges is None else list(self._edges)
+
+    def model_error(self, center: np.ndarray, model: Any) -> dict[str, float] | None:
+        """How far an identified ``model`` is from the true linearization at ``center`` (spectral
+        norms of the ``A`` and ``B`` differences, and the velocity difference at the centre with
+        ``u = 0``); None without a true system.
+
+        Parameters
+        ----------
+        center : (n,) float array
+            The cell centre the model was identified around.
+        model : AffineModel
+            The identified model.
+        """
+        if self._system is None:
+            return None
+        lin = self._system.linearize(center)
+        zero = np.zeros(model.B.shape[1])
+        return {
+            "A": float(np.linalg.norm(model.A - lin.A, 2)),
+            "B": float(np.linalg.norm(model.B - lin.B, 2)),
+            "c_local": float(np.linalg.norm(model.velocity(center, zero) - lin.velocity(center, zero))),
+        }

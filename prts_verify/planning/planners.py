@@ -34,6 +34,10 @@ Four planners:
 
   A move from a cell is tried at most once per graph version (the graph changes when a cell is
   identified), so the loop cannot cycle without learning.
+
+Why one module of about 690 lines: the four planners share the search view, the move and no-move
+records and the Dijkstra helpers, and each is best read beside the others (they differ in one
+ranking rule each); the goals are apart (:mod:`prts_verify.planning.goals`).
 """
 
 from __future__ import annotations
@@ -49,6 +53,7 @@ from typing import Any, ClassVar, Protocol
 from prts_verify.cells import CellId
 from prts_verify.errors import GraphError
 from prts_verify.graph import EdgeClass, PredictiveGraph
+from prts_verify.planning.goals import Goal, TargetCellGoal
 
 __all__ = [
     "CautiousPlanner",
@@ -93,74 +98,6 @@ class MoveKind(enum.Enum):
     BACKTRACK = "backtrack"
     RISK = "risk"
     PAPER = "paper"
-
-
-class Goal(Protocol):
-    """What the mission must reach, as the search sees it.
-
-    ``is_goal(cell)`` ends the navigation (the final approach follows); ``forbidden(cell)``
-    cells are never planned into. A specification (docs/specification.md#section-5) plugs in here
-    without touching the loop: ``on_enter(cell)`` is called for every cell the state enters (the start
-    cell first) and returns a reason when the goal can no longer be met (status ``violated``);
-    ``approach_target(cell)`` says whether the final approach to ``x*`` follows. A goal may
-    also have ``observe(edges, current)`` (optional, :class:`prts_verify.specs.SpecGoal` does):
-    the loop calls it before each planning step with the optimistic graph's edges.
-    """
-
-    def is_goal(self, cell: CellId) -> bool:
-        """Whether being in ``cell`` ends the navigation."""
-        ...
-
-    def forbidden(self, cell: CellId) -> bool:
-        """Whether entering ``cell`` (a cell id) must never be planned."""
-        ...
-
-    def goal_cells(self, cells: Iterable[CellId]) -> list[CellId]:
-        """The cells among ``cells`` that the search currently steers to."""
-        ...
-
-    def describe(self) -> str:
-        """A one-line description for logs."""
-        ...
-
-    def on_enter(self, cell: CellId) -> str | None:
-        """Advance the goal's state on entering ``cell``; a reason string when the goal became unreachable."""
-        ...
-
-    def approach_target(self, cell: CellId) -> bool:
-        """Whether the final approach to ``x*`` runs once the goal is reached in ``cell``."""
-        ...
-
-
-@dataclass(frozen=True)
-class TargetCellGoal:
-    """``F target``: reach the cell containing ``x*`` (then the final approach to ``x*``)."""
-
-    target_cell: CellId
-
-    def is_goal(self, cell: CellId) -> bool:
-        """Whether ``cell`` is the target cell."""
-        return cell == self.target_cell
-
-    def forbidden(self, cell: CellId) -> bool:
-        """Nothing is forbidden for a plain reach mission: ``False`` for every ``cell``."""
-        return False
-
-    def goal_cells(self, cells: Iterable[CellId]) -> list[CellId]:
-        """The target cell (if it is among ``cells``)."""
-        return [self.target_cell]
-
-    def describe(self) -> str:
-        """A one-line description for logs."""
-        return f"target cell {self.target_cell}"
-
-    def on_enter(self, cell: CellId) -> str | None:
-        """Nothing to advance for a plain reach mission (entering ``cell`` never rules the target out)."""
-        return None  # reaching a cell never rules the target out
-
-    def approach_target(self, cell: CellId) -> bool:
-        """Always: the final approach to ``x*`` follows reaching the target cell."""
-        return True
 
 
 @dataclass(frozen=True)

@@ -21,6 +21,7 @@ from typing import Any
 
 from prts_verify.planning.algorithm1 import Mission
 from prts_verify.planning.config import PlannerConfig
+from prts_verify.planning.observer import Evaluation
 from prts_verify.planning.worlds import WorldSetup, make_world
 from prts_verify.problems import Problem
 
@@ -54,8 +55,8 @@ class PreparedMission:
         goal : Goal, optional
             A goal other than the target cell (a specification's).
         """
-        return Mission(self.problem, self.setup.env, self.config, env_name=self.setup.name,
-                       true_system=self.setup.true_system, ground_truth_edges=self.ground_truth_edges,
+        evaluation = Evaluation(system=self.setup.true_system, edges=self.ground_truth_edges)
+        return Mission(self.problem, self.setup.env, self.config, env_name=self.setup.name, evaluation=evaluation,
                        progress=progress, start=start, target=target, goal=goal)
 
 

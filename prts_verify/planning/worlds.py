@@ -37,8 +37,9 @@ import numpy as np
 from prts_verify.dynamics.sysid import identify
 from prts_verify.errors import DimensionError, WorldError
 from prts_verify.graph import EdgeClass
+from prts_verify.planning.observer import ground_truth_edges_at
 from prts_verify.problems import Problem
-from prts_verify.reach import ControlSet, classify_edges, ground_truth
+from prts_verify.reach import ControlSet, classify_edges
 
 __all__ = [
     "MUJOCO_SAFETY",
@@ -344,14 +345,9 @@ def true_ground_truth(problem: Problem, system: Any = None, *, soundness: str = 
         ``nonlinear``; default the problem's (unused at ``pwa``).
     """
     system = problem.system() if system is None else system
-    P_u = ControlSet.from_polytope(problem.P_u)
-    gt = ground_truth(problem.partition, system, P_u, name=problem.name)
-    if soundness == "pwa":
-        return gt.existing
-    verdicts = classify_edges(problem.partition, gt.models, P_u, soundness=soundness,
-                              L_df=problem.L_df if L_df is None else L_df, L_g=problem.L_g if L_g is None else L_g)
-    return [e for e, v in verdicts.items() if v.edge_class is EdgeClass.CERTAIN]
-
+    return ground_truth_edges_at(problem.partition, system, ControlSet.from_polytope(problem.P_u), soundness=soundness,
+                                 L_df=problem.L_df if L_df is None else L_df, L_g=problem.L_g if L_g is None else L_g,
+                                 name=problem.name)
 
 
 def mission_outlook(problem: Problem, *, soundness: str = "pwa") -> dict[str, Any]:

@@ -88,7 +88,7 @@ def check_controls_float(rows: VertexRows, u: np.ndarray, P_u: ControlSet) -> tu
     :func:`~prts_verify.reach.rigorous.rigorous_sum_planar` (the same Higham bound -- rigorous
     for any order -- with the sums in numpy's own order), so values, bounds, ``ok`` and
     ``lower`` equal those of the row-by-row evaluation
-    (the row-by-row reference in tests/unit/reach/oracles.py, compared bitwise in tests/unit/reach/test_kernels.py).
+    (the row-by-row reference in tests/reach/oracles.py, compared bitwise in tests/reach/test_kernels.py).
     """
     u = np.asarray(u, dtype=np.float64)
     finite = np.all(np.isfinite(u), axis=-1)
@@ -131,7 +131,7 @@ def _in_P_u(P_u: ControlSet, u: np.ndarray) -> np.ndarray:
     For ``m + 1 < 8`` numpy sums a contiguous axis of that length left to right (its pairwise
     sum is sequential below 8 terms), so the planar (rows, Q) form below, which adds the same
     products in the same order, gives the very values and bounds of
-    ``rigorous_sum(concat(H u, -h))`` (tests/unit/reach/test_kernels.py compares them bitwise);
+    ``rigorous_sum(concat(H u, -h))`` (tests/reach/test_kernels.py compares them bitwise);
     the bound is rigorous for any summation order in any case (Higham)."""
     H, h = P_u.H_float, P_u.h_float
     m = u.shape[1]

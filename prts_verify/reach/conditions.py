@@ -21,6 +21,10 @@ For vertex ``j`` every row reads, with :math:`w(u)` a non-negative weight of ``u
 With :math:`\\varepsilon_B = \\delta = \\rho = 0` both reduce to the conditions themselves (the
 own-model decision). Norms :math:`\\|n_i\\|` enter as rigorous rational upper bounds, exact for
 axis-aligned normals.
+
+Why one module of about 620 lines: the control set, the cell geometry and the edge problem are
+the data every check and proposal reads, with the exact row values the certificates are re-
+checked by; one definition of the rows, in one place.
 """
 
 from __future__ import annotations

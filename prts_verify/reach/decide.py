@@ -245,7 +245,7 @@ def _fill(out: dict, todo: list, cls: np.ndarray, marg: np.ndarray, slack: np.nd
           prefix: str, refs: list | None, cert: Any, pre: dict) -> None:
     # The verdicts are built without the frozen-dataclass __init__ (one object.__setattr__ per
     # field): ``new_verdict`` fills the instance dict with exactly the entries __init__ makes
-    # (tests/unit/reach/test_kernels.py compares them), in the same order.
+    # (tests/reach/test_kernels.py compares them), in the same order.
     new = new_verdict
     for k, ((s, t, i), c, mg, sl, why) in enumerate(zip(todo, cls.tolist(), marg.tolist(), slack.tolist(), reasons)):
         if refs is None:  # own models: one reason string per distinct engine reason

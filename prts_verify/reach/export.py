@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from prts_verify.cells import cell_to_json
 from prts_verify.reach.certificates import Certificate, CertificateKind
 from prts_verify.verdict import EdgeClass, EdgeVerdict
 
@@ -31,10 +32,6 @@ CERTIFICATE_SCHEMA = "prts-verify-certificate/1"
 
 _KIND_OF_CLASS = {EdgeClass.CERTAIN: CertificateKind.VERTEX_CONTROLS.value, EdgeClass.ABSENT: CertificateKind.FARKAS.value,
                   EdgeClass.UNCERTAIN: None}
-
-
-def _cell(c: object) -> object:
-    return list(c) if isinstance(c, tuple) else c
 
 
 def certificate_kind(v: EdgeVerdict) -> str | None:
@@ -94,9 +91,9 @@ def certificate_record(v: EdgeVerdict, *, problem_name: str = "") -> dict[str, A
     rec: dict[str, Any] = {
         "schema": CERTIFICATE_SCHEMA,
         "problem": problem_name,
-        "source": _cell(v.source),
-        "target": _cell(v.target),
-        "reference": _cell(v.reference),
+        "source": cell_to_json(v.source),
+        "target": cell_to_json(v.target),
+        "reference": cell_to_json(v.reference),
         "class": v.edge_class.value,
         "kind": cert.kind.value,
         "reason": v.reason,

@@ -199,8 +199,8 @@ def row_terms_planar(
     the order ``(n_k A_kl) v_l``, ``n_k c_k``, ``(n_k B_kl) u_l``, ``s ((|n| eps) wt_l)``,
     ``s (|n| x)``. Each product is one numpy call over the whole leading shape (put the long
     axis last); ``out`` (T, ...) receives them if given. The row-by-row form with the term axis
-    last is the test oracle ``row_terms`` (tests/unit/reach/oracles.py), equal bit for bit
-    (tests/unit/reach/test_kernels.py).
+    last is the test oracle ``row_terms`` (tests/reach/oracles.py), equal bit for bit
+    (tests/reach/test_kernels.py).
 
     Parameters
     ----------

@@ -57,7 +57,7 @@ convex).
 
 Numbers (paper problem, 20x20 grid, ``P_u = [-5, 5]^2``, ``L_df = L_g = 0.03``, true centre
 models as references, every ordered adjacent pair (r, s) and every exit of ``s``;
-``tests/unit/reach/test_socp.py``): ``bounds="tight"``: 5848 classifications, L1 CERTAIN 2875,
+``tests/reach/test_socp.py``): ``bounds="tight"``: 5848 classifications, L1 CERTAIN 2875,
 SOCP CERTAIN 3126 (+251, every L1 CERTAIN kept); combined over references 823 -> 884 of the 1520
 candidate edges (+61; ground truth: 1041 CERTAIN). ``bounds="paper"``: 1626 -> 1765 (+139),
 combined 475 -> 514 (+39). Cost: ~1 ms per edge (one Clarabel call + the exact check), about

@@ -8,7 +8,7 @@ import networkx as nx
 import numpy as np
 import pytest
 
-from prts_verify.campaigns.sweep import DETOUR_EXTRA, choose_pairs, reachable_pairs
+from prts_verify.campaigns.pairs import DETOUR_EXTRA, choose_pairs, reachable_pairs
 from prts_verify.dynamics.affine import AffineModel
 from prts_verify.envs.ode_world import ODEWorld
 from prts_verify.errors import DimensionError, GraphError, ProblemFileError
@@ -538,11 +538,12 @@ def test_expected_decisions_ask_only_where_the_candidate_would_be_the_nearest_re
         "mission": {"start": [0.5, 0.5], "target": [3.5, 3.5], "planner": "informed"},
     }
     from prts_verify.planning.algorithm1 import Mission
+    from prts_verify.planning.observer import Evaluation
 
     p = parse_problem(doc)
     s = p.system()
     env = ODEWorld(s, domain=([0.0, 0.0], [4.0, 4.0]))
-    m = Mission(p, env, PlannerConfig.from_problem(p), true_system=s)
+    m = Mission(p, env, PlannerConfig.from_problem(p), evaluation=Evaluation(system=s))
     m.identify_here((0, 0))
     part = p.partition
     edges_of = {c: frozenset((c, t) for t in part.neighbors(c).values()) for c in [(1, 0), (2, 0), (0, 1)]}

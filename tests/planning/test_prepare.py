@@ -7,7 +7,7 @@ import json
 
 import pytest
 
-from prts_verify.campaigns.sweep import run_mission_task
+from prts_verify.campaigns.tasks import run_mission_task
 from prts_verify.cli import main
 from prts_verify.planning import PlannerConfig, prepare_mission
 from prts_verify.problems import parse_problem

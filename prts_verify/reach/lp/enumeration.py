@@ -314,7 +314,7 @@ class EnumerationBackend:
         every candidate, the same feasibility test (every row, the same relative tolerance) and
         the same tie-breaking (the best objective, ties to the first row subset in
         :meth:`_solve_general`'s order) as the general path. The answers are the general path's
-        up to the rounding of the smaller solves (tests/unit/reach/test_lp.py). A proposal
+        up to the rounding of the smaller solves (tests/reach/test_lp.py). A proposal
         solver only, like the rest of this backend."""
         L, p = batch.L, batch.p
         status = np.empty(L, dtype=np.int8)

@@ -8,7 +8,8 @@ import shutil
 import networkx as nx
 import pytest
 
-from prts_verify.campaigns.sweep import SweepResult, choose_pairs, run_sweep
+from prts_verify.campaigns.pairs import choose_pairs
+from prts_verify.campaigns.sweep import SweepResult, run_sweep
 from prts_verify.problems import builtin_problem
 from prts_verify.reach import ControlSet, ground_truth
 
@@ -98,7 +99,7 @@ formula = "G !wall & F target"
 
 @needs_mona
 def test_spec_pairs_have_an_accepting_run_of_that_length_in_the_ground_truth(paper):
-    from prts_verify.campaigns.sweep import sweep_specification
+    from prts_verify.campaigns.pairs import sweep_specification
     from prts_verify.specs import accepting_run
 
     _p, edges = paper

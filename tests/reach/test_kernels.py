@@ -11,7 +11,7 @@ from prts_verify.reach.certificates import check_controls_float, check_farkas_fl
 from prts_verify.reach.conditions import ControlSet
 from prts_verify.reach.rows import VertexRows, row_terms_planar
 from prts_verify.verdict import EdgeVerdict, deferred, new_verdict
-from tests.unit.reach.oracles import check_controls_float_reference, check_farkas_float_reference, row_terms
+from tests.reach.oracles import check_controls_float_reference, check_farkas_float_reference, row_terms
 
 
 def _rows(rng, Q, R, n, m, dv):

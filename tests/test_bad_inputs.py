@@ -2,7 +2,7 @@
 behaviour, under a time limit, never a traceback or a hang.
 
 Each case runs the real command line in-process (``main(argv)``) on a small problem: the
-shipped pendulum with one key changed. Ctrl-C is tested in tests/unit/test_interrupts.py with a
+shipped pendulum with one key changed. Ctrl-C is tested in tests/cli/test_interrupts.py with a
 real subprocess and SIGINT.
 """
 
