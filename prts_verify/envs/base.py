@@ -16,7 +16,7 @@ import numpy as np
 
 from prts_verify.errors import DimensionError, NonFiniteError
 
-__all__ = ["Environment", "Observation", "Policy", "Rollout", "RolloutReason", "StepResult", "positive_number"]
+__all__ = ["BoxWorld", "Environment", "Observation", "Policy", "Rollout", "RolloutReason", "StepResult", "positive_number"]
 
 
 def positive_number(value: object, name: str, *, allow_inf: bool = False) -> float:
@@ -163,3 +163,42 @@ class Environment(Protocol):
             Interval in seconds between recorded samples of the rollout.
         """
         ...
+
+
+class BoxWorld:
+    """What every shipped world states the same way: its dimensions and its state box.
+
+    A world sets ``_n`` and ``_m`` (state and control dimensions) and ``_lower``, ``_upper``
+    (float arrays, the corners of its state box); the properties below then follow, so the
+    ODE world, the terrain world and the MJCF world do not each retype them.
+    """
+
+    _n: int
+    _m: int
+    _lower: np.ndarray
+    _upper: np.ndarray
+
+    @property
+    def state_dim(self) -> int:
+        """Number of states ``n``."""
+        return self._n
+
+    @property
+    def control_dim(self) -> int:
+        """Number of controls ``m``."""
+        return self._m
+
+    @property
+    def lower(self) -> np.ndarray:
+        """Lower corner of the state box (a copy)."""
+        return self._lower.copy()
+
+    @property
+    def upper(self) -> np.ndarray:
+        """Upper corner of the state box (a copy)."""
+        return self._upper.copy()
+
+    @property
+    def domain(self) -> tuple[np.ndarray, np.ndarray]:
+        """The state box ``(lower, upper)`` (copies)."""
+        return self._lower.copy(), self._upper.copy()

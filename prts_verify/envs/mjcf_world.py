@@ -25,7 +25,7 @@ import mujoco
 import numpy as np
 
 from prts_verify.envs import rollout
-from prts_verify.envs.base import Observation, Policy, Rollout, StepResult
+from prts_verify.envs.base import BoxWorld, Observation, Policy, Rollout, StepResult
 from prts_verify.envs.mujoco_base import MuJoCoClock
 from prts_verify.envs.mujoco_world import MuJoCoStepper
 from prts_verify.envs.render import RenderResult, render_mjcf
@@ -51,7 +51,7 @@ _SNAPSHOT = int(mujoco.mjtState.mjSTATE_INTEGRATION)
 _ONE_DOF = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
 
 
-class MJCFWorld(MuJoCoClock):
+class MJCFWorld(MuJoCoClock, BoxWorld):
     """A user's MJCF model behind the :class:`~prts_verify.envs.base.Environment` protocol.
 
     Parameters
@@ -117,10 +117,10 @@ class MJCFWorld(MuJoCoClock):
                 raise WorldError(f"world.mujoco.control: the model {spec.model.name} has no actuator {name!r}")
             self._act.append(aid)
         self._n, self._m = len(self._src), len(self._act)
-        self._lo = np.asarray(lower, dtype=np.float64).reshape(-1)
-        self._hi = np.asarray(upper, dtype=np.float64).reshape(-1)
-        if self._lo.shape != (self._n,) or self._hi.shape != (self._n,):
-            raise DimensionError(f"MJCFWorld: lower/upper must have shape ({self._n},), got {self._lo.shape}, {self._hi.shape}")
+        self._lower = np.asarray(lower, dtype=np.float64).reshape(-1)
+        self._upper = np.asarray(upper, dtype=np.float64).reshape(-1)
+        if self._lower.shape != (self._n,) or self._upper.shape != (self._n,):
+            raise DimensionError(f"MJCFWorld: lower/upper must have shape ({self._n},), got {self._lower.shape}, {self._upper.shape}")
         noise = float(velocity_noise)
         if not math.isfinite(noise) or noise < 0:
             raise DimensionError(f"MJCFWorld: velocity_noise must be finite and >= 0, got {noise!r}")
@@ -132,29 +132,9 @@ class MJCFWorld(MuJoCoClock):
 
     # ------------------------------------------------------------------ protocol
     @property
-    def state_dim(self) -> int:
-        """Number of states ``n``."""
-        return self._n
-
-    @property
-    def control_dim(self) -> int:
-        """Number of controls ``m``."""
-        return self._m
-
-    @property
     def settling_time(self) -> float:
         """Hold time of a probe sample: one control period (the model's actuators are its own)."""
         return self.control_dt
-
-    @property
-    def lower(self) -> np.ndarray:
-        """Lower corner of the state box."""
-        return self._lo.copy()
-
-    @property
-    def upper(self) -> np.ndarray:
-        """Upper corner of the state box."""
-        return self._hi.copy()
 
     @property
     def model_path(self) -> Path:
@@ -244,7 +224,7 @@ class MJCFWorld(MuJoCoClock):
         """
         if not self._is_reset:
             raise ResetNeededError("MJCFWorld.run_feedback: call reset(x0) first")
-        return rollout.run_feedback(_Stepper(self), policy, t_max=t_max, region=region, domain=(self._lo, self._hi),
+        return rollout.run_feedback(_Stepper(self), policy, t_max=t_max, region=region, domain=(self._lower, self._upper),
                                     m=self._m, record_dt=record_dt)
 
     def render(self, *, width: int = 640, height: int = 480, backends=("egl", "osmesa")) -> RenderResult:

@@ -3,8 +3,8 @@ r"""The MuJoCo terrain world: a robot on seeded bumpy terrain with friction patc
 One of the two modules that import ``mujoco`` (with :mod:`prts_verify.envs.mjcf_world`; an
 import-linter contract keeps the rest of the package free of it). Settings are frozen
 values (:mod:`prts_verify.envs.settings`); rendering (:mod:`prts_verify.envs.render`), probing
-(:mod:`prts_verify.envs.probe`) and the closed-loop rollout (:mod:`prts_verify.envs.rollout`)
-live in modules of their own.
+(:mod:`prts_verify.envs.probe`), the closed-loop rollout (:mod:`prts_verify.envs.rollout`) and
+the terrain's MJCF text (:mod:`prts_verify.envs.terrain_mjcf`) live in modules of their own.
 
 Physics
 -------
@@ -39,12 +39,21 @@ import mujoco
 import numpy as np
 
 from prts_verify.envs import rollout
-from prts_verify.envs.base import Observation, Policy, Rollout, RolloutReason, StepResult, positive_number
+from prts_verify.envs.base import (
+    BoxWorld,
+    Observation,
+    Policy,
+    Rollout,
+    RolloutReason,
+    StepResult,
+    positive_number,
+)
 from prts_verify.envs.mujoco_base import MuJoCoClock
 from prts_verify.envs.probe import LipschitzEstimate, LocalFit, estimate_lipschitz, identify_local
 from prts_verify.envs.render import RenderResult, render_mjcf
 from prts_verify.envs.settings import DEFAULT_TERRAIN, ROVER, RobotKind, RobotSettings, TerrainSettings
 from prts_verify.envs.terrain import FrictionPatch, generate_terrain
+from prts_verify.envs.terrain_mjcf import _INTEGRATORS, terrain_mjcf
 from prts_verify.errors import DimensionError, NonFiniteError, SimulationDivergedError
 from prts_verify.numeric import STEP_RTOL
 
@@ -62,9 +71,6 @@ __all__ = [
 
 Drift = Callable[[np.ndarray], np.ndarray]
 InputMap = Callable[[np.ndarray], np.ndarray]
-
-#: Standard gravity used in the model (m/s^2).
-GRAVITY = 9.81
 
 # MuJoCo warnings that mean the state is no longer trustworthy. On a bad qacc MuJoCo resets
 # mjData silently and carries on, so the counters are the only reliable trace.
@@ -86,12 +92,6 @@ if mujoco.get_mju_user_warning() is None:
 # Everything mj_step reads: replaying from it reproduces the steps bitwise.
 _SNAPSHOT = int(mujoco.mjtState.mjSTATE_INTEGRATION)
 
-#: Friction colour scale of the MJCF terrain texture never below this, so a frictionless
-#: world still gets a finite shade.
-_MIN_FRICTION_SHADE = 1e-3
-
-# Public lower-case names -> MJCF spellings.
-_INTEGRATORS = {"euler": "Euler", "implicit": "implicit", "implicitfast": "implicitfast", "rk4": "RK4"}
 
 
 def paper_drift(x: np.ndarray) -> np.ndarray:
@@ -160,11 +160,7 @@ def _steps_of(duration: float, dt_physics: float, name: str) -> int:
     return int(k)
 
 
-def _fmt(v: float) -> str:
-    return repr(float(v))
-
-
-class MuJoCoWorld(MuJoCoClock):
+class MuJoCoWorld(MuJoCoClock, BoxWorld):
     """A MuJoCo terrain world implementing the :class:`~prts_verify.envs.base.Environment` protocol.
 
     State ``x`` is the robot's planar position, control ``u`` its two commands.
@@ -255,7 +251,12 @@ class MuJoCoWorld(MuJoCoClock):
         self._input_map = self._resolve(input_map, paper_input_map, "input_map")
         self._terrain_settings = terrain
         self._terrain = generate_terrain(lower, upper, terrain, seed=seed)
-        self._xml = self._build_mjcf(integrator)
+        # a planar robot: the state is its (x, y), the controls its two motor commands
+        self._n = self._m = 2
+        self._lower = np.asarray(self._terrain.lower, dtype=np.float64)
+        self._upper = np.asarray(self._terrain.upper, dtype=np.float64)
+        self._xml = terrain_mjcf(self._terrain, self._robot, radius=self._radius, mass=self._mass, dt=self._dt,
+                                 integrator=integrator)
         try:
             self._model = mujoco.MjModel.from_xml_string(self._xml)
         except ValueError as e:  # the MJCF compiler reports bad parameters as ValueError
@@ -278,99 +279,7 @@ class MuJoCoWorld(MuJoCoClock):
             raise DimensionError(f"MuJoCoWorld: {name} must be a callable, 'paper' or None, got {type(value).__name__}")
         return value
 
-    def _build_mjcf(self, integrator: str) -> str:
-        """Write the MJCF of this world; self-contained, so ``mjcf`` reproduces the model."""
-        T = self._terrain
-        ex = T.tile_edges_x
-        ey = T.tile_edges_y
-        fmax = max(float(T.friction.max()), _MIN_FRICTION_SHADE)
-        assets: list[str] = []
-        geoms: list[str] = []
-        for i in range(len(ey) - 1):
-            for j in range(len(ex) - 1):
-                Ht = T.tile_heights(i, j)
-                zmin, zmax = float(Ht.min()), float(Ht.max())
-                span = zmax - zmin
-                # MuJoCo normalises elevation data to [0, 1] and scales it by size[2]; giving
-                # each tile its own span and base reproduces the global heights exactly.
-                # MJCF lists the +y row first, so the rows are flipped.
-                if span > 0:
-                    elev = ((Ht[::-1] - zmin) / span).ravel()
-                    zsize = span
-                else:
-                    elev = np.zeros(Ht.size)
-                    zsize = 1.0
-                hx, hy = 0.5 * (ex[j + 1] - ex[j]), 0.5 * (ey[i + 1] - ey[i])
-                nrow, ncol = Ht.shape
-                assets.append(
-                    f'<hfield name="hf_{i}_{j}" nrow="{nrow}" ncol="{ncol}" '
-                    f'size="{_fmt(hx)} {_fmt(hy)} {_fmt(zsize)} 1.0" '
-                    f'elevation="{" ".join(_fmt(v) for v in elev)}"/>'
-                )
-                mu = float(T.friction[i, j])
-                shade = 0.35 + 0.5 * (mu / fmax)  # darker tiles are slipperier, as in the figures
-                geoms.append(
-                    f'<geom name="tile_{i}_{j}" type="hfield" hfield="hf_{i}_{j}" '
-                    f'pos="{_fmt(ex[j] + hx)} {_fmt(ey[i] + hy)} {_fmt(zmin)}" '
-                    f'friction="{_fmt(mu)} 0.005 0.0001" rgba="{shade:.3f} {0.8 * shade:.3f} 0.45 1"/>'
-                )
-        R = self._robot
-        if R.kind is RobotKind.ROVER:
-            # Motors: ctrl is the force in units of the gain (the command clipped to u_max is
-            # applied in Python, after the input map); the joints' damping is the viscous
-            # resistance that turns a force into a speed.
-            damping = R.damping
-            actuators = "\n    ".join(
-                f'<motor name="f{a}" joint="j{a}" gear="{_fmt(R.gain)}"/>' for a in ("x", "y")
-            )
-        else:
-            damping = 0.0
-            kv = R.servo_rate * R.mass
-            actuators = "\n    ".join(f'<velocity name="v{a}" joint="j{a}" kv="{_fmt(kv)}"/>' for a in ("x", "y"))
-        r = self._radius
-        span = float(max(T.extent[1] - T.extent[0], T.extent[3] - T.extent[2]))
-        cx, cy = 0.5 * (T.extent[0] + T.extent[1]), 0.5 * (T.extent[2] + T.extent[3])
-        return f"""<mujoco model="prts_terrain">
-  <compiler angle="radian"/>
-  <option timestep="{_fmt(self._dt)}" integrator="{_INTEGRATORS[integrator]}" cone="elliptic" gravity="0 0 {-GRAVITY}"/>
-  <visual><global offwidth="1280" offheight="960"/><map zfar="{_fmt(10 * span)}"/></visual>
-  <asset>
-    {chr(10).join("    " + a for a in assets).strip()}
-  </asset>
-  <worldbody>
-    <light name="sun" pos="0 0 {_fmt(span)}" dir="0 0 -1" directional="true"/>
-    <!-- a floor below the terrain: a robot driven off the edge lands ("fell"), never falls forever -->
-    <geom name="abyss" type="plane" pos="{_fmt(cx)} {_fmt(cy)} {_fmt(float(T.heights.min()) - 2.0)}" size="{_fmt(2 * span)} {_fmt(2 * span)} 1" rgba="0.2 0.2 0.2 1"/>
-    <camera name="overview" pos="{_fmt(cx)} {_fmt(cy - 0.75 * span)} {_fmt(0.75 * span)}" xyaxes="1 0 0 0 0.7071 0.7071"/>
-    {chr(10).join("    " + g for g in geoms).strip()}
-    <body name="robot" pos="0 0 0">
-      <joint name="jx" type="slide" axis="1 0 0" damping="{_fmt(damping)}"/>
-      <joint name="jy" type="slide" axis="0 1 0" damping="{_fmt(damping)}"/>
-      <joint name="jz" type="slide" axis="0 0 1"/>
-      <!-- zero friction on the robot: contacts take the larger coefficient, i.e. the tile's -->
-      <geom name="robot" type="sphere" size="{_fmt(r)}" mass="{_fmt(self._mass)}" friction="0 0 0"
-            rgba="0.9 0.2 0.2 1"/>
-      <!-- a visual marker only (no mass, no contact), so that videos of a 24 m scene show the robot -->
-      <geom name="marker" type="sphere" size="{_fmt(3 * r)}" mass="0" contype="0" conaffinity="0" rgba="1 0.15 0.1 0.5"/>
-    </body>
-  </worldbody>
-  <actuator>
-    {actuators}
-  </actuator>
-</mujoco>
-"""
-
     # ------------------------------------------------------------------ protocol
-    @property
-    def state_dim(self) -> int:
-        """Number of states ``n``."""
-        return 2
-
-    @property
-    def control_dim(self) -> int:
-        """Number of controls ``m``."""
-        return 2
-
     @property
     def state(self) -> np.ndarray:
         """Planar position ``(x, y)`` of the robot (a fresh copy)."""
@@ -395,16 +304,6 @@ class MuJoCoWorld(MuJoCoClock):
     def terrain_settings(self) -> TerrainSettings:
         """The terrain's settings (one frozen object)."""
         return self._terrain_settings
-
-    @property
-    def lower(self) -> np.ndarray:
-        """Lower corner of the state box."""
-        return self._terrain.lower
-
-    @property
-    def upper(self) -> np.ndarray:
-        """Upper corner of the state box."""
-        return self._terrain.upper
 
     @property
     def mjcf(self) -> str:

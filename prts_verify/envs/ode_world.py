@@ -21,7 +21,15 @@ from typing import Any
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from prts_verify.envs.base import Observation, Policy, Rollout, RolloutReason, StepResult, positive_number
+from prts_verify.envs.base import (
+    BoxWorld,
+    Observation,
+    Policy,
+    Rollout,
+    RolloutReason,
+    StepResult,
+    positive_number,
+)
 from prts_verify.errors import DimensionError, NonFiniteError, ResetNeededError, SimulationDivergedError
 from prts_verify.numeric import SIM_ATOL, SIM_EVENT_TOL, SIM_RTOL
 
@@ -109,7 +117,7 @@ def exit_row(H: np.ndarray, h: np.ndarray, x: np.ndarray, *, tol: float = SIM_EV
     return i if dist[i] >= -tol else None
 
 
-class ODEWorld:
+class ODEWorld(BoxWorld):
     """The true control-affine system integrated by scipy, behind the Environment protocol.
 
     .. math:: \\dot x = f(x) + g(x) u
@@ -194,16 +202,6 @@ class ODEWorld:
 
     # ------------------------------------------------------------------ protocol
     @property
-    def state_dim(self) -> int:
-        """Number of states ``n``."""
-        return self._n
-
-    @property
-    def control_dim(self) -> int:
-        """Number of controls ``m``."""
-        return self._m
-
-    @property
     def time(self) -> float:
         """Simulated time since the last ``reset``."""
         return self._t
@@ -214,11 +212,6 @@ class ODEWorld:
         out = self._x.copy()
         out.setflags(write=False)
         return out
-
-    @property
-    def domain(self) -> tuple[np.ndarray, np.ndarray]:
-        """The state box ``(lower, upper)`` (copies)."""
-        return self._lower.copy(), self._upper.copy()
 
     def reset(self, x0: np.ndarray, *, seed: int | None = None) -> Observation:
         """Place the system at ``x0`` at time 0 and reseed the measurement noise.

@@ -14,9 +14,10 @@ from dataclasses import dataclass, field
 import numpy as np
 import pytest
 
-from prts_verify.envs.base import Environment, Observation, Rollout, StepResult
+from prts_verify.envs.base import Environment, StepResult
+from prts_verify.envs.check import CHECKS, box_region, check_world
 from prts_verify.envs.ode_world import ODEWorld
-from prts_verify.errors import DimensionError, NonFiniteError, SimulationDivergedError
+from prts_verify.errors import SimulationDivergedError
 from tests.envs.systems import BlowUp, PaperSystem, Pendulum
 
 
@@ -46,16 +47,8 @@ class WorldCase:
     extra: dict = field(default_factory=dict)
 
 
-def box(lower, upper):
-    """(H, h) of a box, rows in the order -x1, +x1, -x2, +x2, ... (ARCHITECTURE box facets)."""
-    lower, upper = np.asarray(lower, float), np.asarray(upper, float)
-    n = lower.size
-    H = np.zeros((2 * n, n))
-    h = np.zeros(2 * n)
-    for k in range(n):
-        H[2 * k, k], h[2 * k] = -1.0, -lower[k]
-        H[2 * k + 1, k], h[2 * k + 1] = 1.0, upper[k]
-    return H, h
+# the box helper the other world tests import (rows -x1, +x1, -x2, +x2, ...: the box facet order)
+box = box_region
 
 
 def _blow_up():
@@ -127,98 +120,52 @@ def case(request) -> WorldCase:
     return request.param
 
 
-def _assert_float_vector(a, n):
-    assert isinstance(a, np.ndarray) and a.dtype == np.float64 and a.shape == (n,)
-    assert np.all(np.isfinite(a))
+CHECK_NAMES = [name for name, _check, _noise in CHECKS]
 
 
-def test_implements_the_protocol(case):
-    env = case.make(0.0)
-    assert isinstance(env, Environment)
-    assert isinstance(env.state_dim, int) and env.state_dim == case.x0.size
-    assert isinstance(env.control_dim, int) and env.control_dim == case.u.size
+@pytest.mark.parametrize("check", CHECK_NAMES)
+def test_world_passes_the_shipped_check(case, check):
+    # the battery users run on their own world (prts_verify.envs.check.check_world)
+    report = check_world(case.make, x0=case.x0, u=case.u, dt=case.dt, region=case.region, policy=case.policy,
+                         t_max=case.t_max, t_short=case.t_short, noise=case.noise, boundary_tol=case.boundary_tol,
+                         only=[check])
+    (result,) = report.checks
+    if result.passed is None:
+        pytest.skip(f"{case.name}: {result.detail}")
+    assert result.passed, f"{case.name}: {result.detail}"
 
 
-def test_reset_and_step_shapes_types_and_time(case):
-    env = case.make(0.0)
-    n, m = env.state_dim, env.control_dim
-    obs = env.reset(case.x0, seed=0)
-    assert isinstance(obs, Observation) and obs.t == 0.0 and env.time == 0.0
-    _assert_float_vector(obs.x, n)
-    _assert_float_vector(obs.xdot, n)
-    np.testing.assert_allclose(env.state, case.x0, rtol=0, atol=1e-12)
-    for k in range(1, 4):
-        res = env.step(case.u, case.dt)
-        assert isinstance(res, StepResult)
-        _assert_float_vector(res.x, n)
-        _assert_float_vector(res.xdot, n)
-        _assert_float_vector(res.u, m)
-        assert res.t == pytest.approx(k * case.dt, rel=1e-12) and env.time == res.t
-        np.testing.assert_array_equal(env.state, res.x)
-        np.testing.assert_array_equal(res.u, case.u)
-    assert not np.allclose(env.state, case.x0)  # the world moved
+class _SeedlessNoise:
+    """An ODE world whose measurement noise ignores the seed and whose steps report float32
+    states: two protocol breaches the check must name."""
+
+    def __init__(self, noise):
+        self._w = _paper_world(noise)
+        self._rng = np.random.default_rng()
+
+    def __getattr__(self, name):
+        return getattr(self._w, name)
+
+    def reset(self, x0, *, seed=None):
+        return self._w.reset(x0, seed=int(self._rng.integers(1 << 30)))
+
+    def step(self, u, dt):
+        r = self._w.step(u, dt)
+        return StepResult(t=r.t, x=r.x.astype(np.float32), xdot=r.xdot, u=r.u)
+
+    def run_feedback(self, policy, **kw):
+        return self._w.run_feedback(policy, **kw)
 
 
-def _trace(case, seed):
-    env = case.make(case.noise)
-    obs = env.reset(case.x0, seed=seed)
-    steps = [env.step(case.u, case.dt) for _ in range(3)]
-    roll = env.run_feedback(case.policy, t_max=case.t_max, region=case.region)
-    return obs, steps, roll
-
-
-def test_same_seed_same_trajectory_bitwise(case):
-    (o1, s1, r1), (o2, s2, r2) = _trace(case, 7), _trace(case, 7)
-    assert np.array_equal(o1.xdot, o2.xdot)
-    for a, b in zip(s1, s2):
-        assert a.t == b.t and np.array_equal(a.x, b.x) and np.array_equal(a.xdot, b.xdot)
-    for attr in ("t", "x", "u"):
-        assert np.array_equal(getattr(r1, attr), getattr(r2, attr))
-    assert (r1.exited, r1.reason) == (r2.exited, r2.reason)
-
-
-def test_different_seed_different_noise(case):
-    (o1, s1, _), (o2, s2, _) = _trace(case, 1), _trace(case, 2)
-    assert not np.array_equal(o1.xdot, o2.xdot)
-    assert not np.array_equal(s1[0].xdot, s2[0].xdot)
-
-
-def test_noise_free_measurements_do_not_depend_on_the_seed(case):
-    env1, env2 = case.make(0.0), case.make(0.0)
-    env1.reset(case.x0, seed=1)
-    env2.reset(case.x0, seed=2)
-    assert np.array_equal(env1.step(case.u, case.dt).xdot, env2.step(case.u, case.dt).xdot)
-
-
-def test_run_feedback_stops_on_the_region_boundary(case):
-    env = case.make(0.0)
-    env.reset(case.x0, seed=0)
-    H, h = case.region
-    roll = env.run_feedback(case.policy, t_max=case.t_max, region=case.region, record_dt=0.05)
-    assert isinstance(roll, Rollout)
-    assert roll.exited and roll.reason == "exited"
-    k = roll.t.size
-    assert roll.x.shape == (k, env.state_dim) and roll.u.shape == (k, env.control_dim) and k >= 2
-    np.testing.assert_allclose(roll.x[0], case.x0, atol=1e-12)
-    assert np.all(np.diff(roll.t) > 0) and roll.t[0] == 0.0
-    dist = (roll.x @ H.T - h) / np.linalg.norm(H, axis=1)
-    assert np.max(dist[-1]) == pytest.approx(0.0, abs=case.boundary_tol)  # on the boundary
-    assert np.all(dist[:-1] <= case.boundary_tol)  # inside before that
-    # exit_row names a crossed facet (None only for a world that cannot tell)
-    if roll.exit_row is not None:
-        assert dist[-1, roll.exit_row] == pytest.approx(0.0, abs=case.boundary_tol)
-    assert 0 < roll.duration < case.t_max
-    assert env.time == pytest.approx(roll.t[-1]) and np.array_equal(env.state, roll.final_state)
-    for x, u in zip(roll.x, roll.u):
-        np.testing.assert_allclose(u, case.policy(x), rtol=1e-12, atol=1e-12)
-
-
-def test_run_feedback_stops_at_the_time_limit(case):
-    env = case.make(0.0)
-    env.reset(case.x0, seed=0)
-    roll = env.run_feedback(case.policy, t_max=case.t_short, region=case.region)
-    assert not roll.exited and roll.reason == "time" and roll.exit_row is None
-    assert roll.duration == pytest.approx(case.t_short, rel=1e-12)
+def test_the_check_names_what_a_broken_world_gets_wrong():
+    report = check_world(_SeedlessNoise, **{k: v for k, v in _PAPER.items() if k != "diverge"})
+    failed = {c.name: c.detail for c in report.failures}
+    assert not report.ok
+    assert "float64" in failed["reset and step: shapes, types and time"]
+    assert "same seed" in failed["same seed, same trajectory (bit for bit)"]
+    assert "replay" in failed["reset with the same seed replays on one world"]
+    assert "implements the protocol" not in failed and "run_feedback stops at the time limit" not in failed
+    assert "FAIL" in str(report) and "WorldReport" in report._repr_html_()
 
 
 def test_divergence_raises(case):
@@ -226,50 +173,3 @@ def test_divergence_raises(case):
         pytest.skip(f"{case.name}: no divergence scenario: {case.diverge_skip or 'reason not given'}")
     with pytest.raises(SimulationDivergedError):
         case.diverge()
-
-
-def test_bad_inputs_raise_typed_errors(case):
-    env = case.make(0.0)
-    n, m = env.state_dim, env.control_dim
-    with pytest.raises(DimensionError):
-        env.reset(np.zeros(n + 1))
-    with pytest.raises(NonFiniteError):
-        env.reset(np.full(n, np.nan))
-    env.reset(case.x0, seed=0)
-    with pytest.raises(DimensionError):
-        env.step(np.zeros(m + 1), case.dt)
-    with pytest.raises(NonFiniteError):
-        env.step(np.full(m, np.inf), case.dt)
-    for dt in (0.0, -case.dt):
-        with pytest.raises(DimensionError):
-            env.step(case.u, dt)
-    with pytest.raises(NonFiniteError):
-        env.step(case.u, float("nan"))
-    with pytest.raises(DimensionError):
-        env.run_feedback(lambda x: np.zeros(m + 1), t_max=case.t_max, region=case.region)
-    with pytest.raises(NonFiniteError):
-        env.run_feedback(lambda x: np.full(m, np.nan), t_max=case.t_max, region=case.region)
-    H, h = case.region
-    with pytest.raises(DimensionError):
-        env.run_feedback(case.policy, t_max=case.t_max, region=(H[:, :-1], h))
-    with pytest.raises(DimensionError):
-        env.run_feedback(case.policy, t_max=case.t_max, region=(H, h[:-1]))
-    with pytest.raises(DimensionError):
-        env.run_feedback(case.policy, t_max=-1.0, region=case.region)
-    with pytest.raises(DimensionError):
-        env.run_feedback(case.policy, t_max=case.t_max, region=case.region, record_dt=0.0)
-    # a failed call leaves the world where it was
-    np.testing.assert_allclose(env.state, case.x0, atol=1e-12)
-    assert env.time == 0.0
-
-
-def test_reset_with_the_same_seed_replays_on_one_world(case):
-    env = case.make(case.noise)
-
-    def run():
-        env.reset(case.x0, seed=3)
-        xs = [env.step(case.u, case.dt).xdot for _ in range(2)]
-        r = env.run_feedback(case.policy, t_max=case.t_max, region=case.region)
-        return np.concatenate([*xs, r.x.ravel(), r.t])
-
-    assert np.array_equal(run(), run())
