@@ -191,7 +191,9 @@ class Mission:
         # The evaluation's observer: the ground truth stays out of everything the planner reads.
         self.observer: SinkObserver | None = None
         if gt_pairs is not None:
-            self.observer = SinkObserver(gt_pairs, self.goal.goal_cells(part.cells))
+            # a specification's sink entries are judged in the product with its automaton
+            self.observer = SinkObserver(gt_pairs, self.goal.goal_cells(part.cells), spec=getattr(self.goal, "spec", None),
+                                         cells=part.cells)
             self.log.ground_truth = [[cell_to_json(s), cell_to_json(t)] for s, t in self.observer.edges]
             self.log.sink_entries = 0
         self.centers = {c: part.center_float(c) for c in part.cells}
@@ -689,6 +691,7 @@ class Mission:
         st.prev, st.current = a, cell
         if self.goal.forbidden(cell):  # never planned: an unintended entry the formula forbids
             log.safety_violations += 1
+        q_before = getattr(self.goal, "q", None)  # a specification's automaton state (the observer's product)
         violation = self.goal.on_enter(cell)
         log.cells.append(cell)
         if violation and st.status is MissionStatus.RUNNING:
@@ -698,8 +701,10 @@ class Mission:
         st.just_entered = True
         self._note_bounce(a, cell)
         if self.observer is not None:
+            states = None if self.observer.spec is None else (q_before, self.goal.q)
             record = self.observer.entry(a, cell, planned=planned, iteration=st.iteration - 1,
-                                         move_kind=log.iterations[-1].move_kind if planned and log.iterations else None)
+                                         move_kind=log.iterations[-1].move_kind if planned and log.iterations else None,
+                                         states=states)
             if record is not None:
                 log.sink_entries = (log.sink_entries or 0) + 1
                 log.sink_entry_records.append(record)

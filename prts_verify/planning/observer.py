@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from prts_verify.cells import cell_to_json, hop_distances
+from prts_verify.errors import DimensionError
 from prts_verify.graph import EdgeClass
 from prts_verify.reach import ControlSet, classify_edges, ground_truth
 
@@ -60,19 +61,41 @@ def cells_reaching(edges: Iterable[tuple[Any, Any]], goals: Iterable[Any]) -> se
 class SinkObserver:
     """Counts the sink entries of a mission against its ground-truth edges.
 
+    Under a specification the question is asked in the product of the ground truth with the
+    automaton: a move ``(a, q_a) -> (c, q_c)`` (each cell with the automaton state after it) is a
+    sink entry when an accepting run exists from ``(a, q_a)`` and none from ``(c, q_c)``. Asking
+    it of the cells alone against the first subgoal would count every move away from a waypoint
+    already visited.
+
     Parameters
     ----------
     edges : iterable of (s, t)
         The ground-truth edges.
     goals : iterable
-        The goal cells.
+        The goal cells (a plain reach mission).
+    spec : Specification, optional
+        The mission's specification: sink entries are judged in the product
+        (:func:`prts_verify.specs.product.accepting_distances`) and :meth:`entry` needs the
+        automaton states.
+    cells : iterable, optional
+        The partition's cells (an accepting cell without edges still counts).
     """
 
-    def __init__(self, edges: Iterable[tuple[Any, Any]], goals: Iterable[Any]) -> None:
+    def __init__(self, edges: Iterable[tuple[Any, Any]], goals: Iterable[Any], *, spec: Any = None,
+                 cells: Iterable[Any] = ()) -> None:
         self.edges = [(s, t) for s, t in edges]
-        self.good = cells_reaching(self.edges, goals)
+        self.spec = spec
+        if spec is None:
+            self.good = cells_reaching(self.edges, goals)
+            self.good_states: set[tuple[Any, int]] | None = None
+        else:
+            from prts_verify.specs.product import accepting_distances
 
-    def entry(self, a: Any, cell: Any, *, planned: bool, iteration: int, move_kind: str | None) -> dict[str, Any] | None:
+            self.good_states = set(accepting_distances(spec, self.edges, cells))
+            self.good = {c for c, _q in self.good_states}
+
+    def entry(self, a: Any, cell: Any, *, planned: bool, iteration: int, move_kind: str | None,
+              states: tuple[int, int] | None = None) -> dict[str, Any] | None:
         """The record of a sink entry when the move ``a -> cell`` is one, else ``None``.
 
         Parameters
@@ -85,7 +108,17 @@ class SinkObserver:
             The loop's iteration of the move.
         move_kind : str or None
             The planner's move kind, for a planned move.
+        states : (int, int), optional
+            Under a specification: the automaton state after ``a`` and after ``cell``.
         """
+        if self.good_states is not None:
+            if states is None:
+                raise DimensionError("SinkObserver: a specification's sink entries need the automaton states")
+            qa, qc = states
+            if (a, qa) in self.good_states and (cell, qc) not in self.good_states:
+                return {"from": cell_to_json(a), "to": cell_to_json(cell), "planned": planned, "iteration": iteration,
+                        "move_kind": move_kind, "automaton": [int(qa), int(qc)]}
+            return None
         if a in self.good and cell not in self.good:
             return {"from": cell_to_json(a), "to": cell_to_json(cell), "planned": planned, "iteration": iteration,
                     "move_kind": move_kind}
