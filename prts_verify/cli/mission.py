@@ -196,7 +196,7 @@ def _add_mission(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--drift",
         action="store_true",
-        help="mujoco: also apply the paper's drift field and input map as a velocity current (default: terrain only)",
+        help="mujoco: also apply the problem's drift field f and input map g as a velocity current (default: terrain only)",
     )
     p.add_argument("--robot", choices=["rover", "servo"], default=None,
                    help="mujoco terrain robot: force-limited rover (default) or the stiff velocity servo, for comparison")

@@ -12,7 +12,7 @@ mission relies on:
   states, two commands); any other problem is a :class:`~prts_verify.errors.WorldError`,
   never a silent substitute. The terrain robot is the force-limited rover by default
   (``robot="servo"``: the earlier stiff velocity servo, for comparison). With
-  ``drift=True`` the paper's drift field and input map act as a current and a command map
+  ``drift=True`` the problem's drift field f and input map g act as a current and a command map
   (see ``docs/mujoco_world.md`` for what that leaves of the robot's authority). A MuJoCo
   world has no analytic ``f, g``: its Lipschitz constants are *estimated by probing*
   (:func:`prts_verify.envs.probe.estimate_lipschitz`) and multiplied by a documented
@@ -202,7 +202,7 @@ def make_world(
         Mission seed: the MuJoCo terrain is drawn with ``TERRAIN_SEED + seed``, the probe and
         the MJCF world are seeded with it (no effect on the ``ode`` world).
     drift : bool
-        MuJoCo terrain robot only: the paper's drift field and input map act as a current and a
+        MuJoCo terrain robot only: the problem's drift field f and input map g act as a current and a
         command map.
     safety : float
         Factor applied to the probed Lipschitz estimates of a MuJoCo world (default
@@ -309,8 +309,10 @@ def _terrain_world(problem: Problem, opt: WorldOptions) -> tuple[Any, dict[str, 
         robot = RobotSettings()
     kw: dict[str, Any] = {"seed": terrain_seed, "robot": robot}
     if opt.drift:
-        kw.update(drift="paper", input_map="paper")
-        notes.append("the paper's drift field and input map act as a current and a command map")
+        # the problem's own f and g (the paper's for the paper's problem), never a copy of them
+        system = problem.system()
+        kw.update(drift=lambda x: system.f(x), input_map=lambda x: system.g(x))
+        notes.append("the problem's drift field f and input map g act as a current and a command map")
     world = MuJoCoWorld(lo, hi, **kw)
     notes.append(
         f"robot: {robot.kind.value}, time constant {robot.time_constant:.3g} s, top speed {robot.top_speed:.3g} m/s "

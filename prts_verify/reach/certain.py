@@ -33,7 +33,8 @@ class ControlProposals:
     ``U`` (Ntot, m) proposed controls, ``marg`` (Ntot,) their proposed narrowed slack,
     ``lower`` (Ntot,) the rigorous lower bound of the slack where the control verified (else
     -inf), ``vok`` where it verified, ``vbad`` where the proposal LP had solver trouble,
-    ``eps_pos`` (N,) problems with a B-perturbation; ``narrowed`` keeps, per row count, the
+    ``eps_pos`` (N,) problems with a B-perturbation, ``perturbed`` (N,) problems with any
+    perturbation (``eps_B``, ``delta`` or ``rho`` at some vertex); ``narrowed`` keeps, per row count, the
     narrowed LP's answer for the ABSENT side to reuse (:func:`prts_verify.reach.absent.refute_vertices`).
     """
 
@@ -44,6 +45,7 @@ class ControlProposals:
     vbad: np.ndarray
     eps_pos: np.ndarray
     narrowed: dict
+    perturbed: np.ndarray
 
     def certain(self, off: np.ndarray) -> np.ndarray:
         """(N,) problems whose every vertex control verified (``off``: the vertex offsets)."""
@@ -86,6 +88,7 @@ def propose_vertex_controls(blocks: dict[int, VertexRows], off: np.ndarray, P_u:
     vok = np.zeros(Ntot, dtype=bool)
     vbad = np.zeros(Ntot, dtype=bool)
     eps_pos = np.zeros(N, dtype=bool)
+    perturbed = np.zeros(N, dtype=bool)
     # own-model reuse: where eps_B = rho = 0 the narrowed and expanded rows have the same
     # coefficients a, g (only the right-hand sides differ: by LP_TIGHTEN and by 2 ||n|| delta,
     # delta being the model enclosure of a true linearization), so the narrowed LP's optimal
@@ -93,6 +96,7 @@ def propose_vertex_controls(blocks: dict[int, VertexRows], off: np.ndarray, P_u:
     nar: dict[int, tuple] = {}
     for R_b, rows in blocks.items():
         eps_pos[rows.job] = rows.eps > 0
+        np.logical_or.at(perturbed, rows.job, (rows.eps > 0) | (rows.delta > 0) | (rows.rho > 0))
         u, mg, bad, nres = _propose_narrowed(rows, P_u, be, formulation, tighten)
         if reuse and nres is not None and nres[0].active is not None:
             nar[R_b] = (*nres, mg, (rows.eps == 0) & (rows.rho == 0))
@@ -109,7 +113,7 @@ def propose_vertex_controls(blocks: dict[int, VertexRows], off: np.ndarray, P_u:
         lower[pos] = np.where(ok, lo, -np.inf)
         vok[pos] = ok
         vbad[pos] = bad
-    return ControlProposals(U, marg, lower, vok, vbad, eps_pos, nar)
+    return ControlProposals(U, marg, lower, vok, vbad, eps_pos, nar, perturbed)
 
 
 def _tightening(g: np.ndarray, rg: np.ndarray, tighten: float) -> np.ndarray:

@@ -49,6 +49,8 @@ class UncertainReason(enum.IntEnum):
     CONTROLS_DID_NOT_VERIFY = 1
     NARROWED_INFEASIBLE_EXPANDED_FEASIBLE = 2
     OVERFLOW = 3
+    # the same with no perturbation at all (an own model's conditions (1a)-(2b)): a near-tie
+    TIE = 4
 
     @property
     def text(self) -> str:
@@ -56,7 +58,7 @@ class UncertainReason(enum.IntEnum):
         return _WHY[int(self)]
 
 
-_SOLVER, _UNVERIFIED, _BETWEEN, _OVERFLOW = (int(r) for r in UncertainReason)
+_SOLVER, _UNVERIFIED, _BETWEEN, _OVERFLOW, _TIE = (int(r) for r in UncertainReason)
 
 
 @dataclass(frozen=True, eq=False)
@@ -190,6 +192,10 @@ _WHY = (
     "positive narrowed margins but the vertex controls did not verify",
     "narrowed system infeasible at some vertex but the expanded system is feasible at every vertex",
     "overflow: the vertex rows reach the float64 range (|value| > 1e300), not decided",
+    "a near-tie: at some vertex the best velocity across the exit facet is too close to zero to prove it "
+    "positive or to prove it zero or negative (e.g. an almost zero velocity at the vertex, or the control "
+    "that would push out just inside the boundary of P_u), so the facet is neither proved crossable nor "
+    "proved closed",
 )
 
 
@@ -264,4 +270,6 @@ def settle(P_u: ControlSet, Ms: np.ndarray, off: np.ndarray, controls: ControlPr
                     why[k] = _UNVERIFIED
                 else:
                     why[k] = _BETWEEN
+    # with no perturbation (eps_B = delta = rho = 0) "narrowed infeasible, expanded feasible" is a tie
+    why[(cls == _UNCERTAIN) & (why == _BETWEEN) & ~controls.perturbed] = _TIE
     return BatchOutcome(P_u, off, cls, controls.U, marg, controls.lower, ref, upper, ys, why, controls.eps_pos)

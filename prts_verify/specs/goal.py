@@ -77,9 +77,22 @@ class SpecGoal:
         self.last = cell
         if self.q not in self.distance:
             labels = ", ".join(sorted(self.spec.labelling.letter(cell))) or "no label"
-            return (f"entering {cell} ({labels}) moved the automaton from q{was} to q{self.q}, from which "
-                    f"{self.spec.formula!r} can no longer be satisfied")
+            return (f"entering {cell} ({labels}) moved the automaton from {self.state_text(was)} to "
+                    f"{self.state_text(self.q)}: {self.spec.formula!r} can no longer be satisfied")
         return None
+
+    def state_text(self, q: int | None = None) -> str:
+        """Automaton state ``q`` (default: the current one) with what it means for the mission:
+        ``"q2 (accepting)"``, ``"q1 (at least 2 more cells to enter)"`` or ``"q3 (no accepting
+        continuation)"`` -- the legend an ending needs, since the numbers themselves are the
+        translator's."""
+        q = self.q if q is None else q
+        d = self.distance.get(q)
+        if q in self.spec.automaton.accepting:
+            return f"q{q} (accepting)"
+        if d is None:
+            return f"q{q} (no accepting continuation)"
+        return f"q{q} (at least {d} more cell{'s' if d != 1 else ''} to enter)"
 
     @property
     def accepted(self) -> bool:
@@ -150,4 +163,4 @@ class SpecGoal:
 
     def describe(self) -> str:
         """A one-line description for logs."""
-        return f"specification {self.spec.formula!r} (automaton state q{self.q})"
+        return f"specification {self.spec.formula!r} (automaton state {self.state_text()})"

@@ -78,6 +78,14 @@ def figure_spec(log: MissionLog, problem: Any = None):
     part = problem.partition
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 5), gridspec_kw={"width_ratios": [1.3, 1]})
     handles = draw_labels(ax, spec, part) if spec is not None else []
+    # the legend of each automaton state: accepting, how many cells still to enter, or none left
+    if spec is not None:
+        from prts_verify.specs import SpecGoal
+
+        state_text = SpecGoal(spec, part.cells).state_text
+    else:
+        def state_text(q: int) -> str:
+            return f"q{q}"
     qs_by_cell = spec.automaton.run(spec.labelling.trace(log.cells))[1:] if spec is not None else [0] * len(log.cells)
     # Sample k is in the cell entered last before it: locate each sample, walk the trace along.
     x = np.asarray(log.x)
@@ -99,7 +107,7 @@ def figure_spec(log: MissionLog, problem: Any = None):
     for i, q in enumerate(states):
         m = q_of_sample == q
         ax.plot(np.where(m, x[:, 0], np.nan), np.where(m, x[:, 1], np.nan), color=cmap(i), lw=1.6, zorder=3)
-        handles.append(Line2D([], [], color=cmap(i), lw=1.6, label=f"trajectory in q{q}"))
+        handles.append(Line2D([], [], color=cmap(i), lw=1.6, label=f"trajectory in {state_text(q)}"))
     ax.plot(*log.start[:2], "o", color="gold", mec="k", zorder=4)
     ax.plot(*log.target[:2], "*", color="red", ms=12, mec="k", zorder=4)
     ax.set_title(f"{problem.name}: {spec.formula if spec else 'F target'}\nstatus {log.status}, "
@@ -107,7 +115,7 @@ def figure_spec(log: MissionLog, problem: Any = None):
     ax.legend(handles=handles, loc="lower right", fontsize=7, framealpha=0.9)
     t = np.asarray(log.t)
     ax2.step(t, q_of_sample, where="post", color="k")
-    ax2.set_yticks(states, [f"q{q}" + (" (acc.)" if spec and q in spec.automaton.accepting else "") for q in states])
+    ax2.set_yticks(states, [state_text(q) for q in states])
     ax2.set_xlabel("simulated time (s)")
     ax2.set_title("automaton state of the trace")
     fig.tight_layout()

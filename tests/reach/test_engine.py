@@ -184,5 +184,27 @@ def test_every_uncertain_reason_has_its_own_text():
     from prts_verify.reach.outcome import UncertainReason
 
     texts = [r.text for r in UncertainReason]
-    assert len(set(texts)) == len(texts) == 4 and all(texts)
+    assert len(set(texts)) == len(texts) == 5 and all(texts)
     assert UncertainReason.OVERFLOW.text.startswith("overflow")
+
+
+def test_a_near_tie_is_called_a_tie():
+    # no drift and u1 <= 1e-12 on P_u: the best velocity through +x1 is 1e-12 at every vertex,
+    # positive but below what the tightened proposal LP can certify, and positive, so no Farkas
+    # certificate exists either; an own model's UNCERTAIN then says "tie" in words. (An exact
+    # zero is ABSENT: the strict condition cannot hold.)
+    from fractions import Fraction
+
+    from prts_verify.reach.outcome import UncertainReason
+
+    cell = Polytope.box([0, 0], [1, 1])
+    model = AffineModel(np.zeros((2, 2)), np.eye(2), np.zeros(2))
+    plus_x1 = 1  # box facet order: -x1, +x1, -x2, +x2
+    U_tie = ControlSet.box([-1, -1], [Fraction(1, 10**12), 1])
+    (d,) = decide([edge_problem(cell, plus_x1, model, U_tie)])
+    assert d.edge_class is EdgeClass.UNCERTAIN and d.reason == UncertainReason.TIE.text and "tie" in d.reason
+    (z,) = decide([edge_problem(cell, plus_x1, model, ControlSet.box([-1, -1], [0, 1]))])
+    assert z.edge_class is EdgeClass.ABSENT
+    # with a perturbation (Prop. 1-2 from a reference) the general wording stays
+    (p,) = decide([edge_problem(cell, plus_x1, model, U_tie, delta=[Fraction(1, 100)] * 4)])
+    assert p.edge_class is EdgeClass.UNCERTAIN and "tie" not in p.reason

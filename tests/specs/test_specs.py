@@ -243,3 +243,19 @@ def test_accepting_distances_agree_with_accepting_run():
         run = accepting_run(spec, c, edges)
         d = dist.get((c, A.delta[A.initial][spec.letter_index(c)]))
         assert (run is None and d is None) or (run is not None and d == len(run.cells) - 1), c
+
+
+def test_automaton_states_come_with_a_legend():
+    # endings and figures name automaton states by what they mean, not by the translator's number
+    p = builtin_problem("paper_reach_avoid")
+    g = SpecGoal(p.specification, p.partition.cells)
+    g.on_enter((18, 1))
+    assert "more cell" in g.state_text() and g.state_text().startswith(f"q{g.q} (")
+    assert g.state_text() in g.describe()
+    obstacle = next(iter(p.specification.labelling.cells["obstacle"]))
+    why = g.on_enter(obstacle)
+    assert why is not None and "(no accepting continuation)" in why
+    target = next(iter(p.specification.labelling.cells["target"]))
+    fresh = SpecGoal(p.specification, p.partition.cells)
+    fresh.on_enter(target)
+    assert fresh.state_text().endswith("(accepting)")
