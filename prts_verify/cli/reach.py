@@ -123,12 +123,13 @@ def _cmd_ground_truth(args: argparse.Namespace) -> int:
         f"{js['existing_edges']} exist under the true centre linearizations, {js['absent_edges']} have no "
         f"vertex-control certificate, {js['undecided_edges']} undecided"
     )
-    write_json(args.json, js)
+    write_json(args.json, js, records=("edges", "edge_verdicts"))
     _export_certificates(certs, problem.name, gt.verdicts)
     return 0
 
 
 def _cmd_predict(args: argparse.Namespace) -> int:
+    from prts_verify.cells import cell_to_json
     from prts_verify.problems import load_problem
     from prts_verify.problems.check import check_budget
     from prts_verify.reach import ControlSet, ground_truth, predict_all
@@ -151,7 +152,7 @@ def _cmd_predict(args: argparse.Namespace) -> int:
     js["problem"] = problem.name
     js.update(gate)
     js["verdicts"] = edge_records(rep.verdicts, truth=rep.truth)
-    js["combined_edges"] = [{"source": list(s) if isinstance(s, tuple) else s, "target": list(t) if isinstance(t, tuple) else t,
+    js["combined_edges"] = [{"source": cell_to_json(s), "target": cell_to_json(t),
                              "class": c.value, "truth": rep.truth[(s, t)].value, "conflict": (s, t) in set(rep.conflicts)}
                             for (s, t), c in rep.combined.items()]
     comb = js["combined"]
@@ -166,7 +167,7 @@ def _cmd_predict(args: argparse.Namespace) -> int:
           f"unsound vs ground truth: {comb['unsound']}, conflicts: {comb['conflicts']}")
     if comb["edges"] and comb["decided_fraction"] < 0.05:
         print(_why_predictions_decide_little(problem, system, P_u, args.bounds))
-    write_json(args.json, js)
+    write_json(args.json, js, records=("verdicts", "combined_edges"))
     _export_certificates(certs, problem.name, rep.verdicts)
     return 0 if js["unsound"] == 0 else 1
 

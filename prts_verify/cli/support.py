@@ -373,14 +373,19 @@ GENERATED_FAMILIES: tuple[str, ...] = ("barrier", "sink", "corridor", "vortex_ri
 
 
 # ----------------------------------------------------------------------------- shared by the commands
-def write_json(path: str | None, payload: dict) -> None:
+def write_json(path: str | None, payload: dict, *, records: tuple[str, ...] = ()) -> None:
     """Write ``payload`` (with the ``schema`` key) as JSON to ``path`` (``None`` or empty: nothing),
     written then renamed so that an interrupted write leaves no half file; a special file
-    (``/dev/stdout``) is written in place."""
+    (``/dev/stdout``) is written in place.
+
+    The lists named in ``records`` (one record per edge or verdict) are written one compact record
+    per line: the file stays readable line by line, ``grep``-able, and about 40 % smaller than
+    indenting every field (a per-edge file of a large grid runs to tens of megabytes otherwise).
+    """
     if path:
         p = Path(path)
         payload = {"schema": JSON_SCHEMA, **payload}
-        text = json.dumps(payload, indent=2, default=json_default) + "\n"
+        text = dumps_records(payload, records)
         if p.exists() and not p.is_file():  # /dev/stdout and the like
             write_text_checked(p, text, what=str(p))
             return
@@ -390,6 +395,30 @@ def write_json(path: str | None, payload: dict) -> None:
         write_text_checked(tmp, text, what=str(p))
         tmp.replace(p)
         print(f"wrote {p}")
+
+
+def dumps_records(payload: dict, records: tuple[str, ...] = ()) -> str:
+    """``payload`` as JSON text: indented, except that each list named in ``records`` has one
+    compact record per line (the same JSON value either way).
+
+    Parameters
+    ----------
+    payload : dict
+        The document.
+    records : tuple of str
+        Top-level keys whose lists are written a record per line.
+    """
+    if not any(k in payload for k in records):
+        return json.dumps(payload, indent=2, default=json_default) + "\n"
+    parts = []
+    for k, v in payload.items():
+        key = json.dumps(k)
+        if k in records and isinstance(v, list):
+            rows = ",\n".join("    " + json.dumps(r, separators=(", ", ": "), default=json_default) for r in v)
+            parts.append(f"  {key}: [\n{rows}\n  ]" if v else f"  {key}: []")
+        else:
+            parts.append(f"  {key}: " + json.dumps(v, indent=2, default=json_default).replace("\n", "\n  "))
+    return "{\n" + ",\n".join(parts) + "\n}\n"
 
 
 def json_default(obj: object) -> object:

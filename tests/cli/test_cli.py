@@ -149,3 +149,20 @@ def test_problem_check_says_early_whether_the_mission_can_work(tmp_path, capsys)
     assert main(["problem", "check", str(stuck), "--samples", "200"]) == 0
     out = capsys.readouterr().out
     assert "CANNOT WORK" in out and "has no exit at all" in out
+
+
+def test_per_edge_files_have_one_compact_record_per_line():
+    # issue 25 point 10: an 80x80 predict file was 43 MB of indented fields; the per-edge lists
+    # are now a record per line (same JSON value, a third smaller, grep-able)
+    import json
+
+    from prts_verify.cli.support import dumps_records
+
+    doc = {"problem": "p", "combined": {"edges": 2, "certain": 1},
+           "verdicts": [{"source": [0, i], "target": [1, i], "class": "certain", "margin": 0.5 * i} for i in range(50)],
+           "empty": []}
+    text = dumps_records(doc, ("verdicts", "empty", "absent_key"))
+    assert json.loads(text) == doc
+    assert sum(1 for line in text.splitlines() if line.strip().startswith('{"source"')) == 50
+    assert len(text) < 0.75 * len(json.dumps(doc, indent=2))
+    assert dumps_records(doc) == json.dumps(doc, indent=2) + "\n"  # nothing named: indented as before
