@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from prts_verify.cells import cell_to_json
 from prts_verify.dynamics.sysid import identify
 from prts_verify.errors import DimensionError, WorldError
 from prts_verify.graph import EdgeClass
@@ -558,7 +559,7 @@ def identification_errors(world: Any, problem: Problem, identifications: list[An
         u_h = np.clip(np.linalg.lstsq(B, -(A @ xc + c), rcond=None)[0], lo_u, hi_u)
         fd = finite_difference_model(world, xc, u_h)
         dv = (A @ xc + B @ u_h + c) - fd.velocity(xc, u_h)
-        rows.append({"cell": list(rec.cell) if isinstance(rec.cell, tuple) else rec.cell, "u_hold": u_h.tolist(),
+        rows.append({"cell": cell_to_json(rec.cell), "u_hold": u_h.tolist(),
                      "A_error": float(np.linalg.norm(A - fd.A, 2)), "B_error": float(np.linalg.norm(B - fd.B, 2)),
                      "velocity_error": float(np.linalg.norm(dv)), "runs": fd.runs})
 

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from prts_verify.cells import cell_to_json
 from prts_verify.dynamics.affine import AffineModel
 from prts_verify.errors import DimensionError, PartitionError, UnsupportedExpressionError
 from prts_verify.geometry import Polytope
@@ -293,7 +294,7 @@ class GroundTruth:
             "existing_edges": c["certain"],
             "absent_edges": c["absent"],
             "undecided_edges": c["uncertain"],
-            "edges": [[list(s) if isinstance(s, tuple) else s, list(t) if isinstance(t, tuple) else t]
+            "edges": [[cell_to_json(s), cell_to_json(t)]
                       for s, t in self.existing],
         }
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from prts_verify.cells import cell_to_json
+from prts_verify.cells import cell_from_json, cell_to_json
 from prts_verify.specs.labels import Specification
 from prts_verify.specs.product import accepting_run
 
@@ -58,7 +58,7 @@ def format_spec_report(rep: dict[str, Any]) -> str:
     lines = [f"formula   {rep['formula']}" + ("" if rep["explicit"] else "   (default: no [specification])"),
              f"  as read {rep['normalized']}", "labels"]
     for name, cells in rep["labels"].items():
-        shown = ", ".join(str(tuple(c) if isinstance(c, list) else c) for c in cells[:12])
+        shown = ", ".join(str(cell_from_json(c)) for c in cells[:12])
         more = f", ... ({len(cells)} cells)" if len(cells) > 12 else f"  ({len(cells)} cell{'s' if len(cells) != 1 else ''})"
         lines.append(f"  {name:<12} {shown}{more}")
     lines.append(f"automaton {a['states']} states over {{{', '.join(a['atoms'])}}}, initial q{a['initial']}, "
@@ -66,7 +66,7 @@ def format_spec_report(rep: dict[str, Any]) -> str:
     lines += [f"  {t}" for t in a["transitions"]]
     if "structural_run" in rep:
         run = rep["structural_run"]
-        start = tuple(rep["start_cell"]) if isinstance(rep["start_cell"], list) else rep["start_cell"]
+        start = cell_from_json(rep["start_cell"])
         if run is None:
             lines.append(f"no accepting run from the start cell {start} even with every facet crossing allowed")
         else:
