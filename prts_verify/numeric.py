@@ -443,6 +443,12 @@ LIPSCHITZ_SAMPLE_RTOL: float = 1e-9
 
 __all__ += ["LIPSCHITZ_SAMPLE_RTOL"]
 
+#: Slack (relative to the largest measured speed) before an identification's samples are said to
+#: refute a world's velocity error bound: the lower bound is a float LP answer, and a bound the
+#: data exceed only by solver noise is not refuted.
+VELOCITY_REFUTE_RTOL: float = 1e-6
+__all__ += ["VELOCITY_REFUTE_RTOL"]
+
 #: Relative slack of randomized checks (``proofs_check``, property tests) for the float
 #: evaluation of the *exact* side of a bound (differences of float Jacobians cancel).
 CHECK_EVAL_RTOL: float = 1e-9

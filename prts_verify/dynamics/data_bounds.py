@@ -65,7 +65,7 @@ from prts_verify.dynamics.enclosure import ModelEnclosure, model_enclosure
 from prts_verify.errors import DimensionError, NonFiniteError
 from prts_verify.numeric import SYSID_RANK_TOL, UNIT_ROUNDOFF, gamma_bound, round_up
 
-__all__ = ["DataBound", "identification_enclosure", "sample_residual_bounds"]
+__all__ = ["DataBound", "identification_enclosure", "sample_residual_bounds", "velocity_error_lower_bound"]
 
 
 def sample_residual_bounds(X: np.ndarray, U: np.ndarray, center: np.ndarray, L_df: float, L_g: float,
@@ -311,3 +311,61 @@ def _minimax_rows(Zs: np.ndarray, rho: np.ndarray) -> np.ndarray | None:
         return None
     x = res.x.reshape(p, 2 * N)
     return x[:, :N] - x[:, N:]
+
+
+def velocity_error_lower_bound(X: np.ndarray, U: np.ndarray, Xdot: np.ndarray, center: np.ndarray, *,
+                               L_df: float, L_g: float) -> float:
+    r"""The smallest measurement error ``eps`` the samples are consistent with (a measured lower bound).
+
+    If every velocity were within ``eps`` of :math:`f + g u` and ``L_df``, ``L_g`` held, some
+    :math:`(A^*, B^*, c^*)` would leave every residual component within
+    :math:`\varepsilon + \tfrac12 L_{df} r_k^2 + L_g r_k \|u_k\|` (the residual of a sample,
+    module docstring; a 2-norm bound bounds every component). So
+
+    .. math:: \varepsilon \ge \max_i \min_{\theta} \max_k \bigl(|\dot x_{k,i} - z_k^\top \theta|
+              - \tfrac12 L_{df} r_k^2 - L_g r_k \|u_k\|\bigr),
+
+    one small LP per state component (a Chebyshev fit with the Lipschitz allowance as offsets).
+    A stated velocity error below this number is refuted by the data: no affine model within the
+    stated constants explains them. Float LP answers, so a diagnostic (like a sampled Lipschitz
+    constant), never a certificate; a failed LP gives 0 (nothing refuted).
+
+    Parameters
+    ----------
+    X, U, Xdot : (N, n), (N, m), (N, n) arrays
+        Sample states, applied inputs and measured velocities.
+    center : (n,) array
+        The centre :math:`x_e` of the regressor ``z_k = [x_k - x_e; u_k; 1]``.
+    L_df, L_g : float
+        The Lipschitz constants the data are judged with.
+    """
+    from scipy.optimize import linprog
+
+    X, U, Y = (np.asarray(a, dtype=np.float64) for a in (X, U, Xdot))
+    c0 = np.asarray(center, dtype=np.float64)
+    if X.ndim != 2 or U.ndim != 2 or Y.shape != X.shape or U.shape[0] != X.shape[0] or c0.shape != (X.shape[1],):
+        raise DimensionError(f"velocity_error_lower_bound: need X (N, n), U (N, m), Xdot (N, n), center (n,); got "
+                             f"{X.shape}, {U.shape}, {Y.shape}, {c0.shape}")
+    if not (np.all(np.isfinite(X)) and np.all(np.isfinite(U)) and np.all(np.isfinite(Y))):
+        raise NonFiniteError("velocity_error_lower_bound: non-finite samples")
+    N = X.shape[0]
+    if N == 0:
+        return 0.0
+    dX = X - c0
+    r = np.linalg.norm(dX, axis=1)
+    allow = 0.5 * float(L_df) * r * r + float(L_g) * r * np.linalg.norm(U, axis=1)
+    Z = np.hstack([dX, U, np.ones((N, 1))])
+    scale = np.maximum(np.abs(Z).max(axis=0), 1e-300)  # column scaling: the LP's conditioning only
+    Zs = Z / scale
+    p = Zs.shape[1]
+    best = 0.0
+    for i in range(Y.shape[1]):
+        # variables (theta, t): minimize t s.t. +-(y_k - z_k theta) - t <= allow_k
+        A_ub = np.vstack([np.hstack([-Zs, -np.ones((N, 1))]), np.hstack([Zs, -np.ones((N, 1))])])
+        b_ub = np.concatenate([allow - Y[:, i], allow + Y[:, i]])
+        c = np.zeros(p + 1)
+        c[-1] = 1.0
+        res = linprog(c, A_ub=A_ub, b_ub=b_ub, bounds=[(None, None)] * (p + 1), method="highs")
+        if res.status == 0 and res.x is not None and math.isfinite(float(res.x[-1])):
+            best = max(best, float(res.x[-1]))
+    return best

@@ -16,7 +16,7 @@ import numpy as np
 
 from prts_verify.errors import DimensionError, NonFiniteError
 
-__all__ = ["BoxWorld", "Environment", "Observation", "Policy", "Rollout", "RolloutReason", "StepResult", "positive_number"]
+__all__ = ["BoxWorld", "StatedVelocityBound", "Environment", "Observation", "Policy", "Rollout", "RolloutReason", "StepResult", "positive_number"]
 
 
 def positive_number(value: object, name: str, *, allow_inf: bool = False) -> float:
@@ -202,3 +202,31 @@ class BoxWorld:
     def domain(self) -> tuple[np.ndarray, np.ndarray]:
         """The state box ``(lower, upper)`` (copies)."""
         return self._lower.copy(), self._upper.copy()
+
+
+class StatedVelocityBound:
+    """A world whose velocity measurements carry a *stated* error bound (``[world] velocity_error``).
+
+    A MuJoCo world bounds nothing about its measurements itself: the control-affine abstraction
+    is the user's. With a stated bound (:meth:`state_velocity_error`) the world offers
+    ``velocity_errors(X, U, Xdot)``, the per-sample bounds the data-driven model bounds need
+    (:mod:`prts_verify.dynamics.data_bounds`); without one it offers none (``velocity_errors``
+    is ``None``), and identified models carry no data bound there.
+    """
+
+    _stated_velocity_error: float | None = None
+
+    def state_velocity_error(self, eps: float) -> None:
+        """Take ``eps >= 0`` as the bound of every velocity measurement's 2-norm error."""
+        e = float(eps)
+        if not math.isfinite(e) or e < 0:
+            raise DimensionError(f"velocity error bound must be finite and >= 0, got {eps!r}")
+        self._stated_velocity_error = e
+
+    @property
+    def velocity_errors(self) -> Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray] | None:
+        """``velocity_errors(X, U, Xdot)`` -> the stated bound per sample, or None when none was stated."""
+        if self._stated_velocity_error is None:
+            return None
+        eps = self._stated_velocity_error
+        return lambda X, U, Xdot: np.full(np.asarray(X).shape[0], eps)

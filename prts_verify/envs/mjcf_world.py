@@ -25,7 +25,7 @@ import mujoco
 import numpy as np
 
 from prts_verify.envs import rollout
-from prts_verify.envs.base import BoxWorld, Observation, Policy, Rollout, StepResult
+from prts_verify.envs.base import BoxWorld, Observation, Policy, Rollout, StatedVelocityBound, StepResult
 from prts_verify.envs.mujoco_base import MuJoCoClock
 from prts_verify.envs.mujoco_world import MuJoCoStepper
 from prts_verify.envs.render import RenderResult, render_mjcf
@@ -51,7 +51,7 @@ _SNAPSHOT = int(mujoco.mjtState.mjSTATE_INTEGRATION)
 _ONE_DOF = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
 
 
-class MJCFWorld(MuJoCoClock, BoxWorld):
+class MJCFWorld(MuJoCoClock, BoxWorld, StatedVelocityBound):
     """A user's MJCF model behind the :class:`~prts_verify.envs.base.Environment` protocol.
 
     Parameters

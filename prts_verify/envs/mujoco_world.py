@@ -45,6 +45,7 @@ from prts_verify.envs.base import (
     Policy,
     Rollout,
     RolloutReason,
+    StatedVelocityBound,
     StepResult,
     positive_number,
 )
@@ -160,7 +161,7 @@ def _steps_of(duration: float, dt_physics: float, name: str) -> int:
     return int(k)
 
 
-class MuJoCoWorld(MuJoCoClock, BoxWorld):
+class MuJoCoWorld(MuJoCoClock, BoxWorld, StatedVelocityBound):
     """A MuJoCo terrain world implementing the :class:`~prts_verify.envs.base.Environment` protocol.
 
     State ``x`` is the robot's planar position, control ``u`` its two commands.

@@ -199,6 +199,7 @@ class ODEWorld(BoxWorld):
         self._t = 0.0
         self._rng = np.random.default_rng(0)
         self._ready = False
+        self._stated_velocity_error: float | None = None
 
     # ------------------------------------------------------------------ protocol
     @property
@@ -514,8 +515,24 @@ class ODEWorld(BoxWorld):
         X, U, Xdot : (N, n), (N, m), (N, n) arrays
             Recorded states, applied inputs and reported velocities.
         """
+        stated = self._stated_velocity_error
         if self._noise > 0:
-            return None
+            # a Gaussian has no bound: only a stated one ([world] velocity_error) gives one
+            return None if stated is None else np.full(np.asarray(X).shape[0], stated)
+        rigorous = self._rigorous_velocity_errors(X, U, Xdot)
+        if rigorous is None or stated is None:
+            return rigorous
+        return np.asarray(rigorous) + stated
+
+    def state_velocity_error(self, eps: float) -> None:
+        """Add a stated bound ``eps >= 0`` (``[world] velocity_error``) to every reported velocity's
+        error bound (the world's own bound covers only its rounding; with noise it is the bound)."""
+        e = float(eps)
+        if not math.isfinite(e) or e < 0:
+            raise DimensionError(f"velocity error bound must be finite and >= 0, got {eps!r}")
+        self._stated_velocity_error = e
+
+    def _rigorous_velocity_errors(self, X: np.ndarray, U: np.ndarray, Xdot: np.ndarray) -> np.ndarray | None:
         sysm = self._system
         f_expr, g_expr, state = (getattr(sysm, a, None) for a in ("f_expr", "g_expr", "state"))
         if f_expr is None or g_expr is None or state is None:

@@ -49,7 +49,8 @@ class LocalFit:
     """A local affine model ``xdot ~ A (x - x0) + B u + c0`` identified about ``x0``.
 
     ``residual_rms`` is the RMS of the regression residual, ``condition`` the condition
-    number of the (column-scaled) regressor, ``samples`` the sample count.
+    number of the (column-scaled) regressor, ``samples`` the sample count; ``X``, ``U``,
+    ``Xdot`` the samples (states, commands, measured velocities).
     """
 
     x0: np.ndarray
@@ -59,6 +60,11 @@ class LocalFit:
     residual_rms: float
     condition: float
     samples: int
+    # the samples themselves (states, commands, measured velocities): what a stated velocity
+    # error is checked against (prts_verify.dynamics.data_bounds.velocity_error_lower_bound)
+    X: np.ndarray | None = None
+    U: np.ndarray | None = None
+    Xdot: np.ndarray | None = None
 
     @property
     def c(self) -> np.ndarray:
@@ -152,6 +158,9 @@ def identify_local(
         residual_rms=float(diag["residual_norm"] / math.sqrt(int(samples) * n)),
         condition=float(diag["condition_number"]),
         samples=int(samples),
+        X=readonly(np.array(X)),
+        U=readonly(np.array(Us)),
+        Xdot=readonly(np.array(Y)),
     )
 
 

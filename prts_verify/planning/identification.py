@@ -17,11 +17,12 @@ from typing import Any
 import numpy as np
 
 from prts_verify.dynamics.affine import AffineModel
-from prts_verify.dynamics.data_bounds import identification_enclosure
+from prts_verify.dynamics.data_bounds import identification_enclosure, velocity_error_lower_bound
 from prts_verify.dynamics.sysid import Identification, identify, merge_identifications
 from prts_verify.envs.base import Environment
 from prts_verify.errors import IdentificationError
 from prts_verify.graph import EdgeClass
+from prts_verify.numeric import VELOCITY_REFUTE_RTOL
 from prts_verify.planning.config import PlannerConfig
 from prts_verify.problems import Problem
 from prts_verify.reach import ControlSet, classify_edges
@@ -156,6 +157,15 @@ class Identifier:
             note = {"mode": mode, "reason": "the world gives no bound on its velocity measurements"}
             # "auto": the verdicts hold for the fitted numbers (the log says so); "on": nothing decided
             return ident.model, note, mode == "auto"
+        # the world's bound is an assumption (stated, or the ODE world's own): the samples can refute
+        # it -- then no affine model within the stated constants explains them, and nothing is decided
+        lower = velocity_error_lower_bound(ident.X, ident.U, ident.Xdot, ident.center, L_df=self.L_df, L_g=self.L_g)
+        eps_max = float(np.max(eps)) if np.size(eps) else 0.0
+        if lower > eps_max + VELOCITY_REFUTE_RTOL * (1.0 + float(np.max(np.abs(ident.Xdot)))):
+            note = {"mode": mode, "velocity_error_max": eps_max, "velocity_error_lower": lower,
+                    "reason": f"the samples refute the world's velocity error bound: they need at least {lower:.3g}, "
+                              f"the world gives {eps_max:.3g}"}
+            return ident.model, note, False
         # the minimax estimate: the linear fit whose own bound is smallest (it leans on the samples
         # near the centre, where the Lipschitz residual is small); its numbers are the model
         db = identification_enclosure(ident.X, ident.U, ident.Xdot, ident.center, L_df=self.L_df, L_g=self.L_g,

@@ -25,6 +25,7 @@ mission relies on:
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import sys
 from collections.abc import Callable, Mapping
@@ -35,6 +36,7 @@ from typing import Any
 import numpy as np
 
 from prts_verify.cells import cell_to_json
+from prts_verify.dynamics.data_bounds import velocity_error_lower_bound
 from prts_verify.dynamics.sysid import identify
 from prts_verify.errors import DimensionError, WorldError
 from prts_verify.graph import EdgeClass
@@ -91,6 +93,9 @@ class ProbeReport:
     probe_points: int
     samples: int
     max_residual: float
+    # the smallest velocity error the probe's settled samples are consistent with, under the
+    # assumed L_df, L_g (a stated [world] velocity_error below it is refuted)
+    velocity_error_lower: float = 0.0
 
     def lines(self) -> list[str]:
         """The report as lines for the command's notes."""
@@ -99,6 +104,8 @@ class ProbeReport:
             f"{self.samples} local samples, largest local-fit residual {self.max_residual:.3g}",
             f"  L_df ~ {self.L_df_estimate:.4g}, L_g ~ {self.L_g_estimate:.4g}; assumed x{self.safety:g} (safety factor): "
             f"L_df = {self.L_df:.4g}, L_g = {self.L_g:.4g}",
+            f"  velocity measurements: the probe's samples need an error bound of at least "
+            f"{self.velocity_error_lower:.3g} under these constants (a stated [world] velocity_error must not be smaller)",
         ]
 
     def to_json(self) -> dict:
@@ -110,6 +117,7 @@ class ProbeReport:
             "assumed": {"L_df": self.L_df, "L_g": self.L_g},
             "probe_points": self.probe_points,
             "samples": self.samples,
+            "velocity_error_lower": self.velocity_error_lower,
             "max_residual": self.max_residual,
         }
 
@@ -223,8 +231,30 @@ def make_world(
     entry = WORLDS.get(env)
     if entry is None:
         raise WorldError(f"unknown world {env!r}: expected one of {', '.join(sorted(WORLDS))}")
-    return entry.build(problem, WorldOptions(seed=int(seed), drift=bool(drift), safety=float(safety),
-                                             probe_grid=int(probe_grid), robot=str(robot)))
+    setup = entry.build(problem, WorldOptions(seed=int(seed), drift=bool(drift), safety=float(safety),
+                                              probe_grid=int(probe_grid), robot=str(robot)))
+    return _with_velocity_error(setup, problem.velocity_error)
+
+
+def _with_velocity_error(setup: WorldSetup, eps: float | None) -> WorldSetup:
+    """Apply a stated ``[world] velocity_error`` to the world, unless the world's probe refutes it.
+
+    A probed world (MuJoCo) measured the smallest error bound its samples are consistent with
+    under the assumed constants (:attr:`ProbeReport.velocity_error_lower`); a stated bound below
+    it is an assumption the data already contradict, so the world offers no bound at all and its
+    identified models get none (every mission identification checks its own samples as well).
+    """
+    if eps is None or not hasattr(setup.env, "state_velocity_error"):
+        return setup
+    lower = setup.probe.velocity_error_lower if setup.probe is not None else None
+    if lower is not None and eps < lower:
+        note = (f"[world] velocity_error = {eps:g} REFUTED: the probe's samples need at least {lower:.3g} under the "
+                f"assumed L_df, L_g; identified models get no data bound in this world")
+    else:
+        setup.env.state_velocity_error(eps)
+        note = (f"[world] velocity_error = {eps:g}: every measured velocity is taken to be within {eps:g} of f + g u"
+                + ("" if lower is None else f" (consistent with the probe, which needs at least {lower:.3g})"))
+    return dataclasses.replace(setup, notes=(*setup.notes, note))
 
 
 # ---------------------------------------------------------------------------- ode
@@ -413,7 +443,10 @@ def probe_world(world: Any, problem: Problem, opt: WorldOptions, *, u_spread: fl
     grid = tuple([opt.probe_grid] * n)
     est = estimate_lipschitz(world, lo, hi, grid=grid, seed=opt.seed, u_spread=u_spread)
     L_df, L_g = est.with_safety(opt.safety)
-    return ProbeReport(name, est.L_df, est.L_g, opt.safety, L_df, L_g, len(est.fits), est.samples, est.max_residual)
+    eps_lower = max((velocity_error_lower_bound(fit.X, fit.U, fit.Xdot, fit.x0, L_df=L_df, L_g=L_g)
+                     for fit in est.fits if fit.X is not None), default=0.0)
+    return ProbeReport(name, est.L_df, est.L_g, opt.safety, L_df, L_g, len(est.fits), est.samples, est.max_residual,
+                       velocity_error_lower=eps_lower)
 
 
 def _build_mujoco(problem: Problem, opt: WorldOptions) -> WorldSetup:

@@ -34,7 +34,7 @@ from prts_verify.numeric import format_exact, to_exact_fraction
 from prts_verify.partition import GridPartition, Partition, PolytopePartition
 from prts_verify.problems.expressions import CONSTANTS, FUNCTION_NAMES, parse_formula
 from prts_verify.problems.smooth import check_smooth_on_box
-from prts_verify.problems.world_table import MuJoCoModelSpec, parse_world_table
+from prts_verify.problems.world_table import MuJoCoModelSpec, parse_velocity_error, parse_world_table
 from prts_verify.specs.labels import Specification, parse_specification
 
 __all__ = ["Problem", "MissionSpec", "load_problem", "parse_problem", "builtin_problem", "BUILTIN_DIR"]
@@ -122,6 +122,7 @@ class Problem:
     # [labels] / [specification] (docs/specification.md#section-5); None: F target
     specification: Specification | None = None
     world: MuJoCoModelSpec | None = None  # the [world.mujoco] table (prts_verify.problems.world_table)
+    velocity_error: float | None = None  # [world] velocity_error: the stated bound of each measured velocity
     #: optional bound of g's second derivative ([system] L_dg); None: not stated
     L_dg: float | None = None
 
@@ -434,6 +435,7 @@ def parse_problem(doc: Mapping[str, Any], *, source: str = "") -> Problem:
     spec = parse_specification(doc.get("labels"), doc.get("specification"), partition,
                                mission.target if mission is not None else None)
     world = parse_world_table(doc["world"], source=source, n=n, m=m) if "world" in doc else None
+    velocity_error = parse_velocity_error(doc.get("world"))
     if world is not None and mission is not None and mission.sysid_dt is not None \
             and world.control_period > mission.sysid_dt * (1 + 1e-9):
         # every identification step holds one input for sysid_dt: it cannot be shorter than a period
@@ -460,6 +462,7 @@ def parse_problem(doc: Mapping[str, Any], *, source: str = "") -> Problem:
         raw=dict(doc),
         specification=spec,
         world=world,
+        velocity_error=velocity_error,
     )
 
 

@@ -24,9 +24,9 @@ from typing import Any
 
 from prts_verify.errors import ProblemFileError
 
-__all__ = ["StateKind", "StateSource", "MuJoCoModelSpec", "parse_world_table"]
+__all__ = ["StateKind", "StateSource", "MuJoCoModelSpec", "parse_velocity_error", "parse_world_table"]
 
-_WORLD_KEYS = {"mujoco"}
+_WORLD_KEYS = {"mujoco", "velocity_error"}
 _MUJOCO_KEYS = {"model", "state", "control", "control_period"}
 
 
@@ -128,3 +128,25 @@ def parse_world_table(value: object, *, source: str, n: int, m: int) -> MuJoCoMo
     if isinstance(cp, bool) or not isinstance(cp, (int, float)) or not math.isfinite(cp) or cp <= 0:
         raise ProblemFileError(f"world.mujoco.control_period: expected a positive number of seconds, got {cp!r}")
     return MuJoCoModelSpec(model=path, state=state, control=tuple(ct), control_period=float(cp))
+
+
+def parse_velocity_error(value: object) -> float | None:
+    """``[world] velocity_error``: a stated bound on every velocity measurement's error, or None.
+
+    The number bounds :math:`\\|\\dot x_k - (f(x_k) + g(x_k) u_k)\\|_2` for every sample a world
+    reports, in state units per second. It is an assumption, like ``L_df``: identified models
+    then get a data-driven error bound in worlds that bound nothing themselves (MuJoCo), and every
+    identification checks its own samples against it (docs/reach.md#identified-models).
+
+    Parameters
+    ----------
+    value : object
+        The ``[world]`` table as parsed from TOML (``None`` when absent).
+    """
+    if not isinstance(value, Mapping) or "velocity_error" not in value:
+        return None
+    v = value["velocity_error"]
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+        raise ProblemFileError(f"world.velocity_error: expected a number >= 0 (state units per second, the 2-norm "
+                               f"bound of each measured velocity's error), got {v!r}")
+    return float(v)
