@@ -49,6 +49,11 @@ def _cmd_lipschitz(args: argparse.Namespace) -> int:
         print(f"  L_df  estimate {rep.L_df_estimate:.4g}  x safety {rep.safety:g} = {rep.L_df:.4g}   (stated for the ODE problem: {problem.L_df:g})")
         print(f"  L_g   estimate {rep.L_g_estimate:.4g}  x safety {rep.safety:g} = {rep.L_g:.4g}   (stated: {problem.L_g:g})")
         print(f"  {rep.probe_points} probe points, {rep.samples} local samples, largest local-fit residual {rep.max_residual:.3g}")
+        stated = "" if problem.velocity_error is None else (
+            f"; stated [world] velocity_error = {problem.velocity_error:g}: "
+            + ("REFUTED" if problem.velocity_error < rep.velocity_error_lower else "consistent"))
+        print(f"  velocity measurements: the samples need an error bound >= {rep.velocity_error_lower:.3g} "
+              f"under these constants{stated}")
         print("  These are assumptions, not bounds: every MuJoCo guarantee is relative to them.")
         write_json(args.json, {"problem": problem.name, "env": "mujoco", **rep.to_json()})
         return 0
