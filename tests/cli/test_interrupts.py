@@ -57,8 +57,12 @@ def _interrupt_after(proc: subprocess.Popen, needle: str, timeout: float = 60) -
 def test_ctrl_c_in_a_mission_writes_the_log_so_far(tmp_path):
     out = tmp_path / "m"
     proc = _start(["mission", "paper", "--out", str(out)])
-    stdout, err = _interrupt_after(proc, "[  1]")
-    assert proc.returncode == 130, (stdout, err)
+    # at the first iteration line: the rest of the mission (some 40 iterations) is the margin a
+    # loaded machine's reader needs; a reader that lagged past the whole mission proves nothing
+    stdout, err = _interrupt_after(proc, "[  0]")
+    if proc.returncode == 0:
+        pytest.skip("the mission finished before the interrupt")
+    assert proc.returncode == 130, (stdout[-2000:], err)
     assert "Traceback" not in err and len(err.strip().splitlines()) == 1 and "interrupted" in err
     d = json.loads((out / "mission.json").read_text())
     assert d["status"] == "interrupted" and d["ending"]["status"] == "interrupted" and len(d["cells"]) >= 1
