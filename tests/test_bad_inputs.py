@@ -216,11 +216,22 @@ FILE_CASES_2 = [
     ("formula-false", _spec("wall = { cells = [[0, 0]] }", "false"), "ProblemFileError", "unsatisfiable"),
     ("formula-two-labels-never-together", _spec("a = { cells = [[0, 0]] }\nb = { cells = [[1, 1]] }", "F (a & b)"),
      "ProblemFileError", "unsatisfiable"),
+    # [world] velocity_error: a bound in state units per second, a number >= 0
+    ("velocity-error-negative", PENDULUM + "\n[world]\nvelocity_error = -0.1\n", "ProblemFileError",
+     "world.velocity_error"),
+    ("velocity-error-string", PENDULUM + '\n[world]\nvelocity_error = "0.1 m/s"\n', "ProblemFileError",
+     "state units per second"),
+    ("velocity-error-bool", PENDULUM + "\n[world]\nvelocity_error = true\n", "ProblemFileError",
+     "world.velocity_error"),
+    ("velocity-error-inf", PENDULUM + "\n[world]\nvelocity_error = inf\n", "ProblemFileError",
+     "world.velocity_error"),
+    ("velocity-error-typo", PENDULUM + "\n[world]\nvelocity_eror = 0.1\n", "ProblemFileError", "velocity_eror"),
 ]
 
 # Defined behaviours, not errors: (id, problem text, a line `problem show` prints)
 ACCEPTED_FILES = [
     ("byte-order-mark", "\ufeff" + PENDULUM, "problem 'pendulum'"),
+    ("velocity-error-zero", PENDULUM + "\n[world]\nvelocity_error = 0\n", "problem 'pendulum'"),
     ("crlf-line-ends", PENDULUM.replace("\n", "\r\n"), "problem 'pendulum'"),
     ("cr-line-ends", PENDULUM.replace("\n", "\r"), "problem 'pendulum'"),
     ("greek-state-name", PENDULUM.replace("th", "\u03b8"), "\u03b8"),
