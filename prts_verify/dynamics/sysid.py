@@ -45,6 +45,9 @@ __all__ = ["Identification", "identify", "fit_affine", "merge_identifications", 
 #: The state is steered back toward the centre once its distance to the cell boundary falls
 #: below this fraction of the centre's distance to the boundary.
 _RECENTRE_FRACTION = 0.5
+#: Without control bounds, the steering input back toward the centre is at most this many times
+#: the excitation (``u_scale``) in each entry: beyond it the running fit, not the world, decides.
+_STEER_CAP = 10.0
 #: Steering aims to return to the centre in this many steps.
 _RECENTRE_STEPS = 10.0
 
@@ -425,10 +428,17 @@ def identify(
                     # a slope) full excitation near the boundary pushes the state out of the cell,
                     # and then out of the box: shrink it with the distance left to the boundary.
                     u = u * float(np.clip(dist / (_RECENTRE_FRACTION * d_center), 0.25, 1.0))
-                if i >= warmup:
-                    u = u + _steer(X[:i], U[:i], Y[:i], xc, x, dt, bilinear, ridge)
-                else:
-                    u = u + _steer_with(prior, xc, x, dt)
+                steer = (_steer(X[:i], U[:i], Y[:i], xc, x, dt, bilinear, ridge) if i >= warmup
+                         else _steer_with(prior, xc, x, dt))
+                if lo_u is None:
+                    # no control bounds to clip to: a running fit from few samples can have a nearly
+                    # singular B, and its steering input then throws the state out of any region
+                    # (found by the property test: inputs of 2e5 against an excitation of 0.5)
+                    big = float(np.max(np.abs(steer), initial=0.0))
+                    cap = _STEER_CAP * float(u_scale)
+                    if big > cap:
+                        steer = steer * (cap / big)
+                u = u + steer
                 recentred += 1
         if lo_u is not None:
             u = np.clip(u, lo_u, hi_u)

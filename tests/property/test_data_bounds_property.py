@@ -9,7 +9,7 @@ violation must exceed both radii together: nothing is loosened.
 from __future__ import annotations
 
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from prts_verify.dynamics.data_bounds import identification_enclosure
@@ -44,6 +44,9 @@ def _check_contains(ident, system, L_df: float, L_g: float, eps) -> bool:
 @given(seed=st.integers(0, 10_000), n=st.integers(1, 3), m=st.integers(1, 2),
        half=st.sampled_from([0.25, 0.5, 1.0]), u_scale=st.sampled_from([0.5, 2.0]),
        bilinear=st.booleans())
+# found by this test: an early running fit with a nearly singular B steered with inputs of 2e5
+# (no control bounds to clip them) and the world diverged inside identify
+@example(seed=513, n=2, m=2, half=0.25, u_scale=0.5, bilinear=False)
 def test_the_bound_contains_the_true_linearization(seed: int, n: int, m: int, half: float, u_scale: float,
                                                    bilinear: bool) -> None:
     rng = np.random.default_rng(seed)
