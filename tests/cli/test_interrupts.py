@@ -18,7 +18,15 @@ ROOT = Path(__file__).resolve().parents[2]
 def _start(args: list[str]) -> subprocess.Popen:
     env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     return subprocess.Popen([sys.executable, "-m", "prts_verify.cli", *args], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env=env, cwd=ROOT)
+                            stderr=subprocess.PIPE, text=True, env=env, cwd=ROOT, preexec_fn=_default_sigint)
+
+
+def _default_sigint() -> None:
+    """Start the child with SIGINT's default disposition: a suite run in the background of a
+    non-interactive shell (``cmd &``, ``nohup``) inherits SIGINT *ignored*, Python then installs no
+    KeyboardInterrupt handler, and every Ctrl-C test would see a command that cannot be
+    interrupted -- a fact about the harness, not about the command."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def _wait_for_sigint_handler(proc: subprocess.Popen, timeout: float = 60) -> None:
