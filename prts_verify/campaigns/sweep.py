@@ -28,18 +28,16 @@ from prts_verify.campaigns.pairs import (
     choose_pairs,
     sweep_specification,
 )
-from prts_verify.campaigns.tasks import MissionTask, _run_task, load_source
+from prts_verify.campaigns.tasks import MissionTask, _run_task
 from prts_verify.errors import DimensionError, LogFormatError, OptionError
 from prts_verify.planning.log import read_log_json
 
 __all__ = ["SweepResult", "run_sweep"]
 
 
-def _sweep_stamp(source: str, problem: Any, pairs_kind: Any, env: str, spec: Any, seed: int) -> dict:
+def _sweep_stamp(problem: Any, pairs_kind: Any, env: str, spec: Any, seed: int) -> dict:
     """What a sweep's rows depend on besides their names: checked by ``resume``."""
-    from prts_verify.problems import BUILTIN_DIR
-
-    f = Path(source) if Path(source).is_file() else BUILTIN_DIR / f"{source}.toml"
+    f = Path(problem.source)  # the file load_problem resolved (a path, or a shipped problem's)
     digest = hashlib.sha256(f.read_bytes()).hexdigest()[:16] if f.is_file() else None
     kind = pairs_kind.value if isinstance(pairs_kind, enum.Enum) else str(pairs_kind)
     return {"problem": problem.name, "problem_sha256": digest, "pairs_kind": kind, "env": str(env),
@@ -200,7 +198,9 @@ def run_sweep(
     if resume and out is None:
         raise DimensionError("resume: needs the output directory of the interrupted sweep (out=...)")
     t0 = time.perf_counter()
-    problem = load_source(source)
+    from prts_verify.problems import load_problem
+
+    problem = load_problem(source)  # a file path, or a shipped problem's name
     spec = sweep_specification(problem, formula)
     # Pairs per soundness level: each level is scored on the tasks its own ground truth can solve.
     chosen = {s: choose_pairs(problem, pairs, seed, kind=pairs_kind, soundness=s, spec=spec) for s in tup(soundness)}
@@ -210,7 +210,7 @@ def run_sweep(
              for i, p in enumerate(chosen[s]) for sd in seed_list for pl in tup(planners) for b in tup(bounds)]
     rows = []
     if out_dir is not None:
-        stamp = _sweep_stamp(source, problem, pairs_kind, env, spec, seed)
+        stamp = _sweep_stamp(problem, pairs_kind, env, spec, seed)
         stamp_file = Path(out_dir) / "sweep_settings.json"
         if resume and stamp_file.is_file():
             # rows are named by pair index, seed and axes only: rows of another problem, pair

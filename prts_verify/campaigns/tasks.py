@@ -13,16 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-__all__ = ["MissionTask", "load_source", "run_mission_task"]
-
-
-def load_source(source: str) -> Any:
-    """The problem of a sweep's ``source``: a problem file path, or a shipped problem's name."""
-    from prts_verify.problems import builtin_problem, load_problem
-
-    if Path(source).suffix == ".toml" or Path(source).exists():
-        return load_problem(source)
-    return builtin_problem(source)
+__all__ = ["MissionTask", "run_mission_task"]
 
 
 def _row_name(pair_index: int, seed: int, planner: str, bounds: str, soundness: str) -> str:
@@ -80,8 +71,9 @@ def run_mission_task(source: str, pair_index: int, pair: dict[str, Any], seed: i
     """
     from prts_verify.campaigns.pairs import sweep_specification
     from prts_verify.planning.prepare import prepare_mission
+    from prts_verify.problems import load_problem
 
-    problem = load_source(source)
+    problem = load_problem(source)  # a file path, or a shipped problem's name
     spec = sweep_specification(problem, formula)
     goal = None
     if spec is not None:

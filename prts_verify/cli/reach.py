@@ -51,7 +51,7 @@ def _cmd_lipschitz(args: argparse.Namespace) -> int:
         print(f"  {rep.probe_points} probe points, {rep.samples} local samples, largest local-fit residual {rep.max_residual:.3g}")
         stated = "" if problem.velocity_error is None else (
             f"; stated [world] velocity_error = {problem.velocity_error:g}: "
-            + ("REFUTED" if problem.velocity_error < rep.velocity_error_lower else "consistent"))
+            + ("REFUTED" if rep.refutes(problem.velocity_error) else "consistent"))
         print(f"  velocity measurements: the samples need an error bound >= {rep.velocity_error_lower:.3g} "
               f"under these constants{stated}")
         print("  These are assumptions, not bounds: every MuJoCo guarantee is relative to them.")

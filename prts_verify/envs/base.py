@@ -211,7 +211,9 @@ class StatedVelocityBound:
     is the user's. With a stated bound (:meth:`state_velocity_error`) the world offers
     ``velocity_errors(X, U, Xdot)``, the per-sample bounds the data-driven model bounds need
     (:mod:`prts_verify.dynamics.data_bounds`); without one it offers none (``velocity_errors``
-    is ``None``), and identified models carry no data bound there.
+    is ``None``), and identified models carry no data bound there. A world with a bound of its own
+    (the ODE world: the rounding of ``f + g u``) overrides ``velocity_errors`` and adds the stated
+    bound to it.
     """
 
     _stated_velocity_error: float | None = None

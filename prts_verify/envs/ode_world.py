@@ -27,6 +27,7 @@ from prts_verify.envs.base import (
     Policy,
     Rollout,
     RolloutReason,
+    StatedVelocityBound,
     StepResult,
     positive_number,
 )
@@ -117,7 +118,7 @@ def exit_row(H: np.ndarray, h: np.ndarray, x: np.ndarray, *, tol: float = SIM_EV
     return i if dist[i] >= -tol else None
 
 
-class ODEWorld(BoxWorld):
+class ODEWorld(BoxWorld, StatedVelocityBound):
     """The true control-affine system integrated by scipy, behind the Environment protocol.
 
     .. math:: \\dot x = f(x) + g(x) u
@@ -199,7 +200,6 @@ class ODEWorld(BoxWorld):
         self._t = 0.0
         self._rng = np.random.default_rng(0)
         self._ready = False
-        self._stated_velocity_error: float | None = None
 
     # ------------------------------------------------------------------ protocol
     @property
@@ -523,14 +523,6 @@ class ODEWorld(BoxWorld):
         if rigorous is None or stated is None:
             return rigorous
         return np.asarray(rigorous) + stated
-
-    def state_velocity_error(self, eps: float) -> None:
-        """Add a stated bound ``eps >= 0`` (``[world] velocity_error``) to every reported velocity's
-        error bound (the world's own bound covers only its rounding; with noise it is the bound)."""
-        e = float(eps)
-        if not math.isfinite(e) or e < 0:
-            raise DimensionError(f"velocity error bound must be finite and >= 0, got {eps!r}")
-        self._stated_velocity_error = e
 
     def _rigorous_velocity_errors(self, X: np.ndarray, U: np.ndarray, Xdot: np.ndarray) -> np.ndarray | None:
         sysm = self._system

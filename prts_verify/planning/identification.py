@@ -171,7 +171,7 @@ class Identifier:
         db = identification_enclosure(ident.X, ident.U, ident.Xdot, ident.center, L_df=self.L_df, L_g=self.L_g,
                                       velocity_error=eps, bilinear=ident.bilinear, L_dg=self.L_dg,
                                       estimator="minimax")
-        note = {"mode": mode, **db.summary(), "velocity_error_max": float(np.max(eps)) if np.size(eps) else 0.0}
+        note = {"mode": mode, **db.summary(), "velocity_error_max": eps_max}
         if db.enclosure is None:
             return ident.model, note, False
         A, B, c = db.fit

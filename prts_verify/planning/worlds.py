@@ -97,6 +97,11 @@ class ProbeReport:
     # assumed L_df, L_g (a stated [world] velocity_error below it is refuted)
     velocity_error_lower: float = 0.0
 
+    def refutes(self, velocity_error: float) -> bool:
+        """Whether the probe's samples contradict a stated ``[world] velocity_error`` (it is below
+        what they need under the assumed constants)."""
+        return velocity_error < self.velocity_error_lower
+
     def lines(self) -> list[str]:
         """The report as lines for the command's notes."""
         return [
@@ -247,7 +252,7 @@ def _with_velocity_error(setup: WorldSetup, eps: float | None) -> WorldSetup:
     if eps is None or not hasattr(setup.env, "state_velocity_error"):
         return setup
     lower = setup.probe.velocity_error_lower if setup.probe is not None else None
-    if lower is not None and eps < lower:
+    if setup.probe is not None and setup.probe.refutes(eps):
         note = (f"[world] velocity_error = {eps:g} REFUTED: the probe's samples need at least {lower:.3g} under the "
                 f"assumed L_df, L_g; identified models get no data bound in this world")
     else:
